@@ -1,0 +1,98 @@
+"""Frames and rotations on :class:`scipy.spatial.transform.Rotation`.
+
+Holds: attitude from/to Euler angles in the NED/FRD convention (DESIGN §5), the
+rotation about the sensor z (modulation) axis, mount frames (the frame fixed to
+the vehicle whose z axis is the rotation axis), the skew matrix, and an exact
+cumulative product of many rotations (a parallel prefix scan, vectorised).
+
+Conventions: ``C_ab`` maps coordinates in frame b to frame a (``v_a = C_ab v_b``).
+A :class:`Rotation` ``R`` stands for ``C_ab`` with ``R.apply(v_b) == v_a``.
+Frames: n = NED navigation, b = FRD vehicle body, m = mount (z = rotation axis,
+x at the index angle zero), s = sensor.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
+
+
+def attitude_from_euler(roll: ArrayLike, pitch: ArrayLike, yaw: ArrayLike) -> Rotation:
+    """``C_nb`` from roll, pitch, yaw (rad), aerospace z-y-x order (FRD body in NED)."""
+    angles = np.stack(np.broadcast_arrays(np.asarray(yaw, float), np.asarray(pitch, float),
+                                          np.asarray(roll, float)), axis=-1)
+    return Rotation.from_euler("ZYX", angles)
+
+
+def euler_from_attitude(c_nb: Rotation) -> NDArray:
+    """Roll, pitch, yaw (rad) of ``C_nb``, shape ``(..., 3)``; yaw in (-pi, pi]."""
+    ypr = c_nb.as_euler("ZYX")
+    return ypr[..., ::-1].copy()
+
+
+def rotation_z(angle: ArrayLike) -> Rotation:
+    """Rotation by ``angle`` (rad) about the z axis (the modulation rotation ``C_ms``)."""
+    a = np.asarray(angle, dtype=float)
+    rv = np.zeros(a.shape + (3,))
+    rv[..., 2] = a
+    return Rotation.from_rotvec(rv)
+
+
+def mount_frame(axis_b: ArrayLike, x_b: ArrayLike) -> Rotation:
+    """``C_bm`` of a mount whose z axis is ``axis_b`` and x axis ``x_b`` (body coordinates)."""
+    z = np.asarray(axis_b, dtype=float)
+    x = np.asarray(x_b, dtype=float)
+    z = z / np.linalg.norm(z)
+    x = x - z * (x @ z)
+    x = x / np.linalg.norm(x)
+    y = np.cross(z, x)
+    return Rotation.from_matrix(np.column_stack([x, y, z]))
+
+
+def skew(v: ArrayLike) -> NDArray:
+    """Skew-symmetric (cross-product) matrix of ``v``, shape ``(..., 3, 3)``."""
+    v = np.asarray(v, dtype=float)
+    out = np.zeros(v.shape[:-1] + (3, 3))
+    out[..., 0, 1] = -v[..., 2]
+    out[..., 0, 2] = v[..., 1]
+    out[..., 1, 0] = v[..., 2]
+    out[..., 1, 2] = -v[..., 0]
+    out[..., 2, 0] = -v[..., 1]
+    out[..., 2, 1] = v[..., 0]
+    return out
+
+
+def quat_multiply(p: NDArray, q: NDArray) -> NDArray:
+    """Hamilton product of quaternion arrays in scipy's scalar-last order, ``(..., 4)``.
+
+    Equal to ``(Rotation.from_quat(p) * Rotation.from_quat(q)).as_quat()`` up to
+    sign and normalisation; kept because scipy's product carries a per-call cost
+    that dominates the prefix scans below (measured ~20x slower on 30k rotations).
+    """
+    px, py, pz, pw = np.moveaxis(p, -1, 0)
+    qx, qy, qz, qw = np.moveaxis(q, -1, 0)
+    return np.stack([
+        pw * qx + px * qw + py * qz - pz * qy,
+        pw * qy - px * qz + py * qw + pz * qx,
+        pw * qz + px * qy - py * qx + pz * qw,
+        pw * qw - px * qx - py * qy - pz * qz,
+    ], axis=-1)
+
+
+def cumulative_product(rotations: Rotation) -> Rotation:
+    """Inclusive running product ``P_k = R_0 R_1 ... R_k`` of a stack of rotations.
+
+    A Hillis-Steele prefix scan: ``log2(n)`` vectorised passes instead of ``n``
+    sequential products, with rounding that grows like ``log n`` rather than ``n``.
+    """
+    q = rotations.as_quat()
+    if q.ndim == 1:
+        return rotations
+    q = q.copy()
+    n = len(q)
+    k = 1
+    while k < n:
+        q[k:] = quat_multiply(q[:-k], q[k:])  # right side is evaluated before assignment
+        k *= 2
+    return Rotation.from_quat(q)

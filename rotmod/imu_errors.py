@@ -1,0 +1,232 @@
+"""IMU error model and sensor presets.
+
+Holds :class:`SensorSpec` (the error figures of one triad), :class:`ImuSpec`
+(gyro and accelerometer triads plus sample rate), the presets ``mti1``,
+``lsm9ds1``, ``xsens-dot`` and ``tactical`` with their sources, a drawn
+realisation of the per-run errors (:class:`ImuErrorState`) and
+:func:`corrupt`, which turns exact sample increments into measured ones.
+
+The model acts on the mean rate over each sample interval (an integrating IMU
+such as the Xsens strapdown-integration output):
+
+    w_meas = Q( sat( (I + S + M) w_true + b_on + b_gm(t) + b_rw(t) + n ) )
+
+with S the diagonal scale-factor error, M the cross-axis misalignment
+(off-diagonal), b_on the turn-on bias (repeatability, drawn per run), b_gm a
+first-order Gauss-Markov in-run bias, b_rw a rate random walk, n white noise of
+the given density (std ``N / sqrt(dt)`` for the mean over ``dt``), sat the
+measurement range (flagged per sample) and Q the quantisation to the LSB.
+Accelerometers follow the same form in m/s^2.
+
+Units: SI (rad/s, m/s^2, s). Densities per sqrt(Hz). References: IEEE Std
+952-1997 (gyro error terms); Groves 2nd ed. §4.4; the datasheets named beside
+each preset.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.signal import lfilter
+
+from rotmod.earth import G0
+
+DEG = np.pi / 180.0
+DPH = DEG / 3600.0  # deg/h in rad/s
+MG = 1e-3 * G0  # milli-g in m/s^2
+UG = 1e-6 * G0
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    """Error figures of one sensor triad (SI: rad/s for gyros, m/s^2 for accelerometers).
+
+    All random figures are one-sigma per axis.
+    """
+
+    range: float = np.inf  #: measurement range (saturation), units
+    noise_density: float = 0.0  #: white noise density, units/sqrt(Hz)
+    bias_repeatability: float = 0.0  #: turn-on bias drawn per run, units
+    bias_instability: float = 0.0  #: stationary std of the Gauss-Markov in-run bias, units
+    bias_correlation_time: float = 100.0  #: Gauss-Markov correlation time, s
+    random_walk: float = 0.0  #: rate (or acceleration) random walk, units/sqrt(s)
+    scale_factor: float = 0.0  #: scale-factor error, dimensionless
+    misalignment: float = 0.0  #: cross-axis misalignment, rad
+    resolution: float = 0.0  #: quantisation step of the mean-rate reading, units (0: none)
+
+    def white_noise_only(self) -> SensorSpec:
+        """The same sensor with every error but white noise removed (the noise floor)."""
+        return SensorSpec(noise_density=self.noise_density)
+
+
+@dataclass(frozen=True)
+class ImuSpec:
+    """A six-axis IMU: gyro and accelerometer triads, sample rate and provenance."""
+
+    name: str
+    gyro: SensorSpec
+    accel: SensorSpec
+    rate_hz: float
+    source: str = ""
+
+    def white_noise_only(self) -> ImuSpec:
+        """Copy with white noise as the only error (physical noise floor)."""
+        return dataclasses.replace(self, name=self.name + "-white",
+                                   gyro=self.gyro.white_noise_only(),
+                                   accel=self.accel.white_noise_only())
+
+    def perfect(self) -> ImuSpec:
+        """Copy with no errors at all."""
+        return dataclasses.replace(self, name=self.name + "-perfect",
+                                   gyro=SensorSpec(), accel=SensorSpec())
+
+
+PRESETS: dict[str, ImuSpec] = {
+    # Xsens MTi-1 datasheet (DESIGN §3): gyro +-2000 deg/s, 10 deg/h in-run, 0.007
+    # deg/s/sqrt(Hz); accel +-16 g, 0.03 mg in-run, 120 ug/sqrt(Hz); float output.
+    # Chosen here: gyro turn-on bias 0.12 deg/s (DESIGN §3: the paper's unrotated
+    # column implies residuals of 0.05 to 0.18 deg/s), gyro scale factor 0.03 %
+    # (reproduces the paper's rotation-axis residual of 0.03 to 0.05 deg/s at
+    # 0.5 Hz), accel turn-on bias 2 mg, misalignment 0.05 deg.
+    "mti1": ImuSpec(
+        name="mti1",
+        gyro=SensorSpec(range=2000 * DEG, noise_density=0.007 * DEG,
+                        bias_repeatability=0.12 * DEG, bias_instability=10 * DPH,
+                        bias_correlation_time=100.0, scale_factor=3e-4,
+                        misalignment=0.05 * DEG),
+        accel=SensorSpec(range=16 * G0, noise_density=120 * UG, bias_repeatability=2 * MG,
+                         bias_instability=0.03 * MG, bias_correlation_time=100.0,
+                         scale_factor=1e-3, misalignment=0.05 * DEG),
+        rate_hz=100.0,
+        source="Xsens MTi-1 series datasheet; turn-on figures chosen per DESIGN §3",
+    ),
+    # ST LSM9DS1 datasheet (DocID025715): gyro +-245/500/2000 dps (500 used), zero-rate
+    # level +-30 dps (taken as 3 sigma), 17.50 mdps/LSB at 500 dps; accel +-2..16 g (+-4 g
+    # used), zero-g level +-90 mg (3 sigma), 0.122 mg/LSB. No noise density is published:
+    # 0.015 dps/sqrt(Hz) and 200 ug/sqrt(Hz) assumed (typical of its class), in-run
+    # 30 deg/h and 0.1 mg assumed, sensitivity tolerance 1 % assumed.
+    "lsm9ds1": ImuSpec(
+        name="lsm9ds1",
+        gyro=SensorSpec(range=500 * DEG, noise_density=0.015 * DEG, bias_repeatability=10 * DEG,
+                        bias_instability=30 * DPH, scale_factor=1e-2, misalignment=0.5 * DEG,
+                        resolution=17.5e-3 * DEG),
+        accel=SensorSpec(range=4 * G0, noise_density=200 * UG, bias_repeatability=30 * MG,
+                         bias_instability=0.1 * MG, scale_factor=1e-2, misalignment=0.5 * DEG,
+                         resolution=0.122 * MG),
+        rate_hz=100.0,
+        source="ST LSM9DS1 datasheet; noise densities and in-run figures assumed",
+    ),
+    # Xsens DOT (the sensor of the WID recordings) user manual / datasheet: gyro
+    # +-2000 dps, 0.007 dps/sqrt(Hz), 10 deg/h in-run; accel +-16 g, 120 ug/sqrt(Hz);
+    # 120 Hz as recorded in WID. Turn-on figures as for the MTi-1 (same sensor class).
+    "xsens-dot": ImuSpec(
+        name="xsens-dot",
+        gyro=SensorSpec(range=2000 * DEG, noise_density=0.007 * DEG,
+                        bias_repeatability=0.1 * DEG, bias_instability=10 * DPH,
+                        scale_factor=3e-4, misalignment=0.05 * DEG),
+        accel=SensorSpec(range=16 * G0, noise_density=120 * UG, bias_repeatability=2 * MG,
+                         bias_instability=0.03 * MG, scale_factor=1e-3, misalignment=0.05 * DEG),
+        rate_hz=120.0,
+        source="Xsens DOT datasheet; WID recordings at 120 Hz",
+    ),
+    # Tactical grade for comparison (Honeywell HG1700-AG58 class, public spec sheet):
+    # gyro bias 1 deg/h, ARW 0.125 deg/sqrt(h), scale factor 150 ppm; accel bias 1 mg,
+    # VRW 0.065 m/s/sqrt(h), scale factor 300 ppm.
+    "tactical": ImuSpec(
+        name="tactical",
+        gyro=SensorSpec(range=1000 * DEG, noise_density=0.125 * DEG / 60.0,
+                        bias_repeatability=1 * DPH, bias_instability=0.35 * DPH,
+                        scale_factor=150e-6, misalignment=0.01 * DEG),
+        accel=SensorSpec(range=50 * G0, noise_density=0.065 / 60.0, bias_repeatability=1 * MG,
+                         bias_instability=0.05 * MG, scale_factor=300e-6,
+                         misalignment=0.01 * DEG),
+        rate_hz=100.0,
+        source="HG1700-AG58 class public figures",
+    ),
+}
+
+
+def preset(name: str) -> ImuSpec:
+    """The preset called ``name`` (one of :data:`PRESETS`), or a ``KeyError`` naming the choices."""
+    try:
+        return PRESETS[name]
+    except KeyError:
+        raise KeyError(f"unknown IMU preset {name!r}; choose one of {sorted(PRESETS)}") from None
+
+
+@dataclass
+class TriadErrors:
+    """Drawn per-run errors of one triad."""
+
+    bias: NDArray  #: turn-on bias, units, (3,)
+    matrix: NDArray  #: I + S + M, (3, 3)
+
+
+@dataclass
+class ImuErrorState:
+    """One seeded realisation of an IMU's errors; the noise stream continues across calls."""
+
+    spec: ImuSpec
+    gyro: TriadErrors
+    accel: TriadErrors
+    rng: np.random.Generator
+
+    @classmethod
+    def draw(cls, spec: ImuSpec, seed: int | np.random.Generator | None) -> ImuErrorState:
+        """Draw turn-on bias, scale factor and misalignment of both triads."""
+        rng = np.random.default_rng(seed)
+        return cls(spec, _draw_triad(spec.gyro, rng), _draw_triad(spec.accel, rng), rng)
+
+
+def _draw_triad(s: SensorSpec, rng: np.random.Generator) -> TriadErrors:
+    bias = rng.normal(0.0, 1.0, 3) * s.bias_repeatability
+    m = np.eye(3) + np.diag(rng.normal(0.0, 1.0, 3) * s.scale_factor)
+    off = rng.normal(0.0, 1.0, (3, 3)) * s.misalignment
+    np.fill_diagonal(off, 0.0)
+    return TriadErrors(bias, m + off)
+
+
+def _corrupt_triad(s: SensorSpec, e: TriadErrors, rate: NDArray, dt: NDArray,
+                   rng: np.random.Generator) -> tuple[NDArray, NDArray]:
+    n = len(rate)
+    out = rate @ e.matrix.T + e.bias
+    if s.bias_instability > 0.0:
+        # exact discretisation of a first-order Gauss-Markov process per step
+        phi = np.exp(-dt / s.bias_correlation_time)
+        drive = rng.normal(0.0, 1.0, (n, 3)) * (s.bias_instability * np.sqrt(1.0 - phi**2))[:, None]
+        b0 = rng.normal(0.0, s.bias_instability, 3)
+        if np.all(phi == phi[0]):
+            b = lfilter([1.0], [1.0, -phi[0]], drive, axis=0, zi=(phi[0] * b0)[None, :])[0]
+        else:
+            b = np.empty((n, 3))
+            for i in range(n):
+                b0 = phi[i] * b0 + drive[i]
+                b[i] = b0
+        out += b
+    if s.random_walk > 0.0:
+        out += np.cumsum(rng.normal(0.0, 1.0, (n, 3)) * (s.random_walk * np.sqrt(dt))[:, None], axis=0)
+    if s.noise_density > 0.0:
+        out += rng.normal(0.0, 1.0, (n, 3)) * (s.noise_density / np.sqrt(dt))[:, None]
+    saturated = np.abs(out) > s.range
+    out = np.clip(out, -s.range, s.range)
+    if s.resolution > 0.0:
+        out = np.round(out / s.resolution) * s.resolution
+    return out, saturated.any(axis=1)
+
+
+def corrupt(state: ImuErrorState, dt: NDArray, dtheta: NDArray, dv: NDArray
+            ) -> tuple[NDArray, NDArray, NDArray]:
+    """Measured increments from exact ones.
+
+    Parameters: ``dt`` (n,) sample intervals, s; ``dtheta`` (n, 3) exact rotation
+    increments, rad; ``dv`` (n, 3) exact velocity increments, m/s, both in the sensor
+    frame at the start of each interval. Returns measured ``dtheta``, ``dv`` and a
+    per-sample saturation flag (n,).
+    """
+    dt = np.asarray(dt, dtype=float)
+    w, sat_w = _corrupt_triad(state.spec.gyro, state.gyro, dtheta / dt[:, None], dt, state.rng)
+    f, sat_f = _corrupt_triad(state.spec.accel, state.accel, dv / dt[:, None], dt, state.rng)
+    return w * dt[:, None], f * dt[:, None], sat_w | sat_f

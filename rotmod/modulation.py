@@ -1,0 +1,119 @@
+"""Modulation-rate compensation: the host side of the rotation modulation.
+
+Holds :func:`remove_turn` (take the modulation turn out of the axis component),
+:func:`mount_to_body` (mount-frame increments into the vehicle FRD frame),
+:class:`ClosureCalibrator` (online estimate of the axis gyro's scale-factor error
+and bias from revolution closure) and :func:`compensate`, which chains them over a
+record of :class:`~rotmod.revolution.RevolutionIncrements`.
+
+Why closure matters (DESIGN §2): the axis gyro's scale-factor error multiplies the
+whole modulation rate, 0.1 % of 4 rev/s being 1.4 deg/s of false rotation. Between
+two index pulses the rotating part turns exactly ``turn`` (2 pi) relative to the
+vehicle, so the axis component of a full revolution measures
+
+    dtheta_z = (1 + s) (turn + r) + b T + noise
+
+with ``r`` the vehicle's own rotation about the axis in that revolution and ``T``
+its duration. ``r`` is known when the vehicle stands still (Earth rate) and
+averages out on a wheel axle (pitch); on a moving vertical axis it does not, and
+there only the scale factor can be separated, through changes of ``T``.
+
+Units: rad, s. Frames: m mount (z = rotation axis), b body FRD.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
+
+from rotmod.revolution import RevolutionIncrements
+
+
+def remove_turn(dtheta_m: NDArray, turn: ArrayLike) -> NDArray:
+    """Mount-frame rotation increments with the modulation turn (rad) taken off z."""
+    out = np.array(dtheta_m, dtype=float)
+    out[..., 2] -= np.asarray(turn, dtype=float)
+    return out
+
+
+def mount_to_body(dtheta_m: NDArray, dv_m: NDArray, c_bm: Rotation) -> tuple[NDArray, NDArray]:
+    """Rotation and velocity increments from the mount frame into the body frame.
+
+    A rotation vector maps like a vector under the constant ``C_bm``
+    (``C_bm exp(x) C_mb = exp(C_bm x)``).
+    """
+    return c_bm.apply(dtheta_m), c_bm.apply(dv_m)
+
+
+@dataclass
+class ClosureCalibrator:
+    """Recursive least squares for the axis gyro's scale factor ``s`` and bias ``b``.
+
+    The state ``x = (s, b)`` has a Gaussian prior (``sigma_scale``, ``sigma_bias``
+    rad/s); each full revolution adds ``y = dtheta_z - turn - r = s (turn + r) + b T``
+    with noise ``sigma_revolution`` (rad; the vehicle's unmodelled rotation about the
+    axis belongs here). With ``estimate_bias=False`` only ``s`` is estimated. With a
+    constant rotation rate ``s`` and ``b`` are not separable, but their sum at that
+    rate is, which is what the correction needs.
+    """
+
+    sigma_scale: float = 1e-3
+    sigma_bias: float = np.deg2rad(1.0)
+    sigma_revolution: float = 1e-3
+    estimate_bias: bool = True
+    x: NDArray = field(default_factory=lambda: np.zeros(2))
+    P: NDArray = field(init=False)
+    n_updates: int = 0
+
+    def __post_init__(self) -> None:
+        self.P = np.diag([self.sigma_scale**2, self.sigma_bias**2 if self.estimate_bias else 0.0])
+
+    @property
+    def scale(self) -> float:
+        return float(self.x[0])
+
+    @property
+    def bias(self) -> float:
+        return float(self.x[1])
+
+    def correct(self, dtheta_z: float, duration: float) -> float:
+        """The axis component with the current estimate removed: ``(dtheta_z - b T) / (1 + s)``."""
+        return (dtheta_z - self.x[1] * duration) / (1.0 + self.x[0])
+
+    def update(self, dtheta_z: float, turn: float, duration: float, vehicle_rotation: float = 0.0) -> None:
+        """Add one full revolution: measured axis component, exact turn, duration, known ``r``."""
+        h = np.array([turn + vehicle_rotation, duration])
+        y = dtheta_z - turn - vehicle_rotation
+        ph = self.P @ h
+        k = ph / (h @ ph + self.sigma_revolution**2)
+        self.x = self.x + k * (y - h @ self.x)
+        self.P = self.P - np.outer(k, ph)
+        self.n_updates += 1
+
+
+def compensate(inc: RevolutionIncrements, c_bm: Rotation, closure: ClosureCalibrator | None = None,
+               vehicle_rotation: ArrayLike | None = None, calibrate: ArrayLike | None = None
+               ) -> tuple[NDArray, NDArray]:
+    """Body-frame increments ``(dtheta_b, dv_b)`` from demodulated mount-frame ones.
+
+    Each full revolution is corrected with the calibrator's estimate from the
+    revolutions before it (causal, as live); where ``calibrate`` (bool per increment,
+    default all) allows, it then updates the calibrator. ``vehicle_rotation`` (rad
+    per increment) is the vehicle's known rotation about the axis, if any: on a
+    vertical axis closure is only valid where it is known (at standstill).
+    """
+    dtheta = np.array(inc.dtheta_m, dtype=float)
+    r = np.zeros(len(inc)) if vehicle_rotation is None else np.asarray(vehicle_rotation, dtype=float)
+    allowed = np.ones(len(inc), dtype=bool) if calibrate is None else np.asarray(calibrate, dtype=bool)
+    if closure is not None:
+        for j in range(len(inc)):
+            if not inc.full[j] or inc.turn[j] == 0.0:
+                continue
+            raw = dtheta[j, 2]
+            dtheta[j, 2] = closure.correct(raw, inc.duration[j])
+            if allowed[j]:
+                closure.update(raw, inc.turn[j], inc.duration[j], r[j])
+    return mount_to_body(remove_turn(dtheta, inc.turn), inc.dv_m, c_bm)

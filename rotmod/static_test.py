@@ -1,0 +1,257 @@
+"""The source paper's static turntable test (DESIGN §3, §6), reproduced in simulation.
+
+Holds the paper's table (:data:`PAPER`), the test's settings
+(:class:`StaticTestSettings`), one simulated run (:func:`simulate_run`), the
+residual sensor errors of a run under each processing mode
+(:func:`run_residuals`), the whole experiment over many seeds
+(:func:`run_static_test`) and its outputs (:func:`format_tables`,
+:func:`write_outputs`).
+
+Protocol: an IMU at rest for 300 s, not rotating, rotating at 0.5 Hz about a
+vertical axis, or about a horizontal (longitudinal) axis. The rotation comes from
+a laboratory turntable: 0.01 % once-per-revolution rate ripple and 0.01 % rate
+jitter, the index pulse with 20 us timing jitter. The residual gyro and accelerometer errors in the
+mount frame (z = rotation axis; for the unrotated IMU the sensor axes) are the
+means over the record of measured minus true increments, the true ones processed
+identically from error-free samples. The figures are the asymptotic estimates at
+300 s (:func:`rotmod.evaluation.asymptotic`). Modes:
+
+- ``integral``: exact composition over each revolution (this project's method);
+- ``point``: the paper's point sample at the index instant, bias-corrected;
+- ``closure``: ``integral`` with the axis gyro calibrated online by revolution
+  closure (:class:`rotmod.modulation.ClosureCalibrator`);
+- ``integral_white``, ``point_white``: the same with white noise as the only error
+  (the physical floor of each mode).
+
+Medians are over seeds of the magnitude of each signed figure (a median of signed
+figures of zero-mean random biases would be near zero). The result's ``figures``
+are those of the paper's own method (``point``), which reproduces its table: its
+perpendicular figures sit at that method's white-noise floor, and ``integral``
+brings them down to a floor about ten times lower.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+from rotmod import earth
+from rotmod.evaluation import asymptotic
+from rotmod.imu_errors import ImuErrorState, ImuSpec, corrupt, preset
+from rotmod.imu_sim import ImuSamples, sample_times, simulate_imu
+from rotmod.modulation import ClosureCalibrator, compensate
+from rotmod.revolution import (
+    Cuts,
+    RevolutionIncrements,
+    make_cuts,
+    point_sample_increments,
+    revolution_increments,
+)
+from rotmod.rotation import FixedProfile, constant_rate, fixed_mount, index_pulses, platform_mount
+from rotmod.trajectory import static
+
+CONFIGS = ("static", "vertical", "horizontal")
+AXES = ("x", "y", "z")
+FIGURES = ("e_deg", "dV_mps", "dS_km")
+MODES = ("integral", "point", "closure", "integral_white", "point_white")
+
+# DESIGN §3: the paper's figures at 300 s, signed, per configuration and axis
+PAPER: dict[str, dict[str, dict[str, float]]] = {
+    "static": {"x": {"e_deg": 16.35, "dV_mps": 415.37, "dS_km": 41.46},
+               "y": {"e_deg": -53.11, "dV_mps": -332.5, "dS_km": -33.29},
+               "z": {"e_deg": 5.62, "dV_mps": 137.26, "dS_km": 6.67}},
+    "vertical": {"x": {"e_deg": -0.95, "dV_mps": -33.66, "dS_km": -3.75},
+                 "y": {"e_deg": 0.9, "dV_mps": 15.62, "dS_km": 4.2},
+                 "z": {"e_deg": 14.07, "dV_mps": 95.76, "dS_km": 8.79}},
+    "horizontal": {"x": {"e_deg": 1.08, "dV_mps": 30.83, "dS_km": 3.3},
+                   "y": {"e_deg": 0.86, "dV_mps": 32.96, "dS_km": 6.08},
+                   "z": {"e_deg": 9.2, "dV_mps": 11.73, "dS_km": 23.16}},
+}
+
+
+@dataclass(frozen=True)
+class StaticTestSettings:
+    """The static test's parameters (DESIGN §3)."""
+
+    duration_s: float = 300.0
+    rotation_hz: float = 0.5
+    imu_rate_hz: float = 100.0
+    preset: str = "mti1"
+    ripple: float = 1e-4
+    rate_jitter: float = 1e-4
+    pulse_jitter_s: float = 20e-6
+    heading_deg: float = 30.0
+
+
+@dataclass
+class Run:
+    """One simulated run: exact samples, the cut schedule, the mount and its attitude."""
+
+    config: str
+    seed: int
+    exact: ImuSamples
+    cuts: Cuts
+    c_bm: Rotation
+    earth_rate_axis: float  #: Earth rate about the mount z axis, rad/s
+    truth: RevolutionIncrements  #: the exact samples through the same cuts
+
+
+def simulate_run(config: str, seed: int, st: StaticTestSettings) -> Run:
+    """Simulate the exact IMU samples and index pulses of one configuration and seed."""
+    traj = static(st.duration_s + 1.0, heading=np.deg2rad(st.heading_deg))
+    t = sample_times(st.duration_s, st.imu_rate_hz)
+    if config == "static":
+        mount = fixed_mount()
+        exact = simulate_imu(traj, mount, FixedProfile(), t)
+        ct = np.arange(0.0, st.duration_s + 1e-9, 1.0)
+        cuts = Cuts(ct, np.zeros_like(ct), np.zeros(len(ct), dtype=bool))
+    else:
+        mount = platform_mount("vertical" if config == "vertical" else "longitudinal")
+        prof = constant_rate(st.rotation_hz, st.duration_s + 1.0, ripple=st.ripple,
+                             jitter=st.rate_jitter, seed=seed + 1000)
+        exact = simulate_imu(traj, mount, prof, t)
+        pulses = index_pulses(prof, st.duration_s, jitter_s=st.pulse_jitter_s, seed=seed + 2000)
+        cuts = make_cuts(exact, pulses)
+    c_nb = traj.state([0.0]).c_nb[0]
+    w_m = (c_nb * mount.c_bm).inv().apply(earth.rate_n(traj.lat0))
+    return Run(config, seed, exact, cuts, mount.c_bm, float(w_m[2]), revolution_increments(exact, cuts))
+
+
+def run_residuals(run: Run, spec: ImuSpec, mode: str) -> tuple[NDArray, NDArray]:
+    """Residual gyro (rad/s) and accelerometer (m/s^2) errors, mount frame, of one mode."""
+    state = ImuErrorState.draw(spec, run.seed)
+    dth, dv, sat = corrupt(state, run.exact.dt, run.exact.dtheta, run.exact.dv)
+    meas = ImuSamples(run.exact.t, dth, dv, sat)
+    truth = run.truth
+    if mode.startswith("point") and run.config != "static":
+        inc = point_sample_increments(meas, run.cuts)
+    else:
+        inc = revolution_increments(meas, run.cuts)
+    closure = ClosureCalibrator() if mode == "closure" and run.config != "static" else None
+    mount_frame = Rotation.identity()  # residuals stay in the mount frame
+    dth_m, dv_m = compensate(inc, mount_frame, closure, run.earth_rate_axis * inc.duration)
+    dth_t, dv_t = compensate(truth, mount_frame)
+    span = float(inc.t1[-1] - inc.t0[0])
+    dw = (dth_m.sum(axis=0) - dth_t.sum(axis=0)) / span
+    da = (dv_m.sum(axis=0) - dv_t.sum(axis=0)) / span
+    return dw, da
+
+
+def run_static_test(seeds: int, st: StaticTestSettings = StaticTestSettings(),
+                    progress: Callable[[str], None] | None = None) -> dict:
+    """The whole experiment over ``seeds`` seeds; returns the result dictionary (JSON-able)."""
+    spec = preset(st.preset)
+    white = spec.white_noise_only()
+    per_seed: dict[str, dict[str, list[dict]]] = {m: {c: [] for c in CONFIGS} for m in MODES}
+    total = seeds * len(CONFIGS)
+    done = 0
+    for config in CONFIGS:
+        for seed in range(seeds):
+            run = simulate_run(config, seed, st)
+            for mode in MODES:
+                dw, da = run_residuals(run, white if mode.endswith("white") else spec, mode)
+                fig = asymptotic(dw, da, st.duration_s)
+                per_seed[mode][config].append({
+                    "seed": seed, "dw_dps": np.rad2deg(dw).tolist(), "da_mps2": da.tolist(),
+                    **{k: v.tolist() for k, v in fig.items()}})
+            done += 1
+            if progress:
+                progress(f"static test: {config:10s} seed {seed + 1}/{seeds}  ({done}/{total})")
+    modes = {m: _medians(per_seed[m]) for m in MODES}
+    return {"settings": asdict(st), "seeds": seeds, "paper": PAPER, "figures": modes["point"],
+            "modes": modes, "per_seed": per_seed}
+
+
+def _medians(runs: dict[str, list[dict]]) -> dict[str, dict[str, dict[str, float]]]:
+    out: dict[str, dict[str, dict[str, float]]] = {}
+    for config, rows in runs.items():
+        out[config] = {}
+        for i, axis in enumerate(AXES):
+            out[config][axis] = {f: float(np.median([abs(r[f][i]) for r in rows])) for f in FIGURES}
+    return out
+
+
+def format_tables(result: dict) -> str:
+    """The paper's table with ours beside it (paper's method and ours), then all modes, as text."""
+    st = result["settings"]
+    lines = [f"Static test, {st['preset']}, {st['duration_s']:.0f} s, rotation {st['rotation_hz']} Hz; "
+             f"ours: median |figure| over {result['seeds']} seeds; paper: its single run"]
+    units = {"e_deg": "attitude e, deg", "dV_mps": "velocity dV, m/s", "dS_km": "position dS, km"}
+    for mode, title in (("point", "the paper's point-sample method"),
+                        ("integral", "revolution integrals (exact composition)")):
+        lines += ["", f"-- {title} ({mode}) --",
+                  f"{'figure at 300 s':18s}{'axis':>5s}" + "".join(f"{c:>22s}" for c in CONFIGS),
+                  f"{'':18s}{'':>5s}" + "".join(f"{'paper':>11s}{'ours':>11s}" for _ in CONFIGS)]
+        for f in FIGURES:
+            for axis in AXES:
+                row = f"{units[f] if axis == 'x' else '':18s}{axis.upper():>5s}"
+                for c in CONFIGS:
+                    row += f"{PAPER[c][axis][f]:11.2f}{result['modes'][mode][c][axis][f]:11.2f}"
+                lines.append(row)
+    lines += ["", "All modes, attitude figure e at 300 s (deg), median |e|:",
+              f"{'config':12s}{'axis':>5s}" + "".join(f"{m:>16s}" for m in MODES)]
+    for c in CONFIGS:
+        for axis in AXES:
+            lines.append(f"{c:12s}{axis.upper():>5s}"
+                         + "".join(f"{result['modes'][m][c][axis]['e_deg']:16.3f}" for m in MODES))
+    return "\n".join(lines)
+
+
+def write_outputs(result: dict, out_dir: Path) -> list[Path]:
+    """Write ``static_test.json`` and ``static_test.png`` (error growth) into ``out_dir``."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    js = out_dir / "static_test.json"
+    tmp = js.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(result, indent=1))
+    tmp.replace(js)  # atomic: a crash never leaves a half-written file
+    png = out_dir / "static_test.png"
+    plot_growth(result, png)
+    return [js, png]
+
+
+def plot_growth(result: dict, path: Path) -> None:
+    """Error growth of the asymptotic estimates, median over seeds, with the paper's points.
+
+    Top row: the paper's point-sample method; bottom row: revolution integrals.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    T = result["settings"]["duration_s"]
+    t = np.linspace(1.0, T, 300)
+    fig, axs = plt.subplots(2, 3, figsize=(16, 9), sharex=True)
+    colours = {"static": "tab:red", "vertical": "tab:blue", "horizontal": "tab:green"}
+    styles = {"x": "-", "y": "--", "z": ":"}
+    titles = {"e_deg": "attitude e (deg)", "dV_mps": "velocity dV (m/s)", "dS_km": "position dS (km)"}
+    for row, mode in enumerate(("point", "integral")):
+        for config in CONFIGS:
+            rows = result["per_seed"][mode][config]
+            dw = np.deg2rad(np.array([r["dw_dps"] for r in rows]))
+            da = np.array([r["da_mps2"] for r in rows])
+            for i, axis in enumerate(AXES):
+                for ax, f in zip(axs[row], FIGURES):
+                    curves = np.abs(np.stack([asymptotic(dw[k], da[k], t)[f][:, i]
+                                              for k in range(len(rows))]))
+                    ax.plot(t, np.median(curves, axis=0), styles[axis], color=colours[config],
+                            label=f"{config} {axis.upper()}")
+                    ax.plot([T], [abs(PAPER[config][axis][f])], "o", color=colours[config], mfc="none")
+        for ax, f in zip(axs[row], FIGURES):
+            ax.set_yscale("log")
+            ax.set_title(f"{titles[f]}, {mode} mode")
+            ax.grid(True, which="both", alpha=0.3)
+    for ax in axs[1]:
+        ax.set_xlabel("time (s)")
+    axs[0][0].legend(fontsize=7, ncol=3)
+    fig.suptitle("Static test: median |asymptotic error| over seeds (lines); the paper at 300 s (circles)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

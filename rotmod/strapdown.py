@@ -1,0 +1,255 @@
+"""Strapdown inertial navigation on increments of any step length.
+
+Holds :class:`NavState`, :class:`Strapdown` (the NED mechanisation, one step at a
+time, as the host runs it live) and :func:`integrate_batch` (the same navigation
+equations solved in the inertial frame for a whole record at once, vectorised; a
+second, independent method and the fast path for offline work).
+
+Input increments are exact in the sense of :mod:`rotmod.revolution`: ``dtheta_b``
+is the rotation vector of the body attitude change over the step and ``dv_b`` the
+integral of specific force in the body frame at the start of the step (coning and
+sculling already inside; raw rate integrals are converted by
+:mod:`rotmod.increments`). Steps may be 1 ms or 2 s long.
+
+NED step (Savage's split, Groves 2nd ed. §5.5 with exact increments):
+
+    C_nb+ = exp(-w_in h) C_nb exp(dtheta_b)
+    v+    = v + (I - [w_in h / 2 x]) C_nb dv_b + (g - (2 w_ie + w_en) x v_mid) h
+    position by the trapezoid of v less j h^3 / 12 (j: the jerk from successive
+    steps), Earth terms at the predicted mid-step
+
+The inertial solver integrates ``dv_i/dt = C_ib f + G(r_i)``, ``dr_i/dt = v_i``
+with the attitude ``C_ib = C_ib0 prod exp(dtheta_b)`` exact; the coupling through
+gravitation (the Schuler loop) is solved by fixed-point iteration over short
+windows. Vertical channel: ``"free"`` or ``"hold"`` (height held at its initial
+value, as a barometer or a road map would; the free channel diverges with a time
+constant of about 10 minutes).
+
+References: P. G. Savage, *Strapdown Analytics*, 2000; Groves 2nd ed. ch. 5;
+pyins ``strapdown.py``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
+
+from rotmod import earth
+from rotmod.frames import cumulative_product, rotation_z
+
+
+@dataclass
+class NavState:
+    """Navigation solution: time (s), lat, lon (rad), alt (m), NED velocity (m/s), ``C_nb``."""
+
+    t: float
+    lat: float
+    lon: float
+    alt: float
+    velocity_n: NDArray
+    c_nb: Rotation
+
+    def copy(self) -> NavState:
+        return replace(self, velocity_n=np.array(self.velocity_n, dtype=float))
+
+
+class Strapdown:
+    """NED strapdown mechanisation stepping on body-frame increments."""
+
+    def __init__(self, state: NavState, vertical: str = "free") -> None:
+        if vertical not in ("free", "hold"):
+            raise ValueError(f"vertical must be 'free' or 'hold', not {vertical!r}")
+        self.t = float(state.t)
+        self.lat = float(state.lat)
+        self.lon = float(state.lon)
+        self.alt = float(state.alt)
+        self.v = np.array(state.velocity_n, dtype=float)
+        self.c_nb = state.c_nb
+        self.vertical = vertical
+        self._alt_hold = self.alt
+        if vertical == "hold":
+            self.v[2] = 0.0
+        self._accel_prev: NDArray | None = None
+        self._dt_prev = 0.0
+
+    @property
+    def state(self) -> NavState:
+        return NavState(self.t, self.lat, self.lon, self.alt, self.v.copy(), self.c_nb)
+
+    def _earth_terms(self, lat: float, alt: float, v: NDArray
+                     ) -> tuple[NDArray, NDArray, NDArray, float, float]:
+        rn, re = earth.principal_radii(lat, alt)
+        w_ie = np.array([earth.RATE * np.cos(lat), 0.0, -earth.RATE * np.sin(lat)])
+        w_en = np.array([v[1] / re, -v[0] / rn, -v[1] * np.tan(lat) / re])
+        g = np.array([0.0, 0.0, float(earth.gravity(lat, alt))])
+        return w_ie, w_en, g, float(rn), float(re)
+
+    def step(self, dt: float, dtheta_b: ArrayLike, dv_b: ArrayLike) -> NavState:
+        """Advance by ``dt`` s with increments over that step (rad, m/s, body frame)."""
+        dtheta_b = np.asarray(dtheta_b, dtype=float)
+        dv_b = np.asarray(dv_b, dtype=float)
+        lat, alt, v = self.lat, self.alt, self.v
+        f_n = self.c_nb.apply(dv_b)
+        # predictor: Earth terms at the start
+        w_ie, w_en, g, rn, re = self._earth_terms(lat, alt, v)
+        w_in = w_ie + w_en
+        v_pred = v + f_n - 0.5 * dt * np.cross(w_in, f_n) + (g - np.cross(2 * w_ie + w_en, v)) * dt
+        if self.vertical == "hold":
+            v_pred[2] = 0.0
+        v_mid = 0.5 * (v + v_pred)
+        lat_mid = lat + 0.5 * dt * v_mid[0] / rn
+        alt_mid = alt - 0.5 * dt * v_mid[2]
+        # corrector: Earth terms at mid-step
+        w_ie, w_en, g, rn, re = self._earth_terms(lat_mid, alt_mid, v_mid)
+        w_in = w_ie + w_en
+        v_new = v + f_n - 0.5 * dt * np.cross(w_in, f_n) + (g - np.cross(2 * w_ie + w_en, v_mid)) * dt
+        if self.vertical == "hold":
+            v_new[2] = 0.0
+        dr = 0.5 * dt * (v + v_new)
+        accel = (v_new - v) / dt
+        if self._accel_prev is not None:
+            # trapezoid plus the jerk term -j h^3/12 (exact for linear acceleration);
+            # it matters for long per-revolution steps at low speed
+            jerk = (accel - self._accel_prev) / (0.5 * (dt + self._dt_prev))
+            dr -= jerk * dt**3 / 12.0
+        self._accel_prev, self._dt_prev = accel, dt
+        self.lat = lat + dr[0] / rn
+        self.lon = self.lon + dr[1] / (re * np.cos(lat_mid))
+        self.alt = self._alt_hold if self.vertical == "hold" else alt - dr[2]
+        self.v = v_new
+        self.c_nb = Rotation.from_rotvec(-w_in * dt) * self.c_nb * Rotation.from_rotvec(dtheta_b)
+        self.t += dt
+        return self.state
+
+
+@dataclass
+class NavTrack:
+    """A navigation solution over time (arrays); ``c_nb`` holds one rotation per instant."""
+
+    t: NDArray
+    lat: NDArray
+    lon: NDArray
+    alt: NDArray
+    velocity_n: NDArray
+    c_nb: Rotation
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
+def integrate(state: NavState, t: ArrayLike, dtheta_b: NDArray, dv_b: NDArray,
+              vertical: str = "free") -> NavTrack:
+    """Run :class:`Strapdown` over a record: ``t`` (n + 1,) step boundaries, increments (n, 3)."""
+    t = np.asarray(t, dtype=float)
+    sd = Strapdown(replace(state, t=float(t[0])), vertical)
+    n = len(dtheta_b)
+    lat = np.empty(n + 1)
+    lon = np.empty(n + 1)
+    alt = np.empty(n + 1)
+    vel = np.empty((n + 1, 3))
+    quat = np.empty((n + 1, 4))
+    dts = np.diff(t)
+
+    def record(i: int) -> None:
+        lat[i], lon[i], alt[i] = sd.lat, sd.lon, sd.alt
+        vel[i] = sd.v
+        quat[i] = sd.c_nb.as_quat()
+
+    record(0)
+    for i in range(n):
+        sd.step(dts[i], dtheta_b[i], dv_b[i])
+        record(i + 1)
+    return NavTrack(t, lat, lon, alt, vel, Rotation.from_quat(quat))
+
+
+def integrate_batch(state: NavState, t: ArrayLike, dtheta_b: NDArray, dv_b: NDArray,
+                    vertical: str = "free", window: float = 20.0, iterations: int = 4,
+                    gravity_stride: int = 10) -> NavTrack:
+    """Navigate a whole record in the inertial frame, vectorised.
+
+    Same inputs and output as :func:`integrate`. The record is cut into ``window``
+    s pieces; in each, the inertial velocity and position are cumulative sums given
+    the gravitation along the previous iterate's path (``iterations`` passes; the
+    Schuler coupling over 20 s is ~1e-4, so three passes reach rounding). Gravitation
+    is evaluated every ``gravity_stride`` steps and interpolated (it changes by parts
+    in 1e9 over that span). ``vertical="hold"`` removes the vertical component of
+    each window's solution relative to the held height, once per iteration.
+    """
+    t = np.asarray(t, dtype=float)
+    n = len(dtheta_b)
+    h = np.diff(t)
+    t0 = t[0]
+    r_e0 = earth.lla_to_ecef(state.lat, state.lon, state.alt)
+    c_en0 = earth.ned_to_ecef_rotation(state.lat, state.lon)
+    w_ie = np.array([0.0, 0.0, earth.RATE])
+    # ECI axes coincide with ECEF at t = 0 (as in imu_sim)
+    c_ie0 = rotation_z(earth.RATE * t0)
+    c_ib0 = c_ie0 * c_en0 * state.c_nb
+    prefix = cumulative_product(Rotation.from_rotvec(dtheta_b))
+    c_ib = c_ib0 * Rotation.concatenate([Rotation.identity(), prefix])
+    f_i = c_ib[:-1].apply(dv_b)  # specific-force increments in ECI
+    r_i = np.empty((n + 1, 3))
+    v_i = np.empty((n + 1, 3))
+    r_i[0] = c_ie0.apply(r_e0)
+    v_i[0] = c_ie0.apply(c_en0.apply(state.velocity_n) + np.cross(w_ie, r_e0))
+    t_mid = 0.5 * (t[:-1] + t[1:])
+    edges = np.searchsorted(t, np.arange(t0, t[-1], window), side="left")
+    edges = np.unique(np.concatenate([edges, [n]]))
+    accel_prev = np.zeros(3)  # mean acceleration of the step before the window
+    for a, b in zip(edges[:-1], edges[1:]):
+        ra, va = r_i[a].copy(), v_i[a].copy()
+        hh = h[a:b]
+        tm = t_mid[a:b]
+        r_guess = ra + np.outer(tm - t[a], va)
+        for _ in range(iterations):
+            g = _gravitation_i(r_guess, tm, gravity_stride)
+            dv = f_i[a:b] + g * hh[:, None]
+            v = va + np.vstack([np.zeros(3), np.cumsum(dv, axis=0)])
+            dr = 0.5 * (v[:-1] + v[1:]) * hh[:, None]
+            accel = dv / hh[:, None]
+            jerk = np.zeros_like(accel)
+            jerk[1:] = np.diff(accel, axis=0) / (0.5 * (hh[1:] + hh[:-1]))[:, None]
+            if a > 0:
+                jerk[0] = (accel[0] - accel_prev) / (0.5 * (hh[0] + h[a - 1]))
+            dr -= jerk * (hh**3 / 12.0)[:, None]
+            r = ra + np.vstack([np.zeros(3), np.cumsum(dr, axis=0)])
+            if vertical == "hold":
+                r, v = _hold_height(r, v, t[a:b + 1], state.alt)
+            r_guess = 0.5 * (r[:-1] + r[1:])
+        r_i[a:b + 1] = r
+        v_i[a:b + 1] = v
+        accel_prev = accel[-1]
+    c_ei = rotation_z(-earth.RATE * t)
+    r_e = c_ei.apply(r_i)
+    v_e = c_ei.apply(v_i) - np.cross(w_ie, r_e)
+    lat, lon, alt = earth.ecef_to_lla(r_e)
+    c_ne = earth.ned_to_ecef_rotation(lat, lon).inv()
+    return NavTrack(t, lat, lon, alt, c_ne.apply(v_e), c_ne * c_ei * c_ib)
+
+
+def _gravitation_i(r_i: NDArray, t: NDArray, stride: int) -> NDArray:
+    """Gravitation at inertial positions ``r_i`` and times ``t``, every ``stride``-th exactly."""
+    n = len(t)
+    idx = np.unique(np.concatenate([np.arange(0, n, stride), [n - 1]]))
+    c = rotation_z(earth.RATE * t[idx])
+    g_idx = c.apply(earth.gravitation_ecef(c.inv().apply(r_i[idx])))
+    if len(idx) == n:
+        return g_idx
+    return np.stack([np.interp(t, t[idx], g_idx[:, k]) for k in range(3)], axis=-1)
+
+
+def _hold_height(r_i: NDArray, v_i: NDArray, t: NDArray, alt: float) -> tuple[NDArray, NDArray]:
+    """Project inertial positions onto the held height and remove the vertical velocity."""
+    c_ei = rotation_z(-earth.RATE * t)
+    r_e = c_ei.apply(r_i)
+    lat, lon, h = earth.ecef_to_lla(r_e)
+    r_e_fixed = earth.lla_to_ecef(lat, lon, np.full_like(h, alt))
+    up = earth.ned_to_ecef_rotation(lat, lon).apply(np.array([0.0, 0.0, -1.0]))
+    w_ie = np.array([0.0, 0.0, earth.RATE])
+    v_e = c_ei.apply(v_i) - np.cross(w_ie, r_e)
+    v_e -= up * np.sum(v_e * up, axis=1)[:, None]
+    c_ie = c_ei.inv()
+    return c_ie.apply(r_e_fixed), c_ie.apply(v_e + np.cross(w_ie, r_e_fixed))

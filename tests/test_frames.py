@@ -1,0 +1,40 @@
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from rotmod import frames
+
+
+def test_cumulative_product_equals_sequential_products():
+    r = Rotation.random(257, random_state=3)
+    c = frames.cumulative_product(r)
+    ref = r[0]
+    for i in range(1, 257):
+        ref = ref * r[i]
+        if i in (1, 100, 256):
+            assert (c[i] * ref.inv()).magnitude() < 1e-13
+
+
+def test_quat_multiply_matches_scipy():
+    a, b = Rotation.random(50, random_state=1), Rotation.random(50, random_state=2)
+    q = frames.quat_multiply(a.as_quat(), b.as_quat())
+    assert np.all((Rotation.from_quat(q) * (a * b).inv()).magnitude() < 1e-14)
+
+
+def test_euler_round_trip_and_convention():
+    c = frames.attitude_from_euler(0.1, -0.2, 2.0)
+    assert np.allclose(frames.euler_from_attitude(c), [0.1, -0.2, 2.0])
+    # yaw 90 deg: body x (forward) points east
+    assert np.allclose(frames.attitude_from_euler(0, 0, np.pi / 2).apply([1, 0, 0]), [0, 1, 0])
+    # pitch up: body x gains an upward (negative down) component
+    assert frames.attitude_from_euler(0, 0.1, 0).apply([1, 0, 0])[2] < 0
+
+
+def test_mount_frame_axes():
+    c = frames.mount_frame([0, 1, 0], [1, 0, 0]).as_matrix()
+    assert np.allclose(c[:, 2], [0, 1, 0]) and np.allclose(c[:, 0], [1, 0, 0])
+    assert np.allclose(c @ c.T, np.eye(3)) and np.isclose(np.linalg.det(c), 1.0)
+
+
+def test_skew_is_cross_product():
+    a, b = np.array([1.0, -2.0, 0.5]), np.array([0.3, 0.1, -4.0])
+    assert np.allclose(frames.skew(a) @ b, np.cross(a, b))
