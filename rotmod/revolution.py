@@ -412,18 +412,20 @@ def naive_increments(samples: ImuSamples, cuts: Cuts, phi: NDArray) -> Revolutio
 def point_sample_increments(samples: ImuSamples, cuts: Cuts) -> RevolutionIncrements:
     """The source paper's point-sample mode, for comparison.
 
-    For each full revolution: the sample interpolated at the index instant, corrected
+    For each full revolution: the sample at the index instant, corrected
     by the revolution-mean of the perpendicular axes (their bias estimate), rotated
     into the mount frame by the index angle and multiplied by the period. The axis
     component keeps the modulation turn, as in :func:`revolution_increments`.
     """
     exact = revolution_increments(samples, cuts)
-    t_mid = 0.5 * (samples.t[:-1] + samples.t[1:])
-    w = samples.dtheta / samples.dt[:, None]
-    f = samples.dv / samples.dt[:, None]
     T = exact.duration[:, None]
-    w_idx = np.stack([np.interp(exact.t0, t_mid, w[:, i]) for i in range(3)], axis=-1)
-    f_idx = np.stack([np.interp(exact.t0, t_mid, f[:, i]) for i in range(3)], axis=-1)
+    # the sample holding the index instant, read in the sensor frame at that instant:
+    # a velocity increment is referred to its interval's start frame, so the force
+    # is turned on by the rotation up to the instant (else it lags half a sample)
+    k = np.clip(np.searchsorted(samples.t, exact.t0, side="right") - 1, 0, len(samples) - 1)
+    g = ((exact.t0 - samples.t[k]) / samples.dt[k])[:, None]
+    w_idx = samples.dtheta[k] / samples.dt[k][:, None]
+    f_idx = Rotation.from_rotvec(g * samples.dtheta[k]).inv().apply(samples.dv[k]) / samples.dt[k][:, None]
     perp = np.array([1.0, 1.0, 0.0])
     w_c = w_idx - perp * exact.sum_dtheta_s / T
     f_c = f_idx - perp * exact.sum_dv_s / T

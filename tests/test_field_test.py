@@ -1,0 +1,39 @@
+import json
+
+import numpy as np
+import pytest
+
+from rotmod import field_test, imu_errors
+from rotmod.cli import main
+
+
+@pytest.fixture(scope="module")
+def lap(field_lap):
+    return field_lap
+
+
+def test_error_free_sensors_navigate_every_mount_to_centimetres(lap):
+    imu_errors.PRESETS.setdefault("perfect-test", imu_errors.preset("mti1").perfect())
+    for name in field_test.MOUNTS:
+        r = field_test.run_mount(name, lap, "perfect-test", 0, closure=False)
+        assert r.figures["final_horizontal_m"] < 0.5, name
+
+
+def test_rotation_and_closure_beat_the_chassis_imu(lap):
+    chassis = field_test.run_mount("chassis", lap, "mti1", 0).figures["final_horizontal_m"]
+    for name in ("vertical", "longitudinal"):
+        plain = field_test.run_mount(name, lap, "mti1", 0, closure=False).figures["final_horizontal_m"]
+        closed = field_test.run_mount(name, lap, "mti1", 0, closure=True).figures["final_horizontal_m"]
+        assert closed < plain and closed * 5 < chassis, name
+
+
+def test_field_test_cli_outputs(tmp_path, capsys):
+    assert main(["field-test", "--out", str(tmp_path), "--quiet"]) == 0
+    data = json.loads((tmp_path / "field_test.json").read_text())
+    assert set(data["mounts"]) >= {"chassis", "wheel", "wheel+closure"}
+    auto = data["mounts"]["chassis"]["autonomy_s"]
+    assert auto["10m"] is not None and auto["10m"] < auto["50m"]
+    assert np.isfinite(data["mounts"]["wheel"]["final_share_pct"])
+    for name in ("field_map.png", "field_error.png"):
+        assert (tmp_path / name).stat().st_size > 10000
+    assert "autonomy" not in capsys.readouterr().err
