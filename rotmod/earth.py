@@ -138,6 +138,14 @@ def ned_to_ecef_rotation(lat: ArrayLike, lon: ArrayLike) -> Rotation:
     return Rotation.from_matrix(m)
 
 
+def down_ecef(lat: ArrayLike, lon: ArrayLike) -> NDArray:
+    """Unit vector along the ellipsoid normal, downwards, in ECEF, ``(..., 3)``."""
+    lat = np.asarray(lat, dtype=float)
+    lon = np.asarray(lon, dtype=float)
+    cl = np.cos(lat)
+    return -np.stack(np.broadcast_arrays(cl * np.cos(lon), cl * np.sin(lon), np.sin(lat)), axis=-1)
+
+
 def gravitation_ecef(r_e: ArrayLike) -> NDArray:
     """Gravitational acceleration (gravity less centrifugal) in ECEF, m/s^2, ``(..., 3)``.
 
@@ -146,7 +154,7 @@ def gravitation_ecef(r_e: ArrayLike) -> NDArray:
     """
     r = np.asarray(r_e, dtype=float)
     lat, lon, alt = ecef_to_lla(r)
-    g_e = ned_to_ecef_rotation(lat, lon).apply(gravity_n(lat, alt).reshape(-1, 3)).reshape(r.shape)
+    g_e = down_ecef(lat, lon) * gravity(lat, alt)[..., None]
     g_e[..., 0] -= RATE**2 * r[..., 0]
     g_e[..., 1] -= RATE**2 * r[..., 1]
     return g_e

@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from rotmod import earth
-from rotmod.frames import cumulative_product, rotation_z
+from rotmod.frames import cumulative_product, quat_multiply, rotation_z
 
 
 @dataclass
@@ -188,8 +188,10 @@ def integrate_batch(state: NavState, t: ArrayLike, dtheta_b: NDArray, dv_b: NDAr
     # ECI axes coincide with ECEF at t = 0 (as in imu_sim)
     c_ie0 = rotation_z(earth.RATE * t0)
     c_ib0 = c_ie0 * c_en0 * state.c_nb
-    prefix = cumulative_product(Rotation.from_rotvec(dtheta_b))
-    c_ib = c_ib0 * Rotation.concatenate([Rotation.identity(), prefix])
+    prefix = cumulative_product(Rotation.from_rotvec(dtheta_b)).as_quat()
+    q_ib = quat_multiply(np.broadcast_to(c_ib0.as_quat(), (n + 1, 4)),
+                         np.vstack([[0.0, 0.0, 0.0, 1.0], prefix]))
+    c_ib = Rotation.from_quat(q_ib)
     f_i = c_ib[:-1].apply(dv_b)  # specific-force increments in ECI
     r_i = np.empty((n + 1, 3))
     v_i = np.empty((n + 1, 3))
@@ -227,7 +229,8 @@ def integrate_batch(state: NavState, t: ArrayLike, dtheta_b: NDArray, dv_b: NDAr
     v_e = c_ei.apply(v_i) - np.cross(w_ie, r_e)
     lat, lon, alt = earth.ecef_to_lla(r_e)
     c_ne = earth.ned_to_ecef_rotation(lat, lon).inv()
-    return NavTrack(t, lat, lon, alt, c_ne.apply(v_e), c_ne * c_ei * c_ib)
+    q_nb = quat_multiply(quat_multiply(c_ne.as_quat(), c_ei.as_quat()), q_ib)
+    return NavTrack(t, lat, lon, alt, c_ne.apply(v_e), Rotation.from_quat(q_nb))
 
 
 def _gravitation_i(r_i: NDArray, t: NDArray, stride: int) -> NDArray:
@@ -247,7 +250,7 @@ def _hold_height(r_i: NDArray, v_i: NDArray, t: NDArray, alt: float) -> tuple[ND
     r_e = c_ei.apply(r_i)
     lat, lon, h = earth.ecef_to_lla(r_e)
     r_e_fixed = earth.lla_to_ecef(lat, lon, np.full_like(h, alt))
-    up = earth.ned_to_ecef_rotation(lat, lon).apply(np.array([0.0, 0.0, -1.0]))
+    up = -earth.down_ecef(lat, lon)
     w_ie = np.array([0.0, 0.0, earth.RATE])
     v_e = c_ei.apply(v_i) - np.cross(w_ie, r_e)
     v_e -= up * np.sum(v_e * up, axis=1)[:, None]

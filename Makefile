@@ -1,0 +1,39 @@
+# The README's commands. `make demo` and `make test` set everything up first.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: setup demo test lint bench static-test field-test clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml
+	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "Python 3.11 or newer is needed"'
+	@$(PYTHON) -m venv $(VENV) 2>/dev/null || { \
+	  echo "python venv missing: installing it with apt-get"; \
+	  apt-get update -qq && apt-get install -y -qq python3-venv >/dev/null && $(PYTHON) -m venv $(VENV); }
+	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q -e '.[test]'
+	@touch $(STAMP)
+
+demo: setup
+	$(BIN)/rotmod static-test --seeds 5 --out out/demo
+
+test: setup lint
+	$(BIN)/python -m pytest -q
+
+lint: setup
+	$(BIN)/ruff check rotmod tests bench
+
+bench: setup
+	$(BIN)/python bench/bench_core.py
+
+static-test: setup
+	$(BIN)/rotmod static-test --seeds 20 --out out/static-test
+
+field-test: setup
+	$(BIN)/rotmod field-test --out out/field-test
+
+clean:
+	rm -rf $(VENV) out .pytest_cache .ruff_cache .hypothesis
