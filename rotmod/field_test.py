@@ -14,8 +14,11 @@ mounts are processed per revolution with stall cuts every 0.5 s; the chassis IMU
 100 Hz. Revolution closure calibrates the axis gyro: always on the wheel
 (vehicle pitch about the axle averages out) and the longitudinal axis (roll), on
 the vertical axis only while standing still (vehicle yaw is unknown when moving).
-The wheel has no gravity-free start angle: its angle at rest is taken from
-gravity (:func:`rotmod.revolution.angle_from_gravity`).
+The wheel's angle at rest is taken from gravity
+(:func:`rotmod.revolution.angle_from_gravity`), and while it stands still the
+host holds the attitude across the axle (a zero angular rate update). At 50 km/h a
+0.3 m wheel turns at 2650 deg/s, beyond the MTi-1's +-2000 deg/s: the wheel mount
+gets a +-4000 deg/s gyro with otherwise the same figures (``wheel_range``).
 
 Figures: the horizontal error at the end and its maximum, as a share of the
 distance travelled, and the autonomy times to 10, 50 and 100 m.
@@ -23,6 +26,7 @@ distance travelled, and the autonomy times to 10, 50 and 100 m.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -55,6 +59,7 @@ from rotmod.strapdown import NavState, NavTrack, integrate_batch
 from rotmod.trajectory import GroundTrajectory, field_route
 
 MOUNTS = ("chassis", "vertical", "longitudinal", "wheel")
+WHEEL_GYRO_RANGE = np.deg2rad(4000.0)  #: rad/s; 50 km/h on a 0.3 m wheel is 2650 deg/s
 WHEEL_RADIUS = 0.3  #: m
 PLATFORM_HZ = 4.0  #: rev/s, as the paper's powered platform
 ALIGN_S = 9.0  #: levelling period within the initial 10 s stop, s
@@ -83,9 +88,14 @@ def _mount_and_profile(name: str, traj: GroundTrajectory, seed: int) -> tuple[Mo
 
 
 def run_mount(name: str, traj: GroundTrajectory, preset_name: str = "mti1", seed: int = 0,
-              closure: bool = True, standstill_hold: bool = True) -> MountResult:
+              closure: bool = True, standstill_hold: bool = True, wheel_range: bool = True
+              ) -> MountResult:
     """Simulate, process and navigate one mount on ``traj``; score it against truth."""
     spec = preset(preset_name)
+    if name == "wheel" and wheel_range:
+        # the MTi-1's +-2000 deg/s saturates above 38 km/h on a car wheel: the wheel
+        # mount needs a +-4000 deg/s gyro (e.g. ST ISM330DHCX class), same other figures
+        spec = dataclasses.replace(spec, gyro=dataclasses.replace(spec.gyro, range=WHEEL_GYRO_RANGE))
     mount, prof = _mount_and_profile(name, traj, seed)
     t = sample_times(traj.duration - 0.5, spec.rate_hz)
     exact = simulate_imu(traj, mount, prof, t)
@@ -131,6 +141,7 @@ def run_mount(name: str, traj: GroundTrajectory, preset_name: str = "mti1", seed
         "autonomy_s": {f"{int(k)}m": v for k, v in auto.items()},
         "final_attitude_deg": np.rad2deg(err["attitude_rad"][-1]).tolist(),
         "steps": len(tb) - 1,
+        "saturated_samples": int(sat.sum()),
     }
     return MountResult(name, nav, hz, dist, figures)
 
@@ -161,15 +172,16 @@ def format_table(result: dict) -> str:
              f"per lap, {result['duration_s']:.0f} s, {result['preset']}, SINS unaided",
              "",
              f"{'mount':24s}{'final m':>10s}{'max m':>10s}{'% dist':>9s}"
-             f"{'t>10m s':>10s}{'t>50m s':>10s}{'t>100m s':>10s}"]
+             f"{'t>10m s':>10s}{'t>50m s':>10s}{'t>100m s':>10s}   final roll/pitch/yaw error, deg"]
     for key, f in result["mounts"].items():
         a = f["autonomy_s"]
 
         def fmt(v: float | None) -> str:
             return f"{v:10.1f}" if v is not None else f"{'never':>10s}"
 
+        att = "/".join(f"{x:.2f}" for x in f["final_attitude_deg"])
         lines.append(f"{key:24s}{f['final_horizontal_m']:10.1f}{f['max_horizontal_m']:10.1f}"
-                     f"{f['final_share_pct']:9.2f}{fmt(a['10m'])}{fmt(a['50m'])}{fmt(a['100m'])}")
+                     f"{f['final_share_pct']:9.2f}{fmt(a['10m'])}{fmt(a['50m'])}{fmt(a['100m'])}   {att}")
     return "\n".join(lines)
 
 

@@ -53,18 +53,25 @@ class ClosureCalibrator:
     """Recursive least squares for the axis gyro's scale factor ``s`` and bias ``b``.
 
     The state ``x = (s, b)`` has a Gaussian prior (``sigma_scale``, ``sigma_bias``
-    rad/s); each full revolution adds ``y = dtheta_z - turn - r = s (turn + r) + b T``
-    with noise ``sigma_revolution`` (rad; the vehicle's unmodelled rotation about the
-    axis belongs here). With ``estimate_bias=False`` only ``s`` is estimated. With a
-    constant rotation rate ``s`` and ``b`` are not separable, but their sum at that
-    rate is, which is what the correction needs.
+    rad/s); each full revolution gives ``y = dtheta_z - turn - r = s (turn + r) + b T``.
+    With ``cumulative=True`` (the default) the observation is the running total of
+    these since the first revolution: the error a revolution inherits from the
+    attitude estimated at its two index instants (sub-sample interpolation) then
+    cancels between neighbours instead of adding up, so it stays bounded instead of
+    biasing the estimate; ``sigma_revolution`` (rad) is the noise of one
+    observation (the vehicle's unmodelled rotation about the axis belongs here).
+    With ``estimate_bias=False`` only ``s`` is estimated. With a constant rotation
+    rate ``s`` and ``b`` are not separable, but their sum at that rate is, which is
+    what the correction needs.
     """
 
     sigma_scale: float = 1e-3
     sigma_bias: float = np.deg2rad(1.0)
     sigma_revolution: float = 1e-3
     estimate_bias: bool = True
+    cumulative: bool = True
     x: NDArray = field(default_factory=lambda: np.zeros(2))
+    _totals: NDArray = field(default_factory=lambda: np.zeros(3), repr=False)  # y, h1, h2
     P: NDArray = field(init=False)
     n_updates: int = 0
 
@@ -87,6 +94,9 @@ class ClosureCalibrator:
         """Add one full revolution: measured axis component, exact turn, duration, known ``r``."""
         h = np.array([turn + vehicle_rotation, duration])
         y = dtheta_z - turn - vehicle_rotation
+        if self.cumulative:
+            self._totals += np.array([y, h[0], h[1]])
+            y, h = self._totals[0], self._totals[1:].copy()
         ph = self.P @ h
         k = ph / (h @ ph + self.sigma_revolution**2)
         self.x = self.x + k * (y - h @ self.x)

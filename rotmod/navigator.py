@@ -45,6 +45,10 @@ class RevolutionNavigator:
         self._raw_sum = np.zeros(3)
         self._time_sum = np.zeros(3)
         self._applied_sum = np.zeros(3)
+        # the chain since the last index pulse: raw axis component, turn, duration, r
+        self._chain = np.zeros(4)
+        self._chain_ok = True
+        self._chain_started = False  # the record may open between pulses
 
     def frame_rotation_m(self) -> NDArray:
         """Rotation rate of the navigation frame (Earth + transport) in the mount frame, rad/s."""
@@ -69,20 +73,33 @@ class RevolutionNavigator:
         return float(a[2] + 0.5 * np.cross(a, c)[2])
 
     def feed(self, duration: float, dtheta_m: ArrayLike, dv_m: ArrayLike, turn: float,
-             full: bool, calibrate: bool = True) -> NavState:
-        """One increment (mount frame, axis component holding ``turn``); returns the new state."""
+             full: bool, calibrate: bool = True, end_pulse: bool | None = None) -> NavState:
+        """One increment (mount frame, axis component holding ``turn``); returns the new state.
+
+        ``full``: both ends are index pulses; ``end_pulse``: it ends at one (default:
+        ``full``). ``calibrate=False`` keeps it out of the closure estimate (a
+        saturated revolution, or a vertical axis on the move).
+
+        Every increment's axis component is corrected, ``(raw - b T) / (1 + s)``, before
+        the turn comes off: a chain of partial increments between two pulses then sums
+        to the corrected whole, whatever the module's intermediate angle estimates
+        (they hide the gyro's bias in the angle; the pulse that ends the chain gives it
+        back). A chain, or a single revolution, from pulse to pulse is one closure
+        measurement.
+        """
+        end_pulse = full if end_pulse is None else end_pulse
         dtheta = np.array(dtheta_m, dtype=float)
         stopped = not full and turn == 0.0
-        revolution = full and turn != 0.0
-        if self.closure is not None and (stopped or revolution):
+        if self.closure is not None:
             raw = dtheta[2]
             dtheta[2] = self.closure.correct(raw, duration)
             axis_n = (self.sins.c_nb * self.c_bm).apply(np.array([0.0, 0.0, 1.0]))
             self._raw_sum += axis_n * raw
             self._time_sum += axis_n * duration
             self._applied_sum += axis_n * dtheta[2]
-        if self.closure is not None and revolution and calibrate:
-            self.closure.update(raw, turn, duration, self.expected_axis_rotation(duration, dtheta, turn))
+            self._chain += np.array([raw, turn, duration,
+                                     self.expected_axis_rotation(duration, dtheta, turn)])
+            self._chain_ok &= calibrate
         dtheta[2] -= turn
         if self.standstill_hold and stopped:
             # the module reports the wheel stopped: a stopped wheel is a stopped car, so
@@ -92,8 +109,14 @@ class RevolutionNavigator:
             # module's held angle, which the next index pulse takes back exactly.
             dtheta[:2] = self.frame_rotation_m()[:2] * duration
         self.sins.step(duration, self.c_bm.apply(dtheta), self.c_bm.apply(dv_m))
-        if self.closure is not None and full and turn != 0.0 and calibrate:
-            self._retro_correct()
+        if self.closure is not None and end_pulse:
+            raw_c, turn_c, dur_c, r_c = self._chain
+            if self._chain_ok and self._chain_started and turn_c != 0.0:
+                self.closure.update(raw_c, turn_c, dur_c, r_c)
+                self._retro_correct()
+            self._chain[:] = 0.0
+            self._chain_ok = True
+            self._chain_started = True
         return self.sins.state
 
     def _retro_correct(self) -> None:
@@ -131,7 +154,7 @@ def navigate(state: NavState, inc: RevolutionIncrements, c_bm: Rotation,
     dur = inc.duration
     for j in range(n):
         record(j + 1, nav.feed(dur[j], inc.dtheta_m[j], inc.dv_m[j], inc.turn[j], bool(inc.full[j]),
-                               bool(allow[j])))
+                               bool(allow[j] and not inc.saturated[j]), bool(inc.end_pulse[j])))
     t = np.concatenate([inc.t0[:1], inc.t1])
     return NavTrack(t, lat, lon, alt, vel, Rotation.from_quat(quat))
 

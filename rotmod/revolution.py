@@ -32,7 +32,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from rotmod.frames import cumulative_product, rotation_z
@@ -72,6 +72,7 @@ class RevolutionIncrements:
     sum_dv_s: NDArray  #: plain sensor-frame sum of velocity increments, m/s
     n_samples: NDArray  #: samples (or parts of samples) contributing
     full: NDArray  #: both ends are index pulses
+    end_pulse: NDArray  #: the increment ends at an index pulse
     saturated: NDArray  #: a contributing sample saturated
 
     def __len__(self) -> int:
@@ -82,27 +83,30 @@ class RevolutionIncrements:
         return self.t1 - self.t0
 
 
-def split_sample(dtheta: NDArray, dv: NDArray, g: float | NDArray, rate_change: float | NDArray = 0.0
+def split_sample(dtheta: NDArray, dv: NDArray, g: float | NDArray, slope: ArrayLike | None = None
                  ) -> tuple[NDArray, NDArray, NDArray, NDArray]:
     """Split a sample at fraction ``g`` of its interval.
 
-    The rotation is split as if the rate about the sample's rotation axis varied
-    linearly within it, changing by ``rate_change`` (a fraction of the mean rate)
-    over the interval: the part before the split is ``g + rate_change g (g - 1) / 2``
-    of the rotation (``rate_change = 0``: constant rate). At 100 Hz and 4 rev/s a
-    motor accelerating at 20 rad/s^2 would otherwise misplace the cut by 0.25 mrad.
+    The body rate is modelled as linear over the sample, ``w(t) = a + b t``, with
+    ``slope = b h^2`` (rad; by default zero: constant rate). Then the rotation up to
+    the split is ``a gh + b (gh)^2 / 2 + (gh)^3 (a x b) / 12`` (Bortz, second order)
+    with ``a h = dtheta - slope / 2``, and the rest is whatever recomposes the sample
+    exactly. A constant-rate split misplaces the frame at the cut by ``~h^2``: on a
+    wheel in a corner (spin plus yaw, a coning motion) that is 5e-6 rad a revolution
+    at 100 Hz, which revolution closure would read as a bias.
     Returns ``(dtheta_before, dv_before, dtheta_after, dv_after)``: the first part in
     the sensor frame at the sample start, the second in the frame at the split
     instant. The parts recompose exactly to the sample:
     ``exp(before) exp(after) = exp(dtheta)`` and ``dv_before + R(before) dv_after = dv``.
     """
     g = np.asarray(g, dtype=float)[..., None]
-    c = np.asarray(rate_change, dtype=float)[..., None]
-    gr = g + 0.5 * c * g * (g - 1.0)
-    th_b = gr * dtheta
-    th_a = (1.0 - gr) * dtheta
+    B = np.zeros_like(dtheta) if slope is None else np.asarray(slope, dtype=float)
+    ah = dtheta - 0.5 * B
+    th_b = g * ah + 0.5 * g**2 * B + g**3 / 12.0 * np.cross(ah, B)
+    r_b = Rotation.from_rotvec(th_b)
+    th_a = (r_b.inv() * Rotation.from_rotvec(dtheta)).as_rotvec()
     dv_b = g * dv
-    dv_a = Rotation.from_rotvec(th_b).inv().apply((1.0 - g) * dv)
+    dv_a = r_b.inv().apply((1.0 - g) * dv)
     return th_b, dv_b, th_a, dv_a
 
 
@@ -120,21 +124,17 @@ def compose(dtheta: NDArray, dv: NDArray) -> tuple[Rotation, NDArray]:
     return prefix[-1], attitude_before.apply(dv).sum(axis=0)
 
 
-def _rate_change(dtheta: NDArray, k: int) -> float:
-    """Change of the rate over sample ``k`` as a fraction of its mean, from its neighbours.
+def _rate_slope(dtheta: NDArray, k: int) -> NDArray:
+    """``b h^2`` of the linear rate model over sample ``k`` from its neighbours, rad.
 
-    Uses samples ``k - 1`` and ``k + 1`` (central difference along sample k's axis);
-    one-sided at the ends of the stream. Clipped to +-1: the linear model is only a
-    refinement.
+    A central difference of the neighbouring increments (body-frame rates need no
+    frame change); one-sided at the ends of the stream, zero for a lone sample.
     """
     n = len(dtheta)
-    mag2 = float(dtheta[k] @ dtheta[k])
-    if mag2 < 1e-18 or n < 2:
-        return 0.0
     lo, hi = max(k - 1, 0), min(k + 1, n - 1)
-    span = hi - lo
-    change = float((dtheta[hi] - dtheta[lo]) @ dtheta[k]) / mag2 / span
-    return float(np.clip(change, -1.0, 1.0))
+    if hi == lo:
+        return np.zeros(3)
+    return (dtheta[hi] - dtheta[lo]) / (hi - lo)
 
 
 def _split_stream(samples: ImuSamples, cut_t: NDArray
@@ -174,7 +174,7 @@ def _split_stream(samples: ImuSamples, cut_t: NDArray
         if i > 0 and k[i - 1] == ki and not on_edge[i - 1]:
             raise ValueError("two cuts fall within one sample; lower the stall rate")
         tb, vb, ta, va = split_sample(samples.dtheta[ki], samples.dv[ki], g[i],
-                                      _rate_change(samples.dtheta, ki))
+                                      _rate_slope(samples.dtheta, ki))
         th_list += [tb[None], ta[None]]
         dv_list += [vb[None], va[None]]
         src_list.append(np.array([ki, ki]))
@@ -218,7 +218,7 @@ def revolution_increments(samples: ImuSamples, cuts: Cuts) -> RevolutionIncremen
         t0=cuts.t[:-1].copy(), t1=cuts.t[1:].copy(), dtheta_m=dtheta_m,
         dv_m=rotation_z(phi_a).apply(dv_s), turn=turn,
         sum_dtheta_s=th_cum[b] - th_cum[a], sum_dv_s=dv_cum[b] - dv_cum[a],
-        n_samples=b - a, full=cuts.is_pulse[:-1] & cuts.is_pulse[1:],
+        n_samples=b - a, full=cuts.is_pulse[:-1] & cuts.is_pulse[1:], end_pulse=cuts.is_pulse[1:].copy(),
         saturated=(sat_cum[b] - sat_cum[a]) > 0)
 
 
@@ -235,11 +235,11 @@ def single_increment(samples: ImuSamples, t0: float, t1: float, phi0: float, phi
     g0 = (t0 - t[k0]) / (t[k0 + 1] - t[k0])
     g1 = (t1 - t[k1]) / (t[k1 + 1] - t[k1])
     _, _, th_first, dv_first = split_sample(samples.dtheta[k0], samples.dv[k0], g0,
-                                            _rate_change(samples.dtheta, k0))
+                                            _rate_slope(samples.dtheta, k0))
     if k1 == k0:
         raise ValueError("increment shorter than one sample")
     th_last, dv_last, _, _ = split_sample(samples.dtheta[k1], samples.dv[k1], g1,
-                                          _rate_change(samples.dtheta, k1))
+                                          _rate_slope(samples.dtheta, k1))
     th = np.vstack([th_first[None], samples.dtheta[k0 + 1:k1], th_last[None]])
     dvs = np.vstack([dv_first[None], samples.dv[k0 + 1:k1], dv_last[None]])
     r_s, dv_s = compose(th, dvs)
@@ -250,7 +250,7 @@ def single_increment(samples: ImuSamples, t0: float, t1: float, phi0: float, phi
         t0=np.array([t0]), t1=np.array([t1]), dtheta_m=dtheta_m[None],
         dv_m=rotation_z(phi0).apply(dv_s)[None], turn=np.array([phi1 - phi0]),
         sum_dtheta_s=th.sum(axis=0)[None], sum_dv_s=dvs.sum(axis=0)[None],
-        n_samples=np.array([len(th)]), full=np.array([True]),
+        n_samples=np.array([len(th)]), full=np.array([True]), end_pulse=np.array([True]),
         saturated=np.array([bool(samples.saturated[k0:k1 + 1].any())]))
 
 

@@ -21,10 +21,19 @@ def test_error_free_sensors_navigate_every_mount_to_centimetres(lap):
 
 def test_rotation_and_closure_beat_the_chassis_imu(lap):
     chassis = field_test.run_mount("chassis", lap, "mti1", 0).figures["final_horizontal_m"]
-    for name in ("vertical", "longitudinal"):
+    for name in ("vertical", "longitudinal", "wheel"):
         plain = field_test.run_mount(name, lap, "mti1", 0, closure=False).figures["final_horizontal_m"]
         closed = field_test.run_mount(name, lap, "mti1", 0, closure=True).figures["final_horizontal_m"]
         assert closed < plain and closed * 5 < chassis, name
+        if name in ("longitudinal", "wheel"):  # the axis gyro's scale factor dominates without closure
+            assert closed * 10 < plain, name
+
+
+def test_the_mti1_range_saturates_on_a_wheel_at_50_kmh(lap):
+    r = field_test.run_mount("wheel", lap, "mti1", 0, wheel_range=False)
+    assert r.figures["saturated_samples"] > 1000
+    ok = field_test.run_mount("wheel", lap, "mti1", 0)
+    assert ok.figures["saturated_samples"] == 0
 
 
 def test_field_test_cli_outputs(tmp_path, capsys):

@@ -27,7 +27,7 @@ def _bias_only(samples, bias):
 def test_split_sample_recomposes_exactly():
     th = np.array([0.01, -0.2, 0.25])
     dv = np.array([0.05, 0.1, -0.098])
-    b_th, b_dv, a_th, a_dv = revolution.split_sample(th, dv, 0.37, 0.2)
+    b_th, b_dv, a_th, a_dv = revolution.split_sample(th, dv, 0.37, np.array([0.01, 0.0, 0.05]))
     r = Rotation.from_rotvec(b_th) * Rotation.from_rotvec(a_th)
     assert (r * Rotation.from_rotvec(th).inv()).magnitude() < 1e-15
     assert np.allclose(b_dv + Rotation.from_rotvec(b_th).apply(a_dv), dv, atol=1e-16)

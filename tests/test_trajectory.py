@@ -1,0 +1,45 @@
+import numpy as np
+
+from rotmod import earth, trajectory
+
+
+def test_field_route_is_the_papers(field_lap):
+    t = np.arange(0.0, field_lap.duration, 0.05)
+    _, v, _ = field_lap.motion(t)
+    assert 1900 < field_lap.path_length < 2100
+    assert abs(v.max() - 50 / 3.6) < 1e-6 and v.min() < -1.0  # 50 km/h, and a reversing manoeuvre
+    assert np.sum(np.abs(v) < 1e-6) * 0.05 > 20  # stops
+    st = field_lap.state(np.array([0.0, field_lap.duration]))
+    d = earth.lla_difference_ned(st.lat[1], st.lon[1], st.alt[1], st.lat[0], st.lon[0], st.alt[0])
+    assert np.hypot(d[0], d[1]) < 0.1  # a closed loop: it can be driven again and again
+    dpsi = st.heading[1] - st.heading[0]
+    assert np.isclose(np.cos(dpsi), 1.0) and abs(np.sin(dpsi)) < 1e-9
+
+
+def test_velocity_is_the_derivative_of_position(field_lap):
+    t = np.array([31.0, 52.3, 140.7])
+    h = 1e-3
+    a, b = field_lap.state(t - h), field_lap.state(t + h)
+    d = earth.lla_difference_ned(b.lat, b.lon, b.alt, a.lat, a.lon, a.alt) / (2 * h)
+    assert np.allclose(d, field_lap.state(t).velocity_n, atol=1e-5)
+
+
+def test_heading_rate_is_curvature_times_speed():
+    c = trajectory.circle(radius=40.0, speed=8.0, laps=1.0)
+    st = c.state(np.array([40.0]))
+    assert np.isclose(st.heading_rate[0], 8.0 / 40.0)
+
+
+def test_simple_trajectories_and_static():
+    for traj in (trajectory.straight(), trajectory.circle(), trajectory.figure_eight()):
+        assert traj.duration > 10 and traj.path_length > 100
+    st = trajectory.static(10.0).state(np.array([0.0, 9.0]))
+    assert np.all(st.velocity_n == 0) and st.lat[0] == st.lat[1]
+
+
+def test_gnss_noise_and_rate(field_lap):
+    g = trajectory.simulate_gnss(field_lap, rate_hz=5.0, sigma_h=0.5, seed=1)
+    assert np.isclose(np.diff(g["t"]).mean(), 0.2)
+    st = field_lap.state(g["t"])
+    d = earth.lla_difference_ned(g["lat"], g["lon"], g["alt"], st.lat, st.lon, st.alt)
+    assert abs(np.std(d[:, 0]) - 0.5) < 0.05 and abs(np.std(d[:, 1]) - 0.5) < 0.05
