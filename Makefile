@@ -18,13 +18,13 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 demo: setup
-	$(BIN)/rotmod static-test --seeds 5 --out out/demo
+	$(BIN)/rotmod demo --out out/demo
 
 test: setup lint
 	$(BIN)/python -m pytest -q
 
 lint: setup
-	$(BIN)/ruff check rotmod tests bench
+	$(BIN)/ruff check rotmod module_fw host_stack dbc rotmod_cli tests bench
 
 bench: setup
 	$(BIN)/python bench/bench_core.py

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from rotmod import field_test, imu_errors
-from rotmod.cli import main
+from rotmod_cli.main import main
 
 
 @pytest.fixture(scope="module")

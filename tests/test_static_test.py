@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from rotmod import static_test
-from rotmod.cli import main
+from rotmod_cli.main import main
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,15 @@
+"""The host: the vehicle side of the rotating IMU module.
+
+Data flows receive -> decode and check -> assemble -> compensate and navigate ->
+write and publish:
+
+- :mod:`host_stack.receive`    frames from a python-can bus (kernel filters where the
+  bus has them) or from a log (candump ``.log`` line by line, ``.asc``, ``.blf``)
+- :mod:`host_stack.decode`     identifier filter, DLC, E2E CRC and alive counter, DBC decoding
+- :mod:`host_stack.assemble`   increments from the running totals, by sequence number
+  (loss, duplicates, reordering detected; plausibility checks)
+- :mod:`host_stack.navigate`   levelling, modulation-rate compensation, closure, SINS (rotmod)
+- :mod:`host_stack.outputs`    navigation CSV, GPX, report JSON, plots, written per record
+- :mod:`host_stack.publish`    the navigation solution on the bus
+- :mod:`host_stack.pipeline`   the above chained, offline or live
+"""

@@ -1,0 +1,125 @@
+"""Decode and check: identifier, DLC, E2E CRC and alive counter, then the DBC's signals.
+
+Holds :class:`Decoded` (a checked frame: message name, raw and scaled signal
+values, time) and :class:`FrameDecoder`. The signal layouts come from the DBC
+through cantools; for speed each message gets a little-endian unpacker built from
+those layouts once (start bit, length, sign, scale, offset), checked against
+``cantools`` ``decode_message`` by the tests.
+
+Rejections are counted by reason and never passed on: ``unknown_id``,
+``extended_id``, ``remote_frame``, ``error_frame``, ``bad_dlc``, ``crc``,
+``counter_repeat`` (the same alive counter again: a duplicate). An alive-counter
+jump (frames lost before this one) is accepted and counted as ``counter_jump``,
+as production receivers do (opendbc tolerates them too).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+
+import can
+
+import dbc
+
+
+@dataclass
+class Decoded:
+    """A frame that passed every check."""
+
+    name: str
+    frame_id: int
+    t: float  #: receive time stamp of the frame, s (log or bus time; not module time)
+    raw: dict[str, int]
+    where: str
+
+    def value(self, signal: str) -> float:
+        """The scaled value of ``signal`` per the DBC."""
+        scale, offset = _SCALES[self.frame_id][signal]
+        return self.raw[signal] * scale + offset
+
+
+_SCALES: dict[int, dict[str, tuple[float, float]]] = {}
+
+
+def _unpacker(msg) -> list[tuple[str, int, int, bool]]:
+    fields = []
+    for sig in msg.signals:
+        if sig.byte_order != "little_endian":
+            raise ValueError(f"{msg.name}.{sig.name}: only little-endian signals are unpacked here")
+        fields.append((sig.name, sig.start, (1 << sig.length) - 1, sig.is_signed))
+    _SCALES[msg.frame_id] = {s.name: (float(s.scale), float(s.offset)) for s in msg.signals}
+    return fields
+
+
+class FrameDecoder:
+    """Checks and decodes frames of the project's DBC; counts what it rejects."""
+
+    def __init__(self, names: list[str] | None = None) -> None:
+        db = dbc.database()
+        msgs = [m for m in db.messages if names is None or m.name in names]
+        self._fields = {m.frame_id: _unpacker(m) for m in msgs}
+        self._names = {m.frame_id: m.name for m in msgs}
+        self._dlc = {m.frame_id: m.length for m in msgs}
+        self._last_counter: dict[int, int] = {}
+        self.seen = 0
+        self.accepted = 0
+        self.rejected: Counter[str] = Counter()
+        self.notes: Counter[str] = Counter()
+        self.examples: dict[str, str] = {}
+
+    @property
+    def frame_ids(self) -> list[int]:
+        return sorted(self._fields)
+
+    def _reject(self, reason: str, where: str) -> None:
+        self.rejected[reason] += 1
+        self.examples.setdefault(reason, where)
+
+    def decode(self, msg: can.Message, where: str = "") -> Decoded | None:
+        """The checked frame, or None (and the reason counted)."""
+        self.seen += 1
+        if msg.is_error_frame:
+            self._reject("error_frame", where)
+            return None
+        if msg.is_remote_frame:
+            self._reject("remote_frame", where)
+            return None
+        if msg.is_extended_id:
+            self._reject("extended_id", where)
+            return None
+        fid = msg.arbitration_id
+        fields = self._fields.get(fid)
+        if fields is None:
+            self._reject("unknown_id", where)
+            return None
+        data = bytes(msg.data)
+        if len(data) != self._dlc[fid] or msg.dlc != self._dlc[fid]:
+            self._reject("bad_dlc", where)
+            return None
+        if not dbc.check(fid, data):
+            self._reject("crc", where)
+            return None
+        counter = data[1] & 0x0F
+        last = self._last_counter.get(fid)
+        if last is not None:
+            step = (counter - last) % dbc.COUNTER_MODULO
+            if step == 0:
+                self._reject("counter_repeat", where)
+                return None
+            if step != 1:
+                self.notes["counter_jump"] += 1
+        self._last_counter[fid] = counter
+        v = int.from_bytes(data, "little")
+        raw = {}
+        for name, start, mask, signed in fields:
+            x = (v >> start) & mask
+            if signed and x > (mask >> 1):
+                x -= mask + 1
+            raw[name] = x
+        self.accepted += 1
+        return Decoded(self._names[fid], fid, float(msg.timestamp or 0.0), raw, where)
+
+    def reset_counters(self) -> None:
+        """Forget the alive counters (after the module restarted)."""
+        self._last_counter.clear()

@@ -1,0 +1,187 @@
+"""The host's stages chained: frames in, navigation and report out.
+
+Holds :class:`Reference` (a truth or GNSS track to score against), :class:`HostRun`
+(the counters and records of a run) and :func:`run_host`, used both offline (a log
+file) and live (a bus). Outputs go to ``out_dir``: ``nav.csv``, ``track.gpx``,
+``report.json`` (rewritten atomically every ``report_every`` records and at the
+end) and ``nav.png``.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections import Counter
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from host_stack.assemble import IncrementAssembler
+from host_stack.decode import FrameDecoder
+from host_stack.navigate import HostConfig, HostNavigator, NavRecord
+from host_stack.outputs import GpxWriter, NavCsvWriter, plot_track, write_json
+from host_stack.publish import NavPublisher
+from host_stack.receive import Received, Unreadable
+from rotmod import earth
+from rotmod.evaluation import autonomy_time, path_length
+
+MODULE_FRAMES = ("ROTMOD_INDEX_PULSE", "ROTMOD_ROT_X", "ROTMOD_ROT_Y", "ROTMOD_ROT_Z", "ROTMOD_VEL_X",
+                 "ROTMOD_VEL_Y", "ROTMOD_VEL_Z", "ROTMOD_SUM_ROT", "ROTMOD_SUM_VEL", "ROTMOD_REV_TIME",
+                 "ROTMOD_REV_STATE", "ROTMOD_STATUS")
+
+
+@dataclass
+class Reference:
+    """A reference track: module time (s), lat, lon (rad), alt (m)."""
+
+    t: np.ndarray
+    lat: np.ndarray
+    lon: np.ndarray
+    alt: np.ndarray
+
+    @classmethod
+    def from_csv(cls, path: str | Path) -> Reference:
+        """Read ``t_s,lat_deg,lon_deg,h_m`` (the truth file ``rotmod simulate`` writes)."""
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+        if not rows:
+            raise ValueError(f"{path}: no reference rows")
+        a = {k: np.array([float(r[k]) for r in rows]) for k in ("t_s", "lat_deg", "lon_deg", "h_m")}
+        return cls(a["t_s"], np.deg2rad(a["lat_deg"]), np.deg2rad(a["lon_deg"]), a["h_m"])
+
+    def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return (np.interp(t, self.t, self.lat), np.interp(t, self.t, self.lon),
+                np.interp(t, self.t, self.alt))
+
+
+@dataclass
+class HostRun:
+    """What a run saw and produced."""
+
+    decoder: FrameDecoder
+    assembler: IncrementAssembler
+    records: list[NavRecord] = field(default_factory=list)
+    unreadable: list[str] = field(default_factory=list)
+    status_frames: int = 0
+    pulses: int = 0
+
+    @property
+    def navigated(self) -> bool:
+        return bool(self.records)
+
+    def report(self, reference: Reference | None = None) -> dict:
+        rej: Counter[str] = Counter(self.decoder.rejected)
+        if self.unreadable:
+            rej["unreadable_line"] = len(self.unreadable)
+        for k in ("duplicate_increment", "late_frame", "incomplete_increment", "implausible",
+                  "duplicate_frame"):
+            if self.assembler.counts.get(k):
+                rej[k] = self.assembler.counts[k]
+        out = {
+            "frames_seen": self.decoder.seen + len(self.unreadable),
+            "frames_accepted": self.decoder.accepted,
+            "frames_rejected": dict(rej),
+            "frames_rejected_total": int(sum(rej.values())),
+            "rejection_examples": dict(self.decoder.examples),
+            "unreadable_lines": self.unreadable[:50],
+            "counter_jumps": int(self.decoder.notes.get("counter_jump", 0)),
+            "index_pulses": self.pulses,
+            "status_frames": self.status_frames,
+            "increments": int(self.assembler.counts.get("increments", 0)),
+            "gaps": int(self.assembler.counts.get("gaps", 0)),
+            "lost_increments": int(self.assembler.counts.get("lost_increments", 0)),
+            "module_restarts": int(self.assembler.counts.get("restarts", 0)),
+            "navigation_records": len(self.records),
+        }
+        if self.records:
+            out["module_time_s"] = [self.records[0].t, self.records[-1].t]
+        if reference is not None and self.records:
+            out["errors"] = score(self.records, reference)
+        return out
+
+
+def track_arrays(records: list[NavRecord]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    t = np.array([r.t for r in records])
+    lat = np.array([r.state.lat for r in records])
+    lon = np.array([r.state.lon for r in records])
+    alt = np.array([r.state.alt for r in records])
+    return t, lat, lon, alt
+
+
+def score(records: list[NavRecord], reference: Reference) -> dict:
+    """Error figures of a run against a reference."""
+    t, lat, lon, alt = track_arrays(records)
+    rl, ro, ra = reference.at(t)
+    d = earth.lla_difference_ned(lat, lon, alt, rl, ro, ra)
+    hz = np.hypot(d[:, 0], d[:, 1])
+    dist = path_length(rl, ro, ra)
+    auto = autonomy_time(t, hz)
+    return {"final_horizontal_m": float(hz[-1]), "max_horizontal_m": float(hz.max()),
+            "distance_m": float(dist[-1]),
+            "final_share_pct": float(100 * hz[-1] / dist[-1]) if dist[-1] > 1.0 else None,
+            "autonomy_s": {f"{int(k)}m": v for k, v in auto.items()}}
+
+
+def run_host(items: Iterable[Received | Unreadable], cfg: HostConfig, out_dir: str | Path | None = None,
+             reference: Reference | None = None, publisher: NavPublisher | None = None,
+             report_every: int = 200, on_record: Callable[[NavRecord], None] | None = None) -> HostRun:
+    """Decode, check, assemble and navigate ``items``; write the outputs as it goes."""
+    decoder = FrameDecoder(list(MODULE_FRAMES))
+    assembler = IncrementAssembler()
+    navigator = HostNavigator(cfg)
+    run = HostRun(decoder, assembler)
+    out = Path(out_dir) if out_dir is not None else None
+    csvw = gpx = None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        csvw, gpx = NavCsvWriter(out / "nav.csv"), GpxWriter(out / "track.gpx")
+
+    def emit(rec: NavRecord) -> None:
+        run.records.append(rec)
+        if csvw is not None:
+            csvw.write(rec)
+            gpx.write(rec)
+        if publisher is not None:
+            publisher.publish(rec, assembler.counts.get("increments", 0),
+                              int(sum(decoder.rejected.values())), assembler.counts.get("gaps", 0))
+        if on_record is not None:
+            on_record(rec)
+        if out is not None and len(run.records) % report_every == 0:
+            write_json(out / "report.json", run.report())
+
+    try:
+        for item in items:
+            if isinstance(item, Unreadable):
+                run.unreadable.append(f"{item.where}: {item.reason}")
+                continue
+            frame = decoder.decode(item.msg, item.where)
+            if frame is None:
+                continue
+            if frame.name == "ROTMOD_STATUS":
+                run.status_frames += 1
+                continue
+            if frame.name == "ROTMOD_INDEX_PULSE":
+                run.pulses += 1
+                continue
+            for inc in assembler.add(frame):
+                for rec in navigator.add(inc):
+                    emit(rec)
+        for rec in navigator.finish():
+            emit(rec)
+    finally:
+        if csvw is not None:
+            csvw.close()
+            gpx.close()
+        if out is not None:
+            write_json(out / "report.json", run.report(reference))
+            if run.records:
+                t, lat, lon, alt = track_arrays(run.records)
+                nav = earth.lla_difference_ned(lat, lon, alt, lat[0], lon[0], alt[0])
+                ref = err = None
+                if reference is not None:
+                    rl, ro, ra = reference.at(t)
+                    ref = earth.lla_difference_ned(rl, ro, ra, lat[0], lon[0], alt[0])
+                    err = np.hypot(nav[:, 0] - ref[:, 0], nav[:, 1] - ref[:, 1])
+                plot_track(out / "nav.png", nav, ref, err, t)
+    return run

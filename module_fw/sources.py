@@ -1,0 +1,141 @@
+"""Sample and index-pulse events for the module, in module time order.
+
+Holds :class:`Sample` and :class:`Pulse` (the two event kinds), :func:`simulated`
+(events from the core's simulator) and :func:`wid_recording` (events from a WID
+recording: real wheel-mounted Xsens DOT data at 120 Hz, no index sensor).
+
+Times are seconds of the module's own clock; increments are in the sensor frame at
+each sample's start (rad, m/s). Corrupt recorded samples (NaN or denormal values,
+a non-zero status) are flagged, replaced by the previous good sample's rates and
+counted, never passed on silently.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rotmod.imu_sim import ImuSamples
+from rotmod.increments import from_rates
+from rotmod.rotation import IndexPulses
+
+
+@dataclass
+class Sample:
+    """One IMU sample over ``[t0, t1]``."""
+
+    t0: float
+    t1: float
+    dtheta: NDArray
+    dv: NDArray
+    saturated: bool = False
+    corrupt: bool = False
+
+
+@dataclass
+class Pulse:
+    """An index-sensor event at ``t`` crossing the mark in ``direction`` (+1/-1)."""
+
+    t: float
+    direction: int
+
+
+Event = Sample | Pulse
+
+
+def simulated(samples: ImuSamples, pulses: IndexPulses | None) -> Iterator[Event]:
+    """Events from simulated samples and index pulses, a pulse before the sample holding it."""
+    pt = np.array([]) if pulses is None else pulses.t
+    pd = np.array([], dtype=int) if pulses is None else pulses.direction
+    j = 0
+    for k in range(len(samples)):
+        t1 = samples.t[k + 1]
+        while j < len(pt) and pt[j] < t1:
+            if pt[j] >= samples.t[0]:
+                yield Pulse(float(pt[j]), int(pd[j]))
+            j += 1
+        yield Sample(float(samples.t[k]), float(t1), samples.dtheta[k], samples.dv[k],
+                     bool(samples.saturated[k]))
+
+
+@dataclass
+class WidRecord:
+    """A WID IMU file read into arrays: times (s, from SampleTimeFine), rates, flags."""
+
+    path: Path
+    t: NDArray
+    gyro: NDArray  #: rad/s, (n, 3)
+    accel: NDArray  #: m/s^2, (n, 3)
+    corrupt: NDArray  #: bool, (n,)
+
+
+def read_wid(path: str | Path) -> WidRecord:
+    """Read a WID ``IMU*.csv``: skip the leading all-zero rows, flag corrupt ones.
+
+    Raises ``ValueError`` naming the file and line for a line that cannot be parsed.
+    """
+    path = Path(path)
+    t, gyro, accel, bad = [], [], [], []
+    wrap = 0
+    last_raw = None
+    with path.open(newline="") as f:
+        first = f.readline()
+        if not first.startswith("sep="):
+            raise ValueError(f"{path}:1: expected 'sep=,' (a WID IMU file)")
+        reader = csv.reader(f)
+        header = [h.strip() for h in next(reader)]
+        try:
+            col = {name: header.index(name) for name in
+                   ("SampleTimeFine", "Acc_X", "Acc_Y", "Acc_Z", "Gyr_X", "Gyr_Y", "Gyr_Z")}
+        except ValueError as e:
+            raise ValueError(f"{path}:2: missing column ({e})") from None
+        status_col = header.index("Status") if "Status" in header else None
+        for lineno, row in enumerate(reader, start=3):
+            if not row or not any(c.strip() for c in row):
+                continue
+            try:
+                raw = int(row[col["SampleTimeFine"]])
+                a = [float(row[col[k]]) for k in ("Acc_X", "Acc_Y", "Acc_Z")]
+                w = [float(row[col[k]]) for k in ("Gyr_X", "Gyr_Y", "Gyr_Z")]
+                cell = row[status_col].strip() if status_col is not None else ""
+                status = int(float(cell)) if cell else 0
+            except (ValueError, IndexError) as e:
+                raise ValueError(f"{path}:{lineno}: unreadable sample ({e})") from None
+            if not t and not any(a) and not any(w):
+                continue  # leading all-zero rows
+            if last_raw is not None and raw < last_raw:
+                wrap += 1 << 32  # SampleTimeFine is a 32-bit microsecond counter
+            last_raw = raw
+            vals = np.array(a + w)
+            tiny = (np.abs(vals) < 1e-30) & (vals != 0.0)
+            bad.append(bool(status != 0 or not np.all(np.isfinite(vals)) or tiny.any()
+                            or np.abs(vals).max() > 1e5))
+            t.append((raw + wrap) * 1e-6)
+            accel.append(a)
+            gyro.append(w)
+    if not t:
+        raise ValueError(f"{path}: no samples")
+    t_arr = np.array(t)
+    return WidRecord(path, t_arr - t_arr[0], np.deg2rad(np.array(gyro)), np.array(accel), np.array(bad))
+
+
+def wid_recording(rec: WidRecord) -> Iterator[Sample]:
+    """Sample events from a WID record: rates to increments (coning and sculling terms).
+
+    A corrupt row is replaced by its predecessor's values (the interval it spans is
+    flagged ``corrupt``, so the revolution holding it is flagged saturated/invalid).
+    """
+    gyro = rec.gyro.copy()
+    accel = rec.accel.copy()
+    for i in np.nonzero(rec.corrupt)[0]:
+        j = i - 1 if i > 0 else i + 1
+        gyro[i], accel[i] = gyro[j], accel[j]
+    dth, dv = from_rates(rec.t, gyro, accel)
+    bad = rec.corrupt[:-1] | rec.corrupt[1:]
+    for k in range(len(dth)):
+        yield Sample(float(rec.t[k]), float(rec.t[k + 1]), dth[k], dv[k], bool(bad[k]), bool(bad[k]))

@@ -1,0 +1,306 @@
+"""The ``rotmod`` command line, a thin layer over the library.
+
+Commands (see the README): ``static-test``, ``field-test`` (the core's evaluation
+protocols), ``simulate`` (a scenario's module traffic as a candump log, with truth
+and GNSS), ``navigate`` (the host offline on a log), ``ecu`` and ``host`` (live on
+a python-can bus), ``demo`` (ECU and host together on a bus).
+Exit status: 0 when the work was done (rejected frames are reported, not fatal),
+1 when nothing usable was found, 2 for bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+
+def _progress(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def _cmd_static_test(args: argparse.Namespace) -> int:
+    from rotmod import static_test
+
+    st = static_test.StaticTestSettings(duration_s=args.duration, rotation_hz=args.rotation_hz,
+                                        preset=args.preset)
+    result = static_test.run_static_test(args.seeds, st, progress=None if args.quiet else _progress)
+    print(static_test.format_tables(result))
+    for p in static_test.write_outputs(result, Path(args.out)):
+        print(f"wrote {p}")
+    return 0
+
+
+def _cmd_field_test(args: argparse.Namespace) -> int:
+    from rotmod import field_test
+
+    result = field_test.run_field_test(laps=args.laps, preset=args.preset, seed=args.seed,
+                                       progress=None if args.quiet else _progress)
+    print(field_test.format_table(result))
+    for p in field_test.write_outputs(result, Path(args.out)):
+        print(f"wrote {p}")
+    return 0
+
+
+def _scenario(args: argparse.Namespace):
+    from rotmod_cli import scenarios
+
+    return scenarios.build(args.scenario, args.mount, seed=args.seed, preset_name=args.preset,
+                           laps=getattr(args, "laps", 1), duration=getattr(args, "duration", 300.0))
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from rotmod_cli import scenarios
+
+    sc = _scenario(args)
+    paths = scenarios.write(sc, args.out)
+    meta = json.loads(paths["scenario"].read_text())
+    print(f"{sc.name}: {meta['frames']} frames")
+    for p in paths.values():
+        print(f"wrote {p}")
+    return 0
+
+
+def _print_report(rep: dict) -> None:
+    print(f"frames seen {rep['frames_seen']}, accepted {rep['frames_accepted']}, "
+          f"rejected {rep['frames_rejected_total']} {rep['frames_rejected'] or ''}")
+    print(f"increments {rep['increments']}, gaps {rep['gaps']} (lost {rep['lost_increments']}), "
+          f"module restarts {rep['module_restarts']}, navigation records {rep['navigation_records']}")
+    for line in rep["unreadable_lines"][:5]:
+        print(f"  {line}")
+    if "errors" in rep:
+        e = rep["errors"]
+        share = f"{e['final_share_pct']:.2f} % of {e['distance_m']:.0f} m" if e["final_share_pct"] else ""
+        print(f"horizontal error: final {e['final_horizontal_m']:.2f} m, max {e['max_horizontal_m']:.2f} m "
+              f"{share}; autonomy to 10/50/100 m: {e['autonomy_s']}")
+
+
+def _host_config(args: argparse.Namespace, log: Path | None):
+    from host_stack.navigate import HostConfig
+    from rotmod_cli.scenarios import host_config_from
+
+    scen = Path(args.scenario_file) if args.scenario_file else (log.parent / "scenario.json" if log else None)
+    if scen is not None and scen.exists():
+        return host_config_from(scen), scen
+    if args.lat is None or args.lon is None:
+        raise SystemExit("rotmod: give --scenario-file, or --mount, --lat, --lon, --alt and --heading")
+    import numpy as np
+
+    return HostConfig(mount=args.mount, lat=np.deg2rad(args.lat), lon=np.deg2rad(args.lon),
+                      alt=args.alt, heading=np.deg2rad(args.heading)), None
+
+
+def _reference(args: argparse.Namespace, scen: Path | None):
+    from host_stack.pipeline import Reference
+
+    if args.reference:
+        return Reference.from_csv(args.reference)
+    if scen is not None:
+        ref = scen.parent / json.loads(scen.read_text()).get("truth", "truth.csv")
+        if ref.exists():
+            return Reference.from_csv(ref)
+    return None
+
+
+def _cmd_navigate(args: argparse.Namespace) -> int:
+    from host_stack.pipeline import run_host
+    from host_stack.receive import read_log
+
+    log = Path(args.log)
+    if not log.exists():
+        print(f"rotmod navigate: {log}: no such file", file=sys.stderr)
+        return 1
+    cfg, scen = _host_config(args, log)
+    run = run_host(read_log(log), cfg, args.out, _reference(args, scen))
+    rep = run.report(_reference(args, scen))
+    _print_report(rep)
+    for name in ("nav.csv", "track.gpx", "report.json", "nav.png"):
+        if (Path(args.out) / name).exists():
+            print(f"wrote {Path(args.out) / name}")
+    if not run.navigated:
+        print(f"rotmod navigate: {log}: no usable increment found", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _bus(args: argparse.Namespace):
+    import can
+
+    return can.Bus(interface=args.interface, channel=args.channel, receive_own_messages=False)
+
+
+def _cmd_ecu(args: argparse.Namespace) -> int:
+    from module_fw.ecu import send_on_bus
+    from rotmod_cli import scenarios
+
+    sc = _scenario(args)
+    with _bus(args) as bus:
+        n = send_on_bus(scenarios.ecu_frames(sc), bus, realtime=not args.fast)
+    print(f"sent {n} frames on {args.interface}:{args.channel}")
+    return 0
+
+
+def _cmd_host(args: argparse.Namespace) -> int:
+    import dbc
+    from host_stack.pipeline import MODULE_FRAMES, run_host
+    from host_stack.publish import NavPublisher
+    from host_stack.receive import from_bus
+
+    cfg, scen = _host_config(args, None)
+    ids = [dbc.database().get_message_by_name(n).frame_id for n in MODULE_FRAMES]
+    with _bus(args) as bus:
+        pub = NavPublisher(bus) if args.publish else None
+        run = run_host(from_bus(bus, ids, idle_stop=args.idle_stop), cfg, args.out,
+                       _reference(args, scen), pub)
+    _print_report(run.report(_reference(args, scen)))
+    return 0 if run.navigated else 1
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    """ECU and host on one bus: python-can's virtual bus by default, or SocketCAN."""
+    import can
+
+    import dbc
+    from host_stack.pipeline import MODULE_FRAMES, run_host
+    from host_stack.publish import NavPublisher
+    from host_stack.receive import from_bus
+    from module_fw.ecu import send_on_bus
+    from rotmod_cli import scenarios
+
+    t0 = time.monotonic()
+    args.scenario, args.mount = args.scenario or "field", args.mount or "wheel"
+    sc = _scenario(args)
+    _progress(f"demo: {sc.name} on {args.interface}:{args.channel} "
+              f"({'real time' if args.realtime else 'as fast as the bus takes it'})")
+    frames = list(scenarios.ecu_frames(sc))
+    out = Path(args.out)
+    ids = [dbc.database().get_message_by_name(n).frame_id for n in MODULE_FRAMES]
+    host_bus = can.Bus(interface=args.interface, channel=args.channel)
+    ecu_bus = can.Bus(interface=args.interface, channel=args.channel)
+    sender = threading.Thread(target=send_on_bus, args=(frames, ecu_bus, args.realtime), daemon=True)
+    scenarios.write(sc, out / "simulated")  # the same traffic as a log, with truth and GNSS
+    from host_stack.pipeline import Reference
+
+    ref = Reference.from_csv(out / "simulated" / "truth.csv")
+    count = {"n": 0}
+
+    def tick(rec) -> None:
+        count["n"] += 1
+        if count["n"] % 200 == 0:
+            _progress(f"demo: module time {rec.t:7.1f} s, {count['n']} navigation records")
+
+    sender.start()
+    try:
+        run = run_host(from_bus(host_bus, ids, timeout=0.2, idle_stop=2.0), sc.host, out / "host", ref,
+                       NavPublisher(host_bus), on_record=tick)
+    finally:
+        sender.join()
+        host_bus.shutdown()
+        ecu_bus.shutdown()
+    rep = run.report(ref)
+    print(f"demo: {sc.name}, {len(frames)} frames sent by the module ECU, host on {args.interface}")
+    _print_report(rep)
+    print(f"outputs in {out / 'host'} (nav.csv, track.gpx, report.json, nav.png); "
+          f"took {time.monotonic() - t0:.1f} s")
+    return 0 if run.navigated else 1
+
+
+def _add_scenario_args(p: argparse.ArgumentParser, positional: bool = True) -> None:
+    from rotmod.imu_errors import PRESETS
+
+    if positional:
+        p.add_argument("scenario", choices=["static", "field"], help="static turntable or field drive")
+    else:
+        p.add_argument("--scenario", choices=["static", "field"], default=None)
+    p.add_argument("--mount", default=None if not positional else "wheel",
+                   help="static: none|vertical|horizontal; field: chassis|vertical|longitudinal|wheel")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--preset", default="mti1", choices=sorted(PRESETS))
+    p.add_argument("--laps", type=int, default=1, help="field: laps of the route")
+    p.add_argument("--duration", type=float, default=300.0, help="static: seconds")
+
+
+def _add_host_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scenario-file", help="scenario.json written by 'rotmod simulate' (mount, start)")
+    p.add_argument("--reference", help="reference track CSV (t_s,lat_deg,lon_deg,h_m) for error figures")
+    p.add_argument("--mount", default="wheel-right", help="without a scenario file: the mount kind")
+    p.add_argument("--lat", type=float, help="start latitude, deg")
+    p.add_argument("--lon", type=float, help="start longitude, deg")
+    p.add_argument("--alt", type=float, default=0.0, help="start height, m")
+    p.add_argument("--heading", type=float, default=0.0, help="start heading, deg")
+
+
+def _add_bus_args(p: argparse.ArgumentParser, default_interface: str = "virtual") -> None:
+    p.add_argument("--interface", default=default_interface,
+                   help="python-can interface (virtual, socketcan, ...)")
+    p.add_argument("--channel", default="rotmod", help="python-can channel (e.g. vcan0)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from rotmod.imu_errors import PRESETS
+
+    parser = argparse.ArgumentParser(prog="rotmod", description="Rotation-modulated MEMS IMU tools")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("static-test", help="the paper's static turntable test (DESIGN §3)")
+    p.add_argument("--seeds", type=int, default=20, help="number of seeded runs (default 20)")
+    p.add_argument("--out", default="out/static-test", help="output folder")
+    p.add_argument("--duration", type=float, default=300.0, help="record length, s")
+    p.add_argument("--rotation-hz", type=float, default=0.5, help="rotation rate, rev/s")
+    p.add_argument("--preset", default="mti1", choices=sorted(PRESETS), help="IMU preset")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(func=_cmd_static_test)
+    p = sub.add_parser("field-test", help="the field protocol: 2 km route, four mounts (DESIGN §6)")
+    p.add_argument("--laps", type=int, default=1, help="laps of the ~2 km route")
+    p.add_argument("--out", default="out/field-test", help="output folder")
+    p.add_argument("--preset", default="mti1", choices=sorted(PRESETS), help="IMU preset")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(func=_cmd_field_test)
+    p = sub.add_parser("simulate", help="a scenario's module traffic as a candump log, with truth and GNSS")
+    _add_scenario_args(p)
+    p.add_argument("--out", default="out/simulate", help="output folder")
+    p.set_defaults(func=_cmd_simulate)
+    p = sub.add_parser("navigate", help="the host offline on a log (candump .log, .asc, .blf)")
+    p.add_argument("log")
+    p.add_argument("--out", default="out/navigate")
+    _add_host_args(p)
+    p.set_defaults(func=_cmd_navigate)
+    p = sub.add_parser("ecu", help="the module ECU live on a bus")
+    _add_scenario_args(p)
+    _add_bus_args(p)
+    p.add_argument("--fast", action="store_true", help="as fast as possible instead of real time")
+    p.set_defaults(func=_cmd_ecu)
+    p = sub.add_parser("host", help="the host live on a bus")
+    _add_host_args(p)
+    _add_bus_args(p)
+    p.add_argument("--out", default="out/host")
+    p.add_argument("--publish", action="store_true", help="publish the navigation solution on the bus")
+    p.add_argument("--idle-stop", type=float, default=None, help="stop after this many idle seconds")
+    p.set_defaults(func=_cmd_host)
+    p = sub.add_parser("demo", help="ECU and host together on a bus (virtual by default)")
+    _add_scenario_args(p, positional=False)
+    _add_bus_args(p)
+    p.add_argument("--realtime", action="store_true", help="pace the module in real time")
+    p.add_argument("--out", default="out/demo")
+    p.set_defaults(func=_cmd_demo)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "seeds", 1) < 1:
+        parser.error("--seeds must be at least 1")
+    try:
+        return int(args.func(args))
+    except ValueError as e:
+        print(f"rotmod {args.command}: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
