@@ -92,7 +92,7 @@ class HostNavigator:
         """Take one increment; yields the navigation records it produces."""
         if self.nav is None:
             self._buffer.append(inc)
-            if inc.t1 - self._buffer[0].t0 < self.cfg.align_s:
+            if inc.t1 - self._buffer[0].t0 < self.cfg.align_s - 1e-6:
                 return
             self._start()
             for b in self._buffer:

@@ -66,7 +66,8 @@ class ModuleEcu:
             start = (t0, self.cfg.start_angle)
         return RevolutionStream(1.0 / self.cfg.sample_rate_hz, self.cfg.index_angle,
                                 self.cfg.stall_timeout,
-                                np.inf if not self.cfg.rotating else self.cfg.standstill_rate, start)
+                                np.inf if not self.cfg.rotating else self.cfg.standstill_rate, start,
+                                self.encoder.angle_quantum)
 
     def _state(self) -> str:
         if not self.increments:
@@ -77,6 +78,7 @@ class ModuleEcu:
         return "stopped" if last.stopped else "stalled"
 
     def _pulse_frame(self, t: float, direction: int, from_gyro: bool) -> can.Message:
+        t = round(t * 1e6) * 1e-6  # the module timestamps pulses on its microsecond clock
         period = None if self._last_pulse is None else t - self._last_pulse
         self._last_pulse = t
         assert self.stream is not None

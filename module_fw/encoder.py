@@ -43,6 +43,11 @@ class FrameEncoder:
         self._angle_lsb, self._angle_wrap = angle.scale, 1 << angle.length
 
     @property
+    def angle_quantum(self) -> float:
+        """The grid of the reported angles, rad (cut angles are made on it)."""
+        return float(self._angle_lsb)
+
+    @property
     def frames_sent(self) -> int:
         return self._e2e.frames
 

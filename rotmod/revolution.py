@@ -276,7 +276,7 @@ def pulses_from_axis_gyro(samples: ImuSamples, phi0: float = 0.0, index_angle: f
 def make_cuts(samples: ImuSamples, pulses: IndexPulses, index_angle: float = 0.0,
               stall_timeout: float = np.inf, angle_source: str = "gyro",
               encoder: NDArray | None = None, standstill_rate: float = np.deg2rad(0.3),
-              start: tuple[float, float] | None = None) -> Cuts:
+              start: tuple[float, float] | None = None, angle_quantum: float = 0.0) -> Cuts:
     """The cut schedule: every index pulse, plus stall cuts when no pulse comes in time.
 
     After ``stall_timeout`` s without a pulse a stall cut is made, and again every
@@ -289,13 +289,16 @@ def make_cuts(samples: ImuSamples, pulses: IndexPulses, index_angle: float = 0.0
     to the cut are used, as in the firmware. Cuts are limited to the sample stream.
     ``start = (t, angle)`` opens the schedule before the first pulse with a known
     angle (for instance from :func:`angle_from_gravity`); the turn counts of the
-    pulses are then re-based on it.
+    pulses are then re-based on it. ``angle_quantum`` (rad) rounds the stall-cut
+    angles to the grid the module reports them on (index marks lie on it exactly).
     """
     t_lo, t_hi = samples.t[0], samples.t[-1]
     inside = (pulses.t > t_lo) & (pulses.t < t_hi)
     pt = pulses.t[inside]
     pang = index_angle + TWO_PI * pulses.turn[inside]
     start_pulse = True
+    if start is not None and angle_quantum > 0.0:
+        start = (start[0], round(start[1] / angle_quantum) * angle_quantum)
     if start is not None:
         if len(pt) and pt[0] <= start[0]:
             raise ValueError("start must come before the first index pulse")
@@ -336,6 +339,8 @@ def make_cuts(samples: ImuSamples, pulses: IndexPulses, index_angle: float = 0.0
                 ang = angles[-1] + float(step)
             else:
                 raise ValueError(f"unknown angle source {angle_source!r}")
+            if angle_quantum > 0.0:
+                ang = round(ang / angle_quantum) * angle_quantum
             times.append(tc)
             angles.append(ang)
             is_pulse.append(False)

@@ -63,8 +63,11 @@ class RevolutionStream:
     """
 
     def __init__(self, sample_dt: float, index_angle: float = 0.0, stall_timeout: float = np.inf,
-                 standstill_rate: float = np.deg2rad(0.3), start: tuple[float, float] | None = None
-                 ) -> None:
+                 standstill_rate: float = np.deg2rad(0.3), start: tuple[float, float] | None = None,
+                 angle_quantum: float = 0.0) -> None:
+        self.angle_quantum = angle_quantum
+        if start is not None and angle_quantum > 0.0:
+            start = (start[0], round(start[1] / angle_quantum) * angle_quantum)
         self.dt = sample_dt
         self.index_angle = index_angle
         self.stall_timeout = stall_timeout
@@ -165,6 +168,8 @@ class RevolutionStream:
                 break
             turned = self._norm * (self._gyro_at(tc) - self._gyro_at(t_last))
             ang = a_last + (turned if abs(turned) > self.standstill_rate * self.stall_timeout else 0.0)
+            if self.angle_quantum > 0.0:
+                ang = round(ang / self.angle_quantum) * self.angle_quantum
             out.append(self._cut(tc, ang, False))
         return out
 

@@ -91,6 +91,8 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
     samples = ImuSamples(t, dth, dv, sat)
     rotating = m.rotating
     pulses = index_pulses(prof, t[-1]) if rotating else None
+    if pulses is not None:  # the module's clock stamps them to the microsecond
+        pulses.t = np.round(pulses.t * 1e6) * 1e-6
     start_angle = None
     if m.is_wheel:  # at rest the wheel's angle comes from gravity
         n0 = int(field_test.ALIGN_S * spec.rate_hz)
@@ -156,8 +158,11 @@ def core_navigation(sc: Scenario) -> NavTrack:
     cfg = sc.host
     if sc.mount.rotating:
         start = (sc.samples.t[0], sc.ecu.start_angle) if sc.ecu.start_angle is not None else None
+        from module_fw.encoder import FrameEncoder
+
         cuts = make_cuts(sc.samples, sc.pulses, sc.ecu.index_angle, sc.ecu.stall_timeout,
-                         standstill_rate=sc.ecu.standstill_rate, start=start)
+                         standstill_rate=sc.ecu.standstill_rate, start=start,
+                         angle_quantum=FrameEncoder().angle_quantum)
     else:
         from rotmod.revolution import Cuts
         n = int(np.floor((sc.samples.t[-1] - sc.samples.t[0] - 2 * 0.01) / sc.ecu.stall_timeout + 1e-9))
@@ -166,7 +171,7 @@ def core_navigation(sc: Scenario) -> NavTrack:
     inc = revolution_increments(sc.samples, cuts)
     dth_b, dv_b = compensate(inc, cfg.c_bm)
     tb = cuts.t
-    k = int(np.searchsorted(tb[1:], tb[0] + cfg.align_s)) + 1
+    k = int(np.argmax(tb[1:] - tb[0] >= cfg.align_s - 1e-6)) + 1  # as HostNavigator
     c_nb = align(dth_b[:k], dv_b[:k], cfg.heading)
     st = NavState(tb[0], cfg.lat, cfg.lon, cfg.alt, np.zeros(3), c_nb)
     closure = ClosureCalibrator() if cfg.closure and cfg.mount not in ("none", "chassis") else None

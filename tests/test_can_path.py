@@ -1,0 +1,291 @@
+"""The CAN path end to end: module ECU -> frames -> host, against the core pipeline alone."""
+
+import xml.etree.ElementTree as ET
+
+import can
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import dbc
+from host_stack.assemble import IncrementAssembler
+from host_stack.decode import FrameDecoder
+from host_stack.pipeline import run_host
+from host_stack.receive import Received, read_log
+from module_fw.ecu import candump_line, write_candump_log
+from rotmod import earth, revolution, rotation
+from rotmod.revolution_stream import AxisGyroIndex, RevolutionStream
+from rotmod_cli import scenarios
+from rotmod_cli.main import main
+
+
+@pytest.fixture(scope="module")
+def wheel():
+    sc = scenarios.build("field", "wheel", seed=0)
+    return sc, list(scenarios.ecu_frames(sc))
+
+
+def _received(frames):
+    return [Received(m, f"frame {i}") for i, m in enumerate(frames)]
+
+
+def _position_errors(run, track):
+    lat = np.array([r.state.lat for r in run.records])
+    lon = np.array([r.state.lon for r in run.records])
+    n = min(len(lat), len(track.lat) - 1)
+    d = earth.lla_difference_ned(lat[:n], lon[:n], 0.0, track.lat[1:n + 1], track.lon[1:n + 1], 0.0)
+    return np.hypot(d[:, 0], d[:, 1])
+
+
+def _attitude_errors(run, track):
+    from scipy.spatial.transform import Rotation
+
+    n = min(len(run.records), len(track.t) - 1)
+    q = Rotation.from_quat([r.state.c_nb.as_quat() for r in run.records[:n]])
+    return np.rad2deg((q * track.c_nb[1:n + 1].inv()).magnitude())
+
+
+@pytest.mark.parametrize("kind,mount", [("field", "wheel"), ("static", "vertical"), ("field", "chassis")])
+def test_can_path_equals_core_pipeline_to_quantisation(kind, mount, wheel):
+    import dataclasses
+
+    sc, frames = wheel if (kind, mount) == ("field", "wheel") else \
+        (lambda s: (s, list(scenarios.ecu_frames(s))))(scenarios.build(kind, mount, seed=1))
+    # closure off: its cumulative estimate and retro-correction amplify the 1e-8 rad
+    # quantisation into metres over the lap (a known issue, see the closing note)
+    sc = dataclasses.replace(sc, host=dataclasses.replace(sc.host, closure=False))
+    run = run_host(_received(frames), sc.host)
+    core = scenarios.core_navigation(sc)
+    assert abs(len(run.records) - (len(core.t) - 1)) <= 1
+    assert _position_errors(run, core).max() < 0.01  # metres
+    assert _attitude_errors(run, core).max() < 0.001  # degrees
+    assert run.report()["frames_rejected_total"] == 0
+
+
+def test_stream_equals_batch_revolution_processing(wheel):
+    sc, _ = wheel
+    start = (sc.samples.t[0], sc.ecu.start_angle)
+    cuts = revolution.make_cuts(sc.samples, sc.pulses, stall_timeout=0.5, start=start)
+    batch = revolution.revolution_increments(sc.samples, cuts)
+    stream = RevolutionStream(0.01, stall_timeout=0.5, start=start)
+    out, j, most = [], 0, 0
+    for k in range(len(sc.samples)):
+        while j < len(sc.pulses.t) and sc.pulses.t[j] < sc.samples.t[k + 1]:
+            stream.add_pulse(sc.pulses.t[j], sc.pulses.direction[j])
+            j += 1
+        out += stream.add_sample(sc.samples.t[k], sc.samples.t[k + 1], sc.samples.dtheta[k],
+                                 sc.samples.dv[k], sc.samples.saturated[k])
+        most = max(most, stream.buffered_samples)
+    assert len(out) == len(batch)
+    assert np.abs(np.array([o.dtheta_m for o in out]) - batch.dtheta_m).max() < 1e-9
+    assert np.array_equal([o.full for o in out], batch.full)
+    assert most < 120  # bounded: one slow revolution or stall interval plus the look-ahead
+
+
+def test_encoder_less_index_matches_the_batch_function():
+    from rotmod import imu_sim, trajectory
+
+    traj = trajectory.static(12.0)
+    prof = rotation.constant_rate(3.0, 12.0, phi0=0.2)
+    s = imu_sim.simulate_imu(traj, rotation.platform_mount("vertical"), prof, imu_sim.sample_times(10, 100))
+    batch = revolution.pulses_from_axis_gyro(s, phi0=0.2)
+    idx = AxisGyroIndex(0.2)
+    ev = [e for k in range(len(s)) for e in idx.add_sample(s.t[k], s.t[k + 1], s.dtheta[k, 2])]
+    assert np.allclose([e[0] for e in ev], batch.t, atol=1e-12)
+
+
+def test_totals_never_stray_more_than_one_lsb(wheel):
+    sc, frames = wheel
+    run = run_host(_received(frames), sc.host)
+    a = IncrementAssembler()
+    d = FrameDecoder()
+    incs = [i for m in frames if (x := d.decode(m)) for i in a.add(x)]
+    core = revolution.revolution_increments(
+        sc.samples, revolution.make_cuts(sc.samples, sc.pulses, stall_timeout=0.5,
+                                         start=(sc.samples.t[0], sc.ecu.start_angle),
+                                         angle_quantum=2 * np.pi / 2**18))
+    err = np.cumsum(np.array([i.dtheta_m for i in incs]) - core.dtheta_m[:len(incs)], axis=0)
+    assert np.abs(err).max() <= 1e-8 + 1e-12  # one LSB of the rotation totals
+    assert run.navigated
+
+
+def _corrupt(frames, rng, kind, rate):
+    out = []
+    for m in frames:
+        r = rng.random()
+        if kind == "flip" and r < rate:
+            data = bytearray(m.data)
+            data[rng.integers(8)] ^= 1 << int(rng.integers(8))
+            out.append(can.Message(arbitration_id=m.arbitration_id, data=data, timestamp=m.timestamp,
+                                   is_extended_id=False))
+            continue
+        if kind == "drop" and r < rate:
+            continue
+        out.append(m)
+        if kind == "dup" and r < rate:
+            out.append(m)
+    return out
+
+
+def test_flipped_bits_are_rejected_exactly_as_lost_frames(wheel):
+    sc, frames = wheel
+    rng = np.random.default_rng(3)
+    flipped = _corrupt(frames, rng, "flip", 0.02)
+    kept = [m for m, f in zip(frames, flipped) if bytes(m.data) == bytes(f.data)]
+    a = run_host(_received(flipped), sc.host)
+    b = run_host(_received(kept), sc.host)
+    assert a.report()["frames_rejected"]["crc"] == len(frames) - len(kept)
+    pa = np.array([[r.state.lat, r.state.lon] for r in a.records])
+    pb = np.array([[r.state.lat, r.state.lon] for r in b.records])
+    assert np.array_equal(pa, pb)  # a corrupted frame is never used, only counted
+
+
+@pytest.mark.parametrize("kind,rate", [("drop", 0.01), ("drop", 0.10), ("dup", 0.05)])
+def test_loss_and_duplicates_are_detected_and_navigation_goes_on(wheel, kind, rate):
+    sc, frames = wheel
+    run = run_host(_received(_corrupt(frames, np.random.default_rng(5), kind, rate)), sc.host)
+    rep = run.report()
+    assert run.navigated and rep["increments"] > 100
+    if kind == "drop":
+        assert rep["gaps"] > 0 and rep["lost_increments"] > 0
+    else:
+        assert rep["frames_rejected"]["counter_repeat"] > 0
+
+
+def test_one_percent_frame_loss_grows_the_final_error_by_under_ten_percent(wheel):
+    sc, frames = wheel
+    ref = scenarios.truth(sc)
+    from host_stack.pipeline import Reference, score
+
+    reference = Reference(ref.t, ref.lat, ref.lon, ref.alt)
+    clean = score(run_host(_received(frames), sc.host).records, reference)["final_horizontal_m"]
+    worst = []
+    for seed in range(3):
+        lossy = _corrupt(frames, np.random.default_rng(100 + seed), "drop", 0.01)
+        worst.append(score(run_host(_received(lossy), sc.host).records, reference)["final_horizontal_m"])
+    assert max(worst) <= 1.10 * clean
+
+
+def test_bursts_reordering_wrong_dlc_and_unknown_ids(wheel):
+    sc, frames = wheel
+    f = list(frames)
+    del f[4000:4300]  # a burst: ~30 increments lost
+    f[6000], f[6011] = f[6011], f[6000]  # reordered across increments
+    short = can.Message(arbitration_id=f[7000].arbitration_id, data=bytes(f[7000].data[:6]),
+                        is_extended_id=False)
+    f.insert(7000, short)
+    noise = [can.Message(arbitration_id=0x7A0 + (i % 16), data=bytes(8), is_extended_id=False)
+             for i in range(8000)]
+    mixed = [m for pair in zip(f, noise) for m in pair] + f[len(noise):]
+    rep = run_host(_received(mixed), sc.host).report()
+    assert rep["frames_rejected"]["unknown_id"] == 8000
+    assert rep["frames_rejected"]["bad_dlc"] == 1
+    assert rep["gaps"] >= 1 and rep["lost_increments"] >= 25
+    assert rep["navigation_records"] > 1000
+
+
+def test_log_with_garbage_lines_and_truncation(tmp_path, wheel):
+    sc, frames = wheel
+    path = tmp_path / "drive.log"
+    write_candump_log(frames[:9000], path)
+    text = path.read_text().splitlines()
+    text.insert(10, "this is not a candump line")
+    text.insert(500, "(12.0) can0 11G#0011")
+    text.append(text[-1][:20])  # truncated last line
+    path.write_text("\n".join(text) + "\n")
+    items = list(read_log(path))
+    bad = [i for i in items if not isinstance(i, Received)]
+    assert len(bad) == 3 and f"{path}:11" in bad[0].where
+    run = run_host(items, sc.host, tmp_path / "out")
+    assert run.navigated and run.report()["frames_rejected"]["unreadable_line"] == 3
+
+
+def test_cli_navigate_exit_codes_and_outputs(tmp_path, wheel, capsys):
+    sc, _frames = wheel
+    paths = scenarios.write(sc, tmp_path / "sim")
+    assert main(["navigate", str(paths["log"]), "--out", str(tmp_path / "nav")]) == 0
+    out = tmp_path / "nav"
+    rows = (out / "nav.csv").read_text().splitlines()
+    assert rows[0].startswith("t_s,lat_deg") and len(rows) > 1000
+    ET.parse(out / "track.gpx")
+    import json
+
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["errors"]["final_horizontal_m"] >= 0 and rep["increments"] > 1000
+    garbage = tmp_path / "garbage.log"
+    garbage.write_text("nothing here\n(1.0) can0 123#00\n")
+    assert main(["navigate", str(garbage), "--out", str(tmp_path / "g"), "--scenario-file",
+                 str(paths["scenario"])]) == 1
+    assert "no usable increment" in capsys.readouterr().err
+
+
+def test_gpx_is_valid_xml_after_every_point(tmp_path, wheel):
+    from host_stack.outputs import GpxWriter
+
+    sc, frames = wheel
+    run = run_host(_received(frames[:3000]), sc.host)
+    g = GpxWriter(tmp_path / "t.gpx")
+    for r in run.records[:5]:
+        g.write(r)
+        ET.parse(tmp_path / "t.gpx")  # as a crash would leave it
+    g.close()
+
+
+def test_demo_runs_on_the_virtual_bus(tmp_path, capsys):
+    assert main(["demo", "--scenario", "static", "--mount", "vertical", "--duration", "30",
+                 "--out", str(tmp_path), "--channel", "test-demo"]) == 0
+    out = capsys.readouterr().out
+    assert "horizontal error" in out and (tmp_path / "host" / "nav.png").exists()
+
+
+# -- property tests -----------------------------------------------------------
+_IDS = [m.frame_id for m in dbc.database().messages]
+
+
+@settings(max_examples=300, suppress_health_check=[HealthCheck.too_slow], deadline=None)
+@given(st.sampled_from(_IDS + [0x7FF, 0x000]), st.binary(min_size=0, max_size=8), st.booleans())
+def test_decoder_never_raises_and_only_passes_valid_crcs(fid, data, fix_crc):
+    d = FrameDecoder()
+    data = bytearray(data)
+    if fix_crc and len(data) == 8 and fid in _IDS:
+        dbc.protect(fid, data, data[1] & 0x0F)
+    x = d.decode(can.Message(arbitration_id=fid, data=data, is_extended_id=False))
+    if x is not None:
+        assert dbc.check(fid, data) and len(data) == 8
+        ref = dbc.database().decode_message(fid, bytes(data), scaling=False, decode_choices=False)
+        assert all(ref[k] == x.raw[k] for k in ref)
+    else:
+        assert sum(d.rejected.values()) == 1
+
+
+@settings(max_examples=60, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+          deadline=None)
+@given(st.lists(st.integers(0, 2000), min_size=1, max_size=300), st.randoms(use_true_random=False))
+def test_assembler_survives_any_order_and_never_emits_implausible_increments(wheel, picks, rnd):
+    _sc, frames = wheel
+    d = FrameDecoder()
+    decoded = [x for x in (d.decode(m) for m in frames[3000:5000]) if x is not None]
+    a = IncrementAssembler()
+    for i in picks:
+        for inc in a.add(decoded[i % len(decoded)]):
+            vehicle = inc.dtheta_m - np.array([0, 0, inc.turn])
+            assert np.linalg.norm(vehicle) <= a.limit_rotation * inc.merged
+            assert 0 < inc.duration <= a.limit_duration * inc.merged
+
+
+def test_candump_line_format():
+    m = can.Message(arbitration_id=0x11A, data=bytes(range(8)), timestamp=1.5, is_extended_id=False)
+    assert candump_line(m, "vcan0") == "(1.500000) vcan0 11A#0001020304050607\n"
+    assert next(iter(read_log_from_text("(1.500000) vcan0 11A#0001020304050607\n"))).msg.data == bytes(range(8))
+
+
+def read_log_from_text(text):
+    import tempfile
+    from pathlib import Path
+
+    p = Path(tempfile.mkdtemp()) / "x.log"
+    p.write_text(text)
+    return read_log(p)
+
+
