@@ -277,7 +277,8 @@ def test_assembler_survives_any_order_and_never_emits_implausible_increments(whe
 def test_candump_line_format():
     m = can.Message(arbitration_id=0x11A, data=bytes(range(8)), timestamp=1.5, is_extended_id=False)
     assert candump_line(m, "vcan0") == "(1.500000) vcan0 11A#0001020304050607\n"
-    assert next(iter(read_log_from_text("(1.500000) vcan0 11A#0001020304050607\n"))).msg.data == bytes(range(8))
+    first = next(iter(read_log_from_text("(1.500000) vcan0 11A#0001020304050607\n")))
+    assert first.msg.data == bytes(range(8))
 
 
 def read_log_from_text(text):
