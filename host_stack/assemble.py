@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 import dbc
 from host_stack.decode import Decoded
+from rotmod.frames import cross3
 
 AXES = ("X", "Y", "Z")
 ESSENTIAL = tuple([f"ROTMOD_ROT_{a}" for a in AXES] + [f"ROTMOD_VEL_{a}" for a in AXES]
@@ -163,7 +164,7 @@ class IncrementAssembler:
             self.counts["gaps"] += 1
             self.counts["lost_increments"] += d - 1
             f = 0.5  # the lost part's share of the span is unknown: take half
-            dv = dv + f * (1 - f) * np.cross(vehicle, dv)
+            dv = dv + f * (1 - f) * cross3(vehicle, dv)
         sums = None
         if d == 1 and all(n in slot for n in OPTIONAL):
             sr, sv = slot["ROTMOD_SUM_ROT"], slot["ROTMOD_SUM_VEL"]

@@ -14,6 +14,8 @@ and Multisensor Integrated Navigation Systems*, 2nd ed., ch. 2 (eqs. 2.105-2.106
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
@@ -41,6 +43,21 @@ def principal_radii(lat: ArrayLike, alt: ArrayLike = 0.0) -> tuple[NDArray, NDAr
     rn = A * (1.0 - E2) / den**1.5
     re = A / np.sqrt(den)
     return rn + alt, re + alt
+
+
+def radii_and_gravity_scalar(lat: float, alt: float) -> tuple[float, float, float]:
+    """``(R_N + h, R_E + h, g)`` for one point with the math module (the SINS's hot loop).
+
+    The same formulas as :func:`principal_radii` and :func:`gravity` (tests hold them
+    equal); numpy's per-call cost on scalars is ~20x the arithmetic.
+    """
+    s2 = math.sin(lat) ** 2
+    den = 1.0 - E2 * s2
+    rn = A * (1.0 - E2) / den**1.5
+    re = A / math.sqrt(den)
+    g0 = GE * (1.0 + K_SOMIGLIANA * s2) / math.sqrt(den)
+    g = g0 * (1.0 - 2.0 / A * (1.0 + F + M_GRAVITY - 2.0 * F * s2) * alt + 3.0 * alt**2 / A**2)
+    return rn + alt, re + alt, g
 
 
 def gravity(lat: ArrayLike, alt: ArrayLike = 0.0) -> NDArray:

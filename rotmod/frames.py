@@ -13,6 +13,8 @@ x at the index angle zero), s = sensor.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
@@ -78,6 +80,31 @@ def quat_multiply(p: NDArray, q: NDArray) -> NDArray:
         pw * qz + px * qy - py * qx + pz * qw,
         pw * qw - px * qx - py * qy - pz * qz,
     ], axis=-1)
+
+
+def cross3(a: NDArray, b: NDArray) -> NDArray:
+    """Cross product of two 3-vectors; ``np.cross`` costs ~40 us a call on short vectors."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def rotvec_matrix(v: NDArray) -> NDArray:
+    """Rotation matrix of the rotation vector ``v`` (Rodrigues), for one vector in a hot loop.
+
+    Equal to ``Rotation.from_rotvec(v).as_matrix()`` (the tests hold them equal); a
+    scipy object per step costs more than the SINS step's arithmetic.
+    """
+    x, y, z = float(v[0]), float(v[1]), float(v[2])
+    th2 = x * x + y * y + z * z
+    if th2 < 1e-12:  # series to third order: exact to rounding for such angles
+        a, b = 1.0 - th2 / 6.0, 0.5 - th2 / 24.0
+    else:
+        th = math.sqrt(th2)
+        a, b = math.sin(th) / th, (1.0 - math.cos(th)) / th2
+    return np.array([
+        [1.0 - b * (y * y + z * z), b * x * y - a * z, b * x * z + a * y],
+        [b * x * y + a * z, 1.0 - b * (x * x + z * z), b * y * z - a * x],
+        [b * x * z - a * y, b * y * z + a * x, 1.0 - b * (x * x + y * y)],
+    ])
 
 
 def cumulative_product(rotations: Rotation) -> Rotation:

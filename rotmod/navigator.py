@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from rotmod import earth
+from rotmod.frames import cross3, rotvec_matrix
 from rotmod.modulation import ClosureCalibrator
 from rotmod.revolution import RevolutionIncrements
 from rotmod.strapdown import NavState, NavTrack, Strapdown
@@ -38,6 +39,9 @@ class RevolutionNavigator:
                  vertical: str = "free", standstill_hold: bool = False) -> None:
         self.sins = Strapdown(state, vertical)
         self.c_bm = c_bm
+        self._c_mb = c_bm.inv().as_matrix()
+        self._c_bm = c_bm.as_matrix()
+        self._axis_b = self._c_bm[:, 2].copy()
         self.closure = closure
         self.standstill_hold = standstill_hold
         # closure bookkeeping, in the navigation frame: sums of the axis direction times
@@ -54,7 +58,7 @@ class RevolutionNavigator:
         """Rotation rate of the navigation frame (Earth + transport) in the mount frame, rad/s."""
         sd = self.sins
         w_in = earth.rate_n(sd.lat) + earth.transport_rate_n(sd.lat, sd.alt, sd.v)
-        return (sd.c_nb * self.c_bm).inv().apply(w_in)
+        return self._c_mb @ (sd.C.T @ w_in)
 
     def expected_axis_rotation(self, duration: float, dtheta_m: NDArray, turn: float) -> float:
         """The vehicle's rotation about the axis over one revolution, rad.
@@ -70,7 +74,7 @@ class RevolutionNavigator:
         c = np.array(dtheta_m, dtype=float)
         c[2] -= turn
         c -= a
-        return float(a[2] + 0.5 * np.cross(a, c)[2])
+        return float(a[2] + 0.5 * cross3(a, c)[2])
 
     def feed(self, duration: float, dtheta_m: ArrayLike, dv_m: ArrayLike, turn: float,
              full: bool, calibrate: bool = True, end_pulse: bool | None = None) -> NavState:
@@ -93,7 +97,7 @@ class RevolutionNavigator:
         if self.closure is not None:
             raw = dtheta[2]
             dtheta[2] = self.closure.correct(raw, duration)
-            axis_n = (self.sins.c_nb * self.c_bm).apply(np.array([0.0, 0.0, 1.0]))
+            axis_n = self.sins.C @ self._axis_b
             self._raw_sum += axis_n * raw
             self._time_sum += axis_n * duration
             self._applied_sum += axis_n * dtheta[2]
@@ -108,10 +112,11 @@ class RevolutionNavigator:
             # axle component is kept (closure-corrected): it carries any error in the
             # module's held angle, which the next index pulse takes back exactly.
             dtheta[:2] = self.frame_rotation_m()[:2] * duration
-        self.sins.step(duration, self.c_bm.apply(dtheta), self.c_bm.apply(dv_m))
+        self.sins.step(duration, self._c_bm @ dtheta, self._c_bm @ np.asarray(dv_m, dtype=float))
         if self.closure is not None and end_pulse:
             raw_c, turn_c, dur_c, r_c = self._chain
-            if self._chain_ok and self._chain_started and turn_c != 0.0:
+            # a chain that made no net turn (a reversal through the mark) measures nothing
+            if self._chain_ok and self._chain_started and abs(turn_c) > np.pi:
                 self.closure.update(raw_c, turn_c, dur_c, r_c)
                 self._retro_correct()
             self._chain[:] = 0.0
@@ -132,7 +137,7 @@ class RevolutionNavigator:
         """
         ideal = (self._raw_sum - self.closure.bias * self._time_sum) / (1.0 + self.closure.scale)
         delta_n = self._applied_sum - ideal
-        self.sins.c_nb = Rotation.from_rotvec(-delta_n) * self.sins.c_nb
+        self.sins.C = rotvec_matrix(-delta_n) @ self.sins.C
         self._applied_sum = ideal
 
 

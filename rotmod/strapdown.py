@@ -31,6 +31,7 @@ pyins ``strapdown.py``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -38,7 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from rotmod import earth
-from rotmod.frames import cumulative_product, quat_multiply, rotation_z
+from rotmod.frames import cross3, cumulative_product, quat_multiply, rotation_z, rotvec_matrix
 
 
 @dataclass
@@ -67,7 +68,7 @@ class Strapdown:
         self.lon = float(state.lon)
         self.alt = float(state.alt)
         self.v = np.array(state.velocity_n, dtype=float)
-        self.c_nb = state.c_nb
+        self.C = state.c_nb.as_matrix()  # C_nb as a matrix inside the loop
         self.vertical = vertical
         self._alt_hold = self.alt
         if vertical == "hold":
@@ -76,27 +77,35 @@ class Strapdown:
         self._dt_prev = 0.0
 
     @property
+    def c_nb(self) -> Rotation:
+        """The attitude ``C_nb``."""
+        return Rotation.from_matrix(self.C, assume_valid=True)  # C is orthonormal by construction
+
+    @c_nb.setter
+    def c_nb(self, value: Rotation) -> None:
+        self.C = value.as_matrix()
+
+    @property
     def state(self) -> NavState:
         return NavState(self.t, self.lat, self.lon, self.alt, self.v.copy(), self.c_nb)
 
     def _earth_terms(self, lat: float, alt: float, v: NDArray
                      ) -> tuple[NDArray, NDArray, NDArray, float, float]:
-        rn, re = earth.principal_radii(lat, alt)
-        w_ie = np.array([earth.RATE * np.cos(lat), 0.0, -earth.RATE * np.sin(lat)])
-        w_en = np.array([v[1] / re, -v[0] / rn, -v[1] * np.tan(lat) / re])
-        g = np.array([0.0, 0.0, float(earth.gravity(lat, alt))])
-        return w_ie, w_en, g, float(rn), float(re)
+        rn, re, g = earth.radii_and_gravity_scalar(lat, alt)
+        w_ie = np.array([earth.RATE * math.cos(lat), 0.0, -earth.RATE * math.sin(lat)])
+        w_en = np.array([v[1] / re, -v[0] / rn, -v[1] * math.tan(lat) / re])
+        return w_ie, w_en, np.array([0.0, 0.0, g]), rn, re
 
     def step(self, dt: float, dtheta_b: ArrayLike, dv_b: ArrayLike) -> NavState:
         """Advance by ``dt`` s with increments over that step (rad, m/s, body frame)."""
         dtheta_b = np.asarray(dtheta_b, dtype=float)
         dv_b = np.asarray(dv_b, dtype=float)
         lat, alt, v = self.lat, self.alt, self.v
-        f_n = self.c_nb.apply(dv_b)
+        f_n = self.C @ dv_b
         # predictor: Earth terms at the start
         w_ie, w_en, g, rn, re = self._earth_terms(lat, alt, v)
         w_in = w_ie + w_en
-        v_pred = v + f_n - 0.5 * dt * np.cross(w_in, f_n) + (g - np.cross(2 * w_ie + w_en, v)) * dt
+        v_pred = v + f_n - 0.5 * dt * cross3(w_in, f_n) + (g - cross3(2 * w_ie + w_en, v)) * dt
         if self.vertical == "hold":
             v_pred[2] = 0.0
         v_mid = 0.5 * (v + v_pred)
@@ -105,7 +114,7 @@ class Strapdown:
         # corrector: Earth terms at mid-step
         w_ie, w_en, g, rn, re = self._earth_terms(lat_mid, alt_mid, v_mid)
         w_in = w_ie + w_en
-        v_new = v + f_n - 0.5 * dt * np.cross(w_in, f_n) + (g - np.cross(2 * w_ie + w_en, v_mid)) * dt
+        v_new = v + f_n - 0.5 * dt * cross3(w_in, f_n) + (g - cross3(2 * w_ie + w_en, v_mid)) * dt
         if self.vertical == "hold":
             v_new[2] = 0.0
         dr = 0.5 * dt * (v + v_new)
@@ -120,7 +129,7 @@ class Strapdown:
         self.lon = self.lon + dr[1] / (re * np.cos(lat_mid))
         self.alt = self._alt_hold if self.vertical == "hold" else alt - dr[2]
         self.v = v_new
-        self.c_nb = Rotation.from_rotvec(-w_in * dt) * self.c_nb * Rotation.from_rotvec(dtheta_b)
+        self.C = rotvec_matrix(-w_in * dt) @ self.C @ rotvec_matrix(dtheta_b)
         self.t += dt
         return self.state
 

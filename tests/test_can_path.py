@@ -48,13 +48,8 @@ def _attitude_errors(run, track):
 
 @pytest.mark.parametrize("kind,mount", [("field", "wheel"), ("static", "vertical"), ("field", "chassis")])
 def test_can_path_equals_core_pipeline_to_quantisation(kind, mount, wheel):
-    import dataclasses
-
     sc, frames = wheel if (kind, mount) == ("field", "wheel") else \
         (lambda s: (s, list(scenarios.ecu_frames(s))))(scenarios.build(kind, mount, seed=1))
-    # closure off: its cumulative estimate and retro-correction amplify the 1e-8 rad
-    # quantisation into metres over the lap (a known issue, see the closing note)
-    sc = dataclasses.replace(sc, host=dataclasses.replace(sc.host, closure=False))
     run = run_host(_received(frames), sc.host)
     core = scenarios.core_navigation(sc)
     assert abs(len(run.records) - (len(core.t) - 1)) <= 1

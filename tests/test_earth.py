@@ -47,3 +47,11 @@ def test_ned_rotation_columns():
 
 def test_schuler_period():
     assert abs(2 * np.pi / earth.SCHULER_RATE / 60.0 - 84.4) < 0.1
+
+
+@given(st.floats(-1.5, 1.5), st.floats(-500, 9000))
+def test_scalar_fast_path_equals_the_vector_functions(lat, alt):
+    rn, re, g = earth.radii_and_gravity_scalar(lat, alt)
+    vrn, vre = earth.principal_radii(lat, alt)
+    assert np.isclose(rn, vrn, rtol=1e-15) and np.isclose(re, vre, rtol=1e-15)
+    assert np.isclose(g, earth.gravity(lat, alt), rtol=1e-15)

@@ -38,3 +38,14 @@ def test_mount_frame_axes():
 def test_skew_is_cross_product():
     a, b = np.array([1.0, -2.0, 0.5]), np.array([0.3, 0.1, -4.0])
     assert np.allclose(frames.skew(a) @ b, np.cross(a, b))
+
+
+def test_rotvec_matrix_equals_scipy():
+    cases = (np.array([0.3, -1.2, 2.0]), np.array([1e-9, 2e-8, -3e-9]), np.zeros(3), np.array([0, 0, np.pi]))
+    for v in cases:
+        assert np.allclose(frames.rotvec_matrix(v), Rotation.from_rotvec(v).as_matrix(), atol=1e-15)
+
+
+def test_cross3_equals_numpy():
+    a, b = np.array([1.0, 2.0, -3.0]), np.array([0.5, -4.0, 2.5])
+    assert np.allclose(frames.cross3(a, b), np.cross(a, b))
