@@ -25,7 +25,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
-from rotmod import earth
 from rotmod.frames import cross3, rotvec_matrix
 from rotmod.modulation import ClosureCalibrator
 from rotmod.revolution import RevolutionIncrements
@@ -57,8 +56,8 @@ class RevolutionNavigator:
     def frame_rotation_m(self) -> NDArray:
         """Rotation rate of the navigation frame (Earth + transport) in the mount frame, rad/s."""
         sd = self.sins
-        w_in = earth.rate_n(sd.lat) + earth.transport_rate_n(sd.lat, sd.alt, sd.v)
-        return self._c_mb @ (sd.C.T @ w_in)
+        w_ie, w_en, _, _, _ = sd.earth_terms(sd.lat, sd.alt, sd.v)
+        return self._c_mb @ (sd.C.T @ (w_ie + w_en))
 
     def expected_axis_rotation(self, duration: float, dtheta_m: NDArray, turn: float) -> float:
         """The vehicle's rotation about the axis over one revolution, rad.

@@ -89,21 +89,24 @@ class Strapdown:
     def state(self) -> NavState:
         return NavState(self.t, self.lat, self.lon, self.alt, self.v.copy(), self.c_nb)
 
-    def _earth_terms(self, lat: float, alt: float, v: NDArray
+    def earth_terms(self, lat: float, alt: float, v: NDArray
                      ) -> tuple[NDArray, NDArray, NDArray, float, float]:
         rn, re, g = earth.radii_and_gravity_scalar(lat, alt)
         w_ie = np.array([earth.RATE * math.cos(lat), 0.0, -earth.RATE * math.sin(lat)])
         w_en = np.array([v[1] / re, -v[0] / rn, -v[1] * math.tan(lat) / re])
         return w_ie, w_en, np.array([0.0, 0.0, g]), rn, re
 
-    def step(self, dt: float, dtheta_b: ArrayLike, dv_b: ArrayLike) -> NavState:
-        """Advance by ``dt`` s with increments over that step (rad, m/s, body frame)."""
+    def step(self, dt: float, dtheta_b: ArrayLike, dv_b: ArrayLike) -> None:
+        """Advance by ``dt`` s with increments over that step (rad, m/s, body frame).
+
+        The new solution is in :attr:`state` (built on demand: it costs more than the step).
+        """
         dtheta_b = np.asarray(dtheta_b, dtype=float)
         dv_b = np.asarray(dv_b, dtype=float)
         lat, alt, v = self.lat, self.alt, self.v
         f_n = self.C @ dv_b
         # predictor: Earth terms at the start
-        w_ie, w_en, g, rn, re = self._earth_terms(lat, alt, v)
+        w_ie, w_en, g, rn, re = self.earth_terms(lat, alt, v)
         w_in = w_ie + w_en
         v_pred = v + f_n - 0.5 * dt * cross3(w_in, f_n) + (g - cross3(2 * w_ie + w_en, v)) * dt
         if self.vertical == "hold":
@@ -112,7 +115,7 @@ class Strapdown:
         lat_mid = lat + 0.5 * dt * v_mid[0] / rn
         alt_mid = alt - 0.5 * dt * v_mid[2]
         # corrector: Earth terms at mid-step
-        w_ie, w_en, g, rn, re = self._earth_terms(lat_mid, alt_mid, v_mid)
+        w_ie, w_en, g, rn, re = self.earth_terms(lat_mid, alt_mid, v_mid)
         w_in = w_ie + w_en
         v_new = v + f_n - 0.5 * dt * cross3(w_in, f_n) + (g - cross3(2 * w_ie + w_en, v_mid)) * dt
         if self.vertical == "hold":
@@ -131,7 +134,6 @@ class Strapdown:
         self.v = v_new
         self.C = rotvec_matrix(-w_in * dt) @ self.C @ rotvec_matrix(dtheta_b)
         self.t += dt
-        return self.state
 
 
 @dataclass

@@ -1,0 +1,140 @@
+"""Benchmarks of the CAN path (``make bench``).
+
+Prints:
+- offline navigation of a one-hour drive log (candump ``-L``, wheel mount) as a
+  multiple of real time (target: 1000x or more);
+- decode throughput, frames/s: this host's reader and checked decoder against
+  python-can's ``LogReader`` plus cantools ``decode_message`` per frame, measured in
+  the same run on the same log;
+- live latency from the frame that completes an increment to the navigation
+  output, median and p99, on python-can's virtual bus with the ECU paced in real
+  time;
+- the module's bus load at 4 rev/s and at the highest wheel speed, as a share of
+  500 kbit/s (8-byte frames with 11-bit identifiers, worst-case bit stuffing: 135 bits).
+"""
+
+from __future__ import annotations
+
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import can
+import numpy as np
+
+import dbc
+from host_stack.pipeline import MODULE_FRAMES, run_host
+from host_stack.receive import from_bus, read_log
+from module_fw.ecu import send_on_bus, write_candump_log
+from rotmod_cli import scenarios
+
+FRAME_BITS = 135  # 8 data bytes, 11-bit identifier, worst-case stuffing (DESIGN §8)
+BITRATE = 500_000
+
+
+def best_of(fn, n: int = 3) -> float:
+    best = np.inf
+    for _ in range(n):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def bus_load(frames: list[can.Message], t0: float, t1: float) -> float:
+    n = sum(1 for m in frames if t0 <= m.timestamp < t1)
+    return n * FRAME_BITS / (t1 - t0) / BITRATE
+
+
+def main() -> None:
+    tmp = Path(tempfile.mkdtemp(prefix="rotmod-bench-"))
+    t = time.perf_counter()
+    sc = scenarios.build("field", "wheel", seed=0, laps=13)  # 13 laps: just over an hour
+    frames = list(scenarios.ecu_frames(sc))
+    log = tmp / "hour.log"
+    write_candump_log(frames, log)
+    span = sc.samples.t[-1] - sc.samples.t[0]
+    size = log.stat().st_size / 1e6
+    print(f"one-hour drive: {span:.0f} s module time, {len(frames)} frames, {size:.1f} MB "
+          f"(built in {time.perf_counter() - t:.0f} s)")
+
+    tn = best_of(lambda: run_host(read_log(log), sc.host), 2)
+    to = best_of(lambda: run_host(read_log(log), sc.host, tmp / "out"), 1)
+    print(f"offline navigation of the log: {tn:.2f} s = {span / tn:.0f}x real time "
+          f"({span / to:.0f}x writing nav.csv, track.gpx, report.json, plot); target 1000x")
+
+    from host_stack.decode import FrameDecoder
+
+    def ours() -> None:
+        d = FrameDecoder()
+        for item in read_log(log):
+            d.decode(item.msg)
+
+    db = dbc.database()
+
+    def baseline() -> None:
+        for msg in can.LogReader(str(log)):
+            db.decode_message(msg.arbitration_id, msg.data)
+
+    t_ours, t_base = best_of(ours, 2), best_of(baseline, 1)
+    print(f"decode throughput: ours {len(frames) / t_ours:,.0f} frames/s (read, E2E CRC and counter checks, "
+          f"decode); python-can LogReader + cantools decode_message {len(frames) / t_base:,.0f} frames/s; "
+          f"ratio {t_base / t_ours:.1f}")
+
+    # live latency: 20 s of driving, paced in real time on the virtual bus
+    seg = [m for m in frames if 15.0 <= m.timestamp < 35.0]
+    ids = [db.get_message_by_name(n).frame_id for n in MODULE_FRAMES]
+    host_bus = can.Bus(interface="virtual", channel="bench-latency")
+    ecu_bus = can.Bus(interface="virtual", channel="bench-latency")
+    latencies: list[float] = []
+    last_rx = {"t": 0.0}
+
+    def stamped(items):
+        for it in items:
+            last_rx["t"] = time.perf_counter()
+            yield it
+
+    def on_record(_rec) -> None:
+        latencies.append(time.perf_counter() - last_rx["t"])
+
+    # the standstill before the segment goes out at once (the host levels on it), the
+    # segment itself paced in real time
+    prime = [m for m in frames if m.timestamp < 15.0]
+
+    def ecu() -> None:
+        send_on_bus(prime, ecu_bus, realtime=False)
+        time.sleep(0.5)
+        n_prime[0] = len(latencies)
+        send_on_bus(seg, ecu_bus, realtime=True)
+
+    n_prime = [0]
+    sender = threading.Thread(target=ecu, daemon=True)
+    sender.start()
+    run_host(stamped(from_bus(host_bus, ids, timeout=0.05, idle_stop=1.5)), sc.host, on_record=on_record)
+    sender.join()
+    host_bus.shutdown()
+    ecu_bus.shutdown()
+    lat = np.array(latencies[n_prime[0]:]) * 1e3
+    print(f"live latency, frame in to navigation out (virtual bus, real-time ECU, {len(lat)} increments): "
+          f"median {np.median(lat):.2f} ms, p99 {np.percentile(lat, 99):.2f} ms")
+
+    # bus load
+    pl = scenarios.build("static", "vertical", seed=0, duration=30.0)
+    import dataclasses
+
+    from rotmod import rotation
+
+    pl.pulses = rotation.index_pulses(rotation.constant_rate(4.0, 40.0), pl.samples.t[-1])
+    pl4 = list(scenarios.ecu_frames(dataclasses.replace(pl, pulses=pl.pulses)))
+    load4 = bus_load(pl4, 5.0, 25.0)
+    speed = np.abs(sc.traj.motion(np.array([m.timestamp for m in frames]))[1])
+    fast = [m for m, v in zip(frames, speed) if v > 13.5]
+    t_fast = np.array([m.timestamp for m in fast])
+    load_max = max(bus_load(frames, a, a + 1.0) for a in t_fast[::200]) if len(fast) else float("nan")
+    print(f"module bus load: {100 * load4:.2f} % of 500 kbit/s at 4 rev/s (platform); "
+          f"{100 * load_max:.2f} % at the highest wheel speed (50 km/h, 7.4 rev/s)")
+
+
+if __name__ == "__main__":
+    main()
