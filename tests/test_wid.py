@@ -1,0 +1,52 @@
+"""Real data: the WID wheel-mounted Xsens DOT recordings through the module ECU and the host."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from host_stack.assemble import IncrementAssembler
+from host_stack.decode import FrameDecoder
+from module_fw.ecu import EcuConfig, ModuleEcu
+from module_fw.sources import read_wid, wid_recording
+
+WID = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "wid"
+pytestmark = pytest.mark.skipif(not WID.exists(), reason="WID recordings not present")
+
+
+def test_corrupt_rows_are_detected_never_passed_on():
+    rec = read_wid(WID / "trial10" / "IMU3.csv")
+    assert rec.corrupt.sum() >= 2  # PacketCounter 2903 and 11226 as recorded
+    samples = list(wid_recording(rec))
+    assert all(np.all(np.isfinite(s.dtheta)) and np.all(np.isfinite(s.dv)) for s in samples)
+    assert sum(s.corrupt for s in samples) >= 2
+
+
+def test_unreadable_line_names_file_and_line(tmp_path):
+    bad = tmp_path / "IMU9.csv"
+    lines = (WID / "trial06" / "IMU1.csv").read_text().splitlines()[:50]
+    lines[20] = "1, 2, three, 4"
+    bad.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ValueError, match=r"IMU9.csv:21"):
+        read_wid(bad)
+
+
+def test_wheel_recording_through_the_encoder_less_module_and_the_host():
+    rec = read_wid(WID / "trial06" / "IMU1.csv")
+    # 120 Hz, no index sensor: the module indexes on the integrated axis gyro
+    ecu = ModuleEcu(EcuConfig(sample_rate_hz=120.0, index="axis_gyro", stall_timeout=0.5))
+    frames = list(ecu.run(wid_recording(rec)))
+    dec, asm = FrameDecoder(), IncrementAssembler()
+    incs = [i for m in frames if (x := dec.decode(m)) for i in asm.add(x)]
+    assert sum(dec.rejected.values()) == 0
+    full = [i for i in incs if i.full]
+    turns = abs(sum(s.dtheta[2] for s in wid_recording(rec))) / (2 * np.pi)  # ~79 on trial06 IMU1
+    pulses = sum(1 for m in frames if m.arbitration_id == 0x110)
+    assert abs(pulses - turns) <= 3.0  # the integral also wanders across a mark at rest
+    assert len(full) > 0.7 * turns  # the rest are cut by stalls at walking pace
+    # IMU1 spins negatively about its z axis when driving forward
+    assert np.median([i.turn for i in full]) < 0
+    # the constant ~9 deg/s on Gyr_X (sensor z off the axle) is fixed in the sensor frame
+    # and demodulates away: the vehicle's rotation in a revolution stays small
+    vehicle = [np.linalg.norm(i.dtheta_m - [0, 0, i.turn]) for i in full]
+    assert np.median(vehicle) < 0.1
