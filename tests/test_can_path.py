@@ -285,3 +285,19 @@ def read_log_from_text(text):
     return read_log(p)
 
 
+
+
+@pytest.mark.parametrize("suffix", [".asc", ".blf"])
+def test_asc_and_blf_logs_navigate_like_the_candump_log(tmp_path, wheel, suffix):
+    sc, frames = wheel
+    part = frames[:6000]
+    path = tmp_path / f"drive{suffix}"
+    with can.Logger(str(path)) as writer:
+        for m in part:
+            writer.on_message_received(m)
+    a = run_host(read_log(path), sc.host)
+    b = run_host(_received(part), sc.host)
+    assert a.report()["frames_rejected_total"] == 0 and len(a.records) == len(b.records) > 100
+    pa = np.array([[r.state.lat, r.state.lon] for r in a.records])
+    pb = np.array([[r.state.lat, r.state.lon] for r in b.records])
+    assert np.abs(pa - pb).max() < 1e-12
