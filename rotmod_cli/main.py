@@ -209,6 +209,56 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0 if run.navigated else 1
 
 
+def _cmd_config(args: argparse.Namespace) -> int:
+    """CANopen configuration of the module: scan, get, set, save, restore, nmt, watch."""
+    import can
+
+    from host_stack.canopen_master import ConfigError, ModuleMaster
+
+    bus = can.Bus(interface=args.interface, channel=args.channel)
+    master = ModuleMaster(bus, args.node_id, timeout=args.timeout)
+    try:
+        if args.action == "scan":
+            found = master.scan()
+            print("nodes: " + (", ".join(str(n) for n in found) if found else "none answered"))
+            return 0 if found else 1
+        if args.action == "get":
+            default = ["Rotation rate setpoint", "Operating mode", "Stall timeout", "Producer heartbeat time",
+                       "Measured rotation rate", "Revolution count", "Module state"]
+            for name in args.names or default:
+                var = master.variable(name)
+                print(f"{var.name} = {master.get(name)}")
+            return 0
+        if args.action == "set":
+            if len(args.names) != 2:
+                raise ConfigError("set needs a parameter name and a value")
+            master.set(args.names[0], args.names[1])
+            print(f"{master.variable(args.names[0]).name} = {master.get(args.names[0])}")
+            return 0
+        if args.action in ("save", "restore"):
+            getattr(master, args.action)()
+            note = " (defaults at the next reset)" if args.action == "restore" else ""
+            print(f"{args.action}: done{note}")
+            return 0
+        if args.action == "nmt":
+            master.nmt(args.names[0] if args.names else "")
+            print(f"nmt {args.names[0]}: sent")
+            return 0
+        if args.action == "watch":
+            period = master.get("Producer heartbeat time") / 1000.0
+            for t, ev in master.watch_heartbeat(args.duration, period):
+                note = f" (over {3 * period:.2f} s)" if ev == "missing" else ""
+                print(f"{t:7.2f} s heartbeat {ev}{note}")
+            return 0
+        raise ConfigError(f"unknown action {args.action!r}")
+    except ConfigError as e:
+        print(f"rotmod config: {e}", file=sys.stderr)
+        return 1
+    finally:
+        master.close()
+        bus.shutdown()
+
+
 def _add_scenario_args(p: argparse.ArgumentParser, positional: bool = True) -> None:
     from rotmod.imu_errors import PRESETS
 
@@ -281,6 +331,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--publish", action="store_true", help="publish the navigation solution on the bus")
     p.add_argument("--idle-stop", type=float, default=None, help="stop after this many idle seconds")
     p.set_defaults(func=_cmd_host)
+    p = sub.add_parser("config", help="CANopen configuration of the module (scan, get, set, save, ...)")
+    p.add_argument("action", choices=["scan", "get", "set", "save", "restore", "nmt", "watch"])
+    p.add_argument("names", nargs="*", help="get: names; set: name value; nmt: start|stop|preop|reset")
+    p.add_argument("--node-id", type=int, default=None, help="default: the DBC's CANopenNodeId")
+    p.add_argument("--timeout", type=float, default=0.5, help="SDO answer timeout, s")
+    p.add_argument("--duration", type=float, default=5.0, help="watch: seconds")
+    _add_bus_args(p)
+    p.set_defaults(func=_cmd_config)
     p = sub.add_parser("demo", help="ECU and host together on a bus (virtual by default)")
     _add_scenario_args(p, positional=False)
     _add_bus_args(p)

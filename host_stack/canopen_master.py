@@ -1,0 +1,160 @@
+"""The host as CANopen master of the module: configuration, NMT, heartbeat supervision.
+
+Holds :class:`ConfigError` (a message for the user) and :class:`ModuleMaster`: a
+``canopen.RemoteNode`` on the module's EDS; parameters are named as in the EDS
+(case-insensitive; an object's name, or ``object.sub-entry``) and given and shown in
+its units; ``save``/``restore`` write the CiA 301 signatures; ``nmt`` sends the
+commands; :meth:`ModuleMaster.watch_heartbeat` reports when the heartbeat has been
+missing for three periods (neither python-can nor canopen does this).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import can
+import canopen
+from canopen.sdo.exceptions import SdoAbortedError, SdoCommunicationError
+
+import dbc
+
+ABORTS = {
+    0x06020000: "no such object",
+    0x06010002: "read-only",
+    0x06010001: "write-only",
+    0x06090030: "value out of range",
+    0x06090031: "value too high",
+    0x06090032: "value too low",
+    0x06070010: "wrong length",
+    0x08000022: "not allowed in the module's present state",
+    0x08000020: "wrong signature",
+    0x06090011: "no such sub-index",
+}
+SAVE, LOAD = 0x65766173, 0x64616F6C
+NMT = {"start": "OPERATIONAL", "stop": "STOPPED", "preop": "PRE-OPERATIONAL", "reset": "RESET"}
+
+
+class ConfigError(Exception):
+    """A configuration request that failed, with the reason for the user."""
+
+
+class ModuleMaster:
+    """CANopen master for one module on ``bus``."""
+
+    def __init__(self, bus: can.BusABC, node_id: int | None = None, timeout: float = 0.5) -> None:
+        self.node_id = node_id or dbc.module_node_id()
+        self.network = canopen.Network(bus)
+        self.network.notifier = can.Notifier(bus, self.network.listeners, 0.05)
+        self.node = canopen.RemoteNode(self.node_id, str(dbc.EDS_PATH))
+        self.node.sdo.RESPONSE_TIMEOUT = timeout
+        self.network.add_node(self.node)
+        self._beats: list[float] = []
+        self.boots = 0
+        self.emcy: list[tuple[int, int]] = []
+        self.network.subscribe(0x700 + self.node_id, self._on_heartbeat)
+        self.network.subscribe(0x80 + self.node_id, self._on_emcy)
+        self._lock = threading.Lock()
+
+    def close(self) -> None:
+        self.network.notifier.stop()
+
+    def _on_heartbeat(self, can_id: int, data: bytes, timestamp: float) -> None:
+        with self._lock:
+            self._beats.append(time.monotonic())
+            if data and data[0] == 0:
+                self.boots += 1
+
+    def _on_emcy(self, can_id: int, data: bytes, timestamp: float) -> None:
+        code = int.from_bytes(data[:2], "little")
+        self.emcy.append((code, data[2] if len(data) > 2 else 0))
+
+    def variable(self, name: str):
+        """The EDS variable called ``name`` (``'Stall timeout (ms)'``, ``'stall timeout'``,
+        ``'Output options.Status period (ms)'``, or ``0x2003``)."""
+        od = self.node.object_dictionary
+        key = name.strip().lower()
+        if key.startswith("0x"):
+            index, _, sub = key.partition(".")
+            try:
+                var = self.node.sdo[int(index, 16)]
+                return var[int(sub, 0)] if sub else var
+            except KeyError:
+                raise ConfigError(f"no object {name} in the module's EDS") from None
+        head, _, tail = key.partition(".")
+        for obj in od.values():
+            base = obj.name.lower()
+            if base == head or base.split(" (")[0] == head:
+                if tail:
+                    for sub in getattr(obj, "subindices", {}).values():
+                        if sub.name.lower() == tail or sub.name.lower().split(" (")[0] == tail:
+                            return self.node.sdo[obj.index][sub.subindex]
+                    raise ConfigError(f"{obj.name!r} has no entry {tail!r}")
+                if isinstance(obj, canopen.objectdictionary.ODVariable):
+                    return self.node.sdo[obj.index]
+                raise ConfigError(f"{obj.name!r} has entries: "
+                                  + ", ".join(s.name for s in obj.subindices.values()))
+        names = sorted(o.name for o in od.values())
+        raise ConfigError(f"unknown parameter {name!r}; the EDS has: {', '.join(names)}")
+
+    def _sdo(self, fn, what: str):
+        try:
+            return fn()
+        except SdoAbortedError as e:
+            raise ConfigError(f"{what}: refused by the module, {ABORTS.get(e.code, 'abort')} "
+                              f"(SDO abort 0x{e.code:08X})") from None
+        except SdoCommunicationError as e:
+            raise ConfigError(f"{what}: no answer from node {self.node_id} ({e})") from None
+
+    def get(self, name: str):
+        var = self.variable(name)
+        return self._sdo(lambda: var.raw, f"get {var.name!r}")
+
+    def set(self, name: str, value: str | float) -> None:
+        var = self.variable(name)
+        try:
+            is_float = var.od.data_type in canopen.objectdictionary.FLOAT_TYPES
+            v = float(value) if is_float else int(str(value), 0)
+        except ValueError:
+            raise ConfigError(f"set {var.name!r}: {value!r} is not a number") from None
+
+        def write() -> None:
+            var.raw = v
+
+        self._sdo(write, f"set {var.name!r} to {value}")
+
+    def save(self) -> None:
+        self._sdo(lambda: setattr(self.node.sdo[0x1010][1], "raw", SAVE), "save")
+
+    def restore(self) -> None:
+        self._sdo(lambda: setattr(self.node.sdo[0x1011][1], "raw", LOAD), "restore")
+
+    def nmt(self, command: str) -> None:
+        if command not in NMT:
+            raise ConfigError(f"nmt command must be one of {', '.join(NMT)}, not {command!r}")
+        self.node.nmt.state = NMT[command]
+
+    def scan(self, wait: float = 0.5) -> list[int]:
+        """Node-ids that answer an SDO upload of the device type (the canopen scanner)."""
+        self.network.scanner.search()
+        time.sleep(wait)
+        return sorted(self.network.scanner.nodes)
+
+    def heartbeat_missing(self, period: float) -> bool:
+        """True when no heartbeat came for three periods (s)."""
+        with self._lock:
+            last = self._beats[-1] if self._beats else None
+        return last is None or time.monotonic() - last > 3.0 * period
+
+    def watch_heartbeat(self, duration: float, period: float | None = None) -> list[tuple[float, str]]:
+        """Supervise the heartbeat for ``duration`` s; returns ``(time, event)`` transitions."""
+        if period is None:
+            period = self.get("Producer heartbeat time") / 1000.0
+        events, missing, t0 = [], False, time.monotonic()
+        while time.monotonic() - t0 < duration:
+            now_missing = self.heartbeat_missing(period)
+            if now_missing != missing:
+                events.append((time.monotonic() - t0, "missing" if now_missing else "back"))
+                missing = now_missing
+            time.sleep(period / 4)
+        return events

@@ -1,0 +1,167 @@
+"""CANopen on the virtual bus: the module as device, the host as master."""
+
+import time
+
+import can
+import pytest
+
+import dbc
+from host_stack.canopen_master import ConfigError, ModuleMaster
+from module_fw.canopen_device import ModuleDevice
+from rotmod_cli.main import main
+
+
+@pytest.fixture
+def link(tmp_path, request):
+    channel = f"co-{request.node.name}"
+    dev_bus, host_bus = can.Bus(interface="virtual", channel=channel), can.Bus(interface="virtual",
+                                                                               channel=channel)
+    spy = can.Bus(interface="virtual", channel=channel)
+    master = ModuleMaster(host_bus)
+    device = ModuleDevice(dev_bus, tmp_path / "store.json")
+    device.start()
+    time.sleep(0.3)
+    yield device, master, spy, channel, tmp_path
+    device.stop()
+    master.close()
+    for b in (dev_bus, host_bus, spy):
+        b.shutdown()
+
+
+def _frames(spy, seconds):
+    out, t0 = [], time.monotonic()
+    while time.monotonic() - t0 < seconds:
+        m = spy.recv(0.05)
+        if m is not None:
+            out.append(m)
+    return out
+
+
+def test_boot_up_heartbeat_and_application_frames_only_when_operational(link):
+    _device, master, spy, *_ = link
+    assert master.boots == 1
+    frames = _frames(spy, 0.5)
+    hb = [m for m in frames if m.arbitration_id == 0x700 + 33]
+    assert sum(m.data[0] == 0 for m in hb) == 1  # the boot-up message
+    beats = [m for m in hb if m.data[0] != 0]
+    assert len(beats) >= 3 and all(m.data[0] == 127 for m in beats)  # pre-operational, 100 ms
+    assert not [m for m in frames if 0x110 <= m.arbitration_id <= 0x124]
+    master.nmt("start")
+    frames = _frames(spy, 1.0)
+    assert [m for m in frames if m.arbitration_id == 0x11F]  # status flows
+    master.nmt("stop")
+    time.sleep(0.1)
+    frames = _frames(spy, 0.6)
+    assert not [m for m in frames if 0x110 <= m.arbitration_id <= 0x124]
+    assert all(m.data[0] == 4 for m in frames if m.arbitration_id == 0x721)  # stopped
+    master.nmt("start")
+    assert [m for m in _frames(spy, 0.6) if m.arbitration_id == 0x11F]
+
+
+def test_setpoint_drives_the_motor_and_the_index_period_follows(link):
+    _device, master, spy, *_ = link
+    master.nmt("start")
+    master.set("Rotation rate setpoint", 8.0)
+    time.sleep(2.5)  # 4 rev/s^2 from 4 to 8 rev/s: one second of slewing
+    assert abs(master.get("Measured rotation rate") - 8.0) < 0.2
+    while spy.recv(0) is not None:  # what came before
+        pass
+    pulses = [m for m in _frames(spy, 0.8) if m.arbitration_id == 0x110]
+    db = dbc.database()
+    periods = [db.decode_message(0x110, m.data)["Period"] for m in pulses]
+    assert len(periods) >= 4 and all(abs(p - 0.125) < 0.01 for p in periods[1:])
+
+
+@pytest.mark.parametrize("name,value,code", [
+    ("Rotation rate setpoint", 20.0, 0x06090031), ("Rotation rate setpoint", 0.1, 0x06090032),
+    ("Measured rotation rate", 1.0, 0x06010002), ("Stall timeout", 50, 0x06090032),
+    ("Operating mode", 7, 0x06090031)])
+def test_bad_writes_get_their_abort_code_and_leave_the_value(link, name, value, code):
+    _device, master, *_ = link
+    before = master.get(name)
+    with pytest.raises(ConfigError, match=f"0x{code:08X}"):
+        master.set(name, value)
+    assert master.get(name) == before
+    assert any(c == 0x6320 for c, _ in master.emcy) or code == 0x06010002
+
+
+def test_unknown_object_wrong_length_and_state(link):
+    _device, master, *_ = link
+    with pytest.raises(ConfigError, match="0x06020000"):
+        master._sdo(lambda: master.node.sdo.upload(0x2FFF, 0), "get 0x2FFF")
+    with pytest.raises(ConfigError, match="0x06070010"):
+        master._sdo(lambda: master.node.sdo.download(0x2003, 0, b"\x01"), "set stall timeout")
+    master.nmt("start")
+    time.sleep(0.1)
+    with pytest.raises(ConfigError, match="0x08000022"):
+        master.set("Operating mode", 2)
+
+
+def test_save_survives_a_restart_and_restore_brings_defaults(link):
+    device, master, _spy, channel, tmp_path = link
+    master.set("Stall timeout", 800)
+    master.save()
+    master.nmt("reset")
+    device.stop()
+    dev_bus = can.Bus(interface="virtual", channel=channel)
+    again = ModuleDevice(dev_bus, tmp_path / "store.json")
+    again.start()
+    time.sleep(0.3)
+    try:
+        assert master.get("Stall timeout") == 800
+        master.restore()
+        again.boot()  # the next reset
+        time.sleep(0.2)
+        assert master.get("Stall timeout") == 500
+    finally:
+        again.stop()
+        dev_bus.shutdown()
+
+
+def test_heartbeat_loss_is_found_within_three_periods(link):
+    device, master, *_ = link
+    assert not master.heartbeat_missing(0.1)
+    device.node.nmt.stop_heartbeat()
+    t0 = time.monotonic()
+    while not master.heartbeat_missing(0.1):
+        time.sleep(0.01)
+        assert time.monotonic() - t0 < 1.0
+    assert time.monotonic() - t0 < 0.3 + 0.1 + 0.05  # three periods from the last beat
+
+
+def test_emcy_on_saturation(link):
+    device, master, *_ = link
+    from module_fw.canopen_device import EMCY_SATURATION
+
+    device.saturations += 1
+    device.emergency(EMCY_SATURATION)
+    time.sleep(0.2)
+    assert (EMCY_SATURATION, 0x81) in master.emcy
+    assert master.get("Error register") == 0x81
+    assert master.get("0x1003.1") == EMCY_SATURATION
+
+
+def test_eds_and_dbc_agree():
+    import canopen
+
+    od = canopen.import_od(str(dbc.EDS_PATH), node_id=dbc.module_node_id())
+    node = dbc.module_node_id()
+    canopen_ids = {0x000, 0x80 + node, 0x580 + node, 0x600 + node, 0x700 + node}
+    canopen_ids |= {base + node for base in (0x180, 0x200, 0x280, 0x300, 0x380, 0x400, 0x480, 0x500)}
+    assert not canopen_ids & {m.frame_id for m in dbc.database().messages}
+    assert od[0x1014].default == 0x80 + node
+    assert od[0x1018][1].default == 0xFAB
+
+
+def test_config_cli(link, capsys):
+    *_, channel, _ = link
+    args = ["--interface", "virtual", "--channel", channel]
+    assert main(["config", "get", "stall timeout", *args]) == 0
+    assert "Stall timeout (ms) = 500" in capsys.readouterr().out
+    assert main(["config", "set", "rotation rate setpoint", "30", *args]) == 1
+    assert "value too high" in capsys.readouterr().err
+    assert main(["config", "set", "no such thing", "1", *args]) == 1
+    assert "unknown parameter" in capsys.readouterr().err
+    assert main(["config", "set", "rotation rate setpoint", "5.5", *args]) == 0
+    assert main(["config", "get", "rotation rate setpoint", "--node-id", "5", "--timeout", "0.2", *args]) == 1
+    assert "no answer" in capsys.readouterr().err
