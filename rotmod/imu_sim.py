@@ -31,6 +31,7 @@ from scipy.spatial.transform import Rotation
 from rotmod import earth
 from rotmod.frames import rotation_z
 from rotmod.rotation import Mount, RotationProfile
+from rotmod.strapdown import NavTrack
 from rotmod.trajectory import GroundTrajectory
 
 
@@ -112,16 +113,7 @@ def simulate_imu(traj: GroundTrajectory, mount: Mount, profile: RotationProfile,
     return ImuSamples(t, dtheta, dv, np.zeros(len(dtheta), dtype=bool))
 
 
-@dataclass
-class PointTruth:
-    """Truth of a point fixed to the vehicle: position, NED velocity and body attitude."""
-
-    t: NDArray
-    lat: NDArray
-    lon: NDArray
-    alt: NDArray
-    velocity_n: NDArray
-    c_nb: Rotation
+PointTruth = NavTrack  #: the truth of a point fixed to the vehicle has the form of a navigation track
 
 
 def axis_point_truth(traj: GroundTrajectory, mount: Mount, t: ArrayLike) -> PointTruth:
