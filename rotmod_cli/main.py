@@ -65,6 +65,21 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _error_row(label: str, e: dict) -> str:
+    a = e["autonomy_s"]
+
+    def fmt(v: float | None) -> str:
+        return f"{v:10.1f}" if v is not None else f"{'never':>10s}"
+
+    share = f"{e['final_share_pct']:10.2f}" if e["final_share_pct"] is not None else f"{'-':>10s}"
+    return (f"{label:26s}{e['final_horizontal_m']:10.2f}{e['max_horizontal_m']:10.2f}{share}"
+            f"{fmt(a['10m'])}{fmt(a['50m'])}{fmt(a['100m'])}")
+
+
+ERROR_HEADER = (f"{'':26s}{'final m':>10s}{'max m':>10s}{'% dist':>10s}{'t>10m s':>10s}{'t>50m s':>10s}"
+                f"{'t>100m s':>10s}")
+
+
 def _print_report(rep: dict) -> None:
     print(f"frames seen {rep['frames_seen']}, accepted {rep['frames_accepted']}, "
           f"rejected {rep['frames_rejected_total']} {rep['frames_rejected'] or ''}")
@@ -73,10 +88,9 @@ def _print_report(rep: dict) -> None:
     for line in rep["unreadable_lines"][:5]:
         print(f"  {line}")
     if "errors" in rep:
-        e = rep["errors"]
-        share = f"{e['final_share_pct']:.2f} % of {e['distance_m']:.0f} m" if e["final_share_pct"] else ""
-        print(f"horizontal error: final {e['final_horizontal_m']:.2f} m, max {e['max_horizontal_m']:.2f} m "
-              f"{share}; autonomy to 10/50/100 m: {e['autonomy_s']}")
+        print("horizontal error against the reference:")
+        print(ERROR_HEADER)
+        print(_error_row("host (through CAN)", rep["errors"]))
 
 
 def _host_config(args: argparse.Namespace, log: Path | None):
@@ -204,6 +218,16 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     rep = run.report(ref)
     print(f"demo: {sc.name}, {len(frames)} frames sent by the module ECU, host on {args.interface}")
     _print_report(rep)
+    if run.records:  # the same samples through the core alone: the CAN path must equal it
+        from host_stack.navigate import NavRecord
+        from host_stack.pipeline import score
+        from rotmod.strapdown import NavState
+
+        core = scenarios.core_navigation(sc)
+        recs = [NavRecord(float(core.t[i]), NavState(core.t[i], core.lat[i], core.lon[i], core.alt[i],
+                                                     core.velocity_n[i], core.c_nb[i]), "navigating", 1, i)
+                for i in range(1, len(core.t))]
+        print(_error_row("core pipeline (no CAN)", score(recs, ref)))
     print(f"outputs in {out / 'host'} (nav.csv, track.gpx, report.json, nav.png); "
           f"took {time.monotonic() - t0:.1f} s")
     return 0 if run.navigated else 1
