@@ -12,12 +12,8 @@ from __future__ import annotations
 from collections.abc import Iterator
 from dataclasses import dataclass
 
-import numpy as np
-
 from host_stack.assemble import HostIncrement
-from rotmod.alignment import align
-from rotmod.modulation import ClosureCalibrator, mount_to_body, remove_turn
-from rotmod.navigator import RevolutionNavigator
+from rotmod.navigator import LevelledNavigator, Step
 from rotmod.rotation import MOUNT_AXES, Mount
 from rotmod.strapdown import NavState
 
@@ -58,53 +54,40 @@ class NavRecord:
 
 
 class HostNavigator:
-    """Levelling, then per-increment navigation; yields :class:`NavRecord` as it goes."""
+    """Levelling, then per-increment navigation; yields :class:`NavRecord` as it goes.
+
+    A thin layer over :class:`rotmod.navigator.LevelledNavigator` (the core pipeline
+    uses the same class): merged and saturated increments are kept out of the closure
+    estimate, and on a vertical axis closure learns only at standstill.
+    """
 
     def __init__(self, cfg: HostConfig) -> None:
         self.cfg = cfg
-        self._buffer: list[HostIncrement] = []
-        self.nav: RevolutionNavigator | None = None
+        wheel = cfg.mount.startswith("wheel")
+        self.nav = LevelledNavigator(cfg.lat, cfg.lon, cfg.alt, cfg.heading, cfg.c_bm, cfg.align_s,
+                                     cfg.closure and cfg.mount not in ("none", "chassis"), cfg.vertical,
+                                     standstill_hold=wheel)
+        self._pending: list[HostIncrement] = []
         self.used = 0
 
-    def _start(self) -> None:
-        c_bm = self.cfg.c_bm
-        th = np.array([i.dtheta_m for i in self._buffer])
-        dth_b, dv_b = mount_to_body(remove_turn(th, [i.turn for i in self._buffer]),
-                                    np.array([i.dv_m for i in self._buffer]), c_bm)
-        c_nb = align(dth_b, dv_b, self.cfg.heading)
-        st = NavState(self._buffer[0].t0, self.cfg.lat, self.cfg.lon, self.cfg.alt, np.zeros(3), c_nb)
-        closure = ClosureCalibrator() if self.cfg.closure and self.cfg.mount not in ("none", "chassis") \
-            else None
-        self.nav = RevolutionNavigator(st, c_bm, closure, self.cfg.vertical,
-                                       standstill_hold=self.cfg.mount.startswith("wheel"))
-
-    def _step(self, inc: HostIncrement) -> NavRecord:
-        assert self.nav is not None
+    def _step(self, inc: HostIncrement) -> Step:
         calibrate = (not inc.saturated) and inc.merged == 1
         if self.cfg.mount == "vertical":  # the yaw about the axis is only known at rest
             calibrate = calibrate and inc.stopped
-        st = self.nav.feed(inc.duration, inc.dtheta_m, inc.dv_m, inc.turn, inc.full, calibrate,
-                           inc.end_pulse)
-        self.used += 1
-        return NavRecord(inc.t1, st, "degraded" if inc.merged > 1 else "navigating", inc.merged, inc.seq)
+        return Step(inc.duration, inc.dtheta_m, inc.dv_m, inc.turn, inc.full, inc.end_pulse, calibrate,
+                    inc.t0)
+
+    def _records(self, states: list[NavState]) -> Iterator[NavRecord]:
+        for st in states:
+            inc = self._pending.pop(0)
+            self.used += 1
+            yield NavRecord(inc.t1, st, "degraded" if inc.merged > 1 else "navigating", inc.merged, inc.seq)
 
     def add(self, inc: HostIncrement) -> Iterator[NavRecord]:
         """Take one increment; yields the navigation records it produces."""
-        if self.nav is None:
-            self._buffer.append(inc)
-            if inc.t1 - self._buffer[0].t0 < self.cfg.align_s - 1e-6:
-                return
-            self._start()
-            for b in self._buffer:
-                yield self._step(b)
-            self._buffer.clear()
-            return
-        yield self._step(inc)
+        self._pending.append(inc)
+        yield from self._records(self.nav.add(self._step(inc)))
 
     def finish(self) -> Iterator[NavRecord]:
         """Flush a record too short to finish levelling: level on what there is."""
-        if self.nav is None and self._buffer:
-            self._start()
-            for b in self._buffer:
-                yield self._step(b)
-            self._buffer.clear()
+        yield from self._records(self.nav.finish())

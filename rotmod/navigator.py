@@ -21,6 +21,8 @@ Units: s, rad, m/s. Frames: m mount, b body FRD, n NED.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
@@ -163,3 +165,71 @@ def navigate(state: NavState, inc: RevolutionIncrements, c_bm: Rotation,
     return NavTrack(t, lat, lon, alt, vel, Rotation.from_quat(quat))
 
 
+
+
+@dataclass
+class Step:
+    """One increment as :class:`LevelledNavigator` takes it (mount frame at its start)."""
+
+    duration: float
+    dtheta_m: NDArray  #: rad; z holds the turn
+    dv_m: NDArray  #: m/s
+    turn: float
+    full: bool
+    end_pulse: bool
+    calibrate: bool  #: may update closure
+    t0: float = 0.0
+
+
+class LevelledNavigator:
+    """Levelling at rest, then :class:`RevolutionNavigator`, as a stream of increments.
+
+    Levels on the increments of the first ``align_s`` seconds (the vehicle at rest),
+    heading given, then navigates every increment from the first one on. The host
+    and the core pipeline both use it, so they level alike. ``add`` returns the
+    navigation states it produced: none while aligning.
+    """
+
+    def __init__(self, lat: float, lon: float, alt: float, heading: float, c_bm: Rotation,
+                 align_s: float = 9.0, closure: bool = True, vertical: str = "hold",
+                 standstill_hold: bool = False) -> None:
+        self.start = (lat, lon, alt, heading)
+        self.c_bm = c_bm
+        self.align_s = align_s
+        self.closure = closure
+        self.vertical = vertical
+        self.standstill_hold = standstill_hold
+        self.buffer: list[Step] = []
+        self.nav: RevolutionNavigator | None = None
+
+    def _begin(self) -> list[NavState]:
+        from rotmod.alignment import align
+
+        n = next((i + 1 for i, s in enumerate(self.buffer)
+                  if sum(b.duration for b in self.buffer[:i + 1]) >= self.align_s - 1e-6), len(self.buffer))
+        th = np.array([s.dtheta_m - np.array([0.0, 0.0, s.turn]) for s in self.buffer[:n]])
+        dv = np.array([s.dv_m for s in self.buffer[:n]])
+        c_nb = align(self.c_bm.apply(th), self.c_bm.apply(dv), self.start[3])
+        lat, lon, alt, _ = self.start
+        st = NavState(self.buffer[0].t0, lat, lon, alt, np.zeros(3), c_nb)
+        self.nav = RevolutionNavigator(st, self.c_bm, ClosureCalibrator() if self.closure else None,
+                                       self.vertical, self.standstill_hold)
+        out = [self._step(s) for s in self.buffer]
+        self.buffer.clear()
+        return out
+
+    def _step(self, s: Step) -> NavState:
+        assert self.nav is not None
+        return self.nav.feed(s.duration, s.dtheta_m, s.dv_m, s.turn, s.full, s.calibrate, s.end_pulse)
+
+    def add(self, s: Step) -> list[NavState]:
+        if self.nav is not None:
+            return [self._step(s)]
+        self.buffer.append(s)
+        if sum(b.duration for b in self.buffer) < self.align_s - 1e-6:
+            return []
+        return self._begin()
+
+    def finish(self) -> list[NavState]:
+        """Start on what there is if the record ended while aligning."""
+        return self._begin() if self.nav is None and self.buffer else []

@@ -18,17 +18,16 @@ from pathlib import Path
 
 import can
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from host_stack.navigate import HostConfig
 from module_fw.ecu import EcuConfig, ModuleEcu, write_candump_log
 from module_fw.sources import simulated
 from rotmod import earth, field_test
-from rotmod.alignment import align
 from rotmod.frames import euler_from_attitude
 from rotmod.imu_errors import ImuErrorState, corrupt, preset
 from rotmod.imu_sim import ImuSamples, PointTruth, axis_point_truth, sample_times, simulate_imu
-from rotmod.modulation import ClosureCalibrator, compensate
-from rotmod.navigator import navigate
+from rotmod.navigator import LevelledNavigator, Step
 from rotmod.revolution import angle_from_gravity, make_cuts, revolution_increments
 from rotmod.rotation import (
     FixedProfile,
@@ -39,7 +38,7 @@ from rotmod.rotation import (
     index_pulses,
     platform_mount,
 )
-from rotmod.strapdown import NavState, NavTrack
+from rotmod.strapdown import NavTrack
 from rotmod.trajectory import GroundTrajectory, simulate_gnss, static
 
 STATIC_MOUNTS = {"none": "none", "vertical": "vertical", "horizontal": "longitudinal"}
@@ -169,14 +168,20 @@ def core_navigation(sc: Scenario) -> NavTrack:
         ct = sc.samples.t[0] + np.arange(n + 1) * sc.ecu.stall_timeout
         cuts = Cuts(ct, np.zeros(len(ct)), np.zeros(len(ct), dtype=bool))
     inc = revolution_increments(sc.samples, cuts)
-    dth_b, dv_b = compensate(inc, cfg.c_bm)
-    tb = cuts.t
-    k = int(np.argmax(tb[1:] - tb[0] >= cfg.align_s - 1e-6)) + 1  # as HostNavigator
-    c_nb = align(dth_b[:k], dv_b[:k], cfg.heading)
-    st = NavState(tb[0], cfg.lat, cfg.lon, cfg.alt, np.zeros(3), c_nb)
-    closure = ClosureCalibrator() if cfg.closure and cfg.mount not in ("none", "chassis") else None
     allow = ~inc.saturated
     if cfg.mount == "vertical":
         allow &= (~inc.full) & (inc.turn == 0)
-    return navigate(st, inc, cfg.c_bm, closure, cfg.vertical, calibrate=allow,
-                    standstill_hold=cfg.mount.startswith("wheel"))
+    wheel = cfg.mount.startswith("wheel")
+    nav = LevelledNavigator(cfg.lat, cfg.lon, cfg.alt, cfg.heading, cfg.c_bm, cfg.align_s,
+                            cfg.closure and cfg.mount not in ("none", "chassis"), cfg.vertical,
+                            standstill_hold=wheel)
+    states = []
+    for j in range(len(inc)):
+        states += nav.add(Step(inc.duration[j], inc.dtheta_m[j], inc.dv_m[j], inc.turn[j], bool(inc.full[j]),
+                               bool(inc.end_pulse[j]), bool(allow[j]), float(inc.t0[j])))
+    states += nav.finish()
+    rows = [states[0], *states]  # row 0 stands for the start (not compared)
+    return NavTrack(np.concatenate([inc.t0[:1], inc.t1]), np.array([r.lat for r in rows]),
+                    np.array([r.lon for r in rows]), np.array([r.alt for r in rows]),
+                    np.array([r.velocity_n for r in rows]),
+                    Rotation.from_quat([r.c_nb.as_quat() for r in rows]))
