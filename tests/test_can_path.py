@@ -1,5 +1,6 @@
 """The CAN path end to end: module ECU -> frames -> host, against the core pipeline alone."""
 
+import time
 import xml.etree.ElementTree as ET
 
 import can
@@ -301,3 +302,26 @@ def test_asc_and_blf_logs_navigate_like_the_candump_log(tmp_path, wheel, suffix)
     pa = np.array([[r.state.lat, r.state.lon] for r in a.records])
     pb = np.array([[r.state.lat, r.state.lon] for r in b.records])
     assert np.abs(pa - pb).max() < 1e-12
+
+
+def test_live_ecu_and_host_commands_on_a_shared_bus(tmp_path, capsys):
+    import threading
+
+    paths = scenarios.write(scenarios.build("static", "vertical", seed=2, duration=30.0), tmp_path / "sim")
+    host_rc = {}
+
+    def host() -> None:
+        host_rc["rc"] = main(["host", "--interface", "virtual", "--channel", "live-test", "--scenario-file",
+                              str(paths["scenario"]), "--idle-stop", "1.5", "--publish", "--out",
+                              str(tmp_path / "host")])
+
+    t = threading.Thread(target=host)
+    t.start()
+    time.sleep(0.5)
+    assert main(["ecu", "static", "--mount", "vertical", "--seed", "2", "--duration", "30", "--fast",
+                 "--interface", "virtual", "--channel", "live-test"]) == 0
+    t.join(30)
+    assert host_rc["rc"] == 0
+    out = capsys.readouterr().out
+    assert "sent " in out and "navigation records" in out
+    assert (tmp_path / "host" / "nav.csv").read_text().count("\n") > 10
