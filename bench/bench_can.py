@@ -27,6 +27,7 @@ import dbc
 from host_stack.pipeline import MODULE_FRAMES, run_host
 from host_stack.receive import from_bus, read_log
 from module_fw.ecu import send_on_bus, write_candump_log
+from rotmod import rotation
 from rotmod_cli import scenarios
 
 FRAME_BITS = 135  # 8 data bytes, 11-bit identifier, worst-case stuffing (DESIGN §8)
@@ -119,14 +120,11 @@ def main() -> None:
     print(f"live latency, frame in to navigation out (virtual bus, real-time ECU, {len(lat)} increments): "
           f"median {np.median(lat):.2f} ms, p99 {np.percentile(lat, 99):.2f} ms")
 
-    # bus load
+    # bus load: the module's traffic with index pulses at 4 rev/s (the frame count is what
+    # matters here; the samples are those of the static scenario)
     pl = scenarios.build("static", "vertical", seed=0, duration=30.0)
-    import dataclasses
-
-    from rotmod import rotation
-
     pl.pulses = rotation.index_pulses(rotation.constant_rate(4.0, 40.0), pl.samples.t[-1])
-    pl4 = list(scenarios.ecu_frames(dataclasses.replace(pl, pulses=pl.pulses)))
+    pl4 = list(scenarios.ecu_frames(pl))
     load4 = bus_load(pl4, 5.0, 25.0)
     speed = np.abs(sc.traj.motion(np.array([m.timestamp for m in frames]))[1])
     fast = [m for m, v in zip(frames, speed) if v > 13.5]
