@@ -34,6 +34,7 @@ import canopen
 from canopen.sdo.exceptions import SdoAbortedError
 
 import dbc
+from module_fw.ecu import EcuConfig
 from module_fw.encoder import FrameEncoder
 
 SAVE = 0x65766173  # "save" as CiA 301 writes it
@@ -177,6 +178,16 @@ class ModuleDevice:
                 var = var[int(sub)] if int(sub) else var
                 self.node.set_data(var.index, var.subindex, var.od.encode_raw(value))
         self.turntable.setpoint = self.node.sdo[0x2000].raw
+
+    def ecu_config(self, **fixed) -> EcuConfig:
+        """The module ECU's configuration as the object dictionary now holds it.
+
+        Stall timeout (0x2003), status period and sensor sums (0x2002) come from the
+        dictionary; ``fixed`` gives what it does not hold (sample rate, start angle, ...).
+        """
+        sdo = self.node.sdo
+        return EcuConfig(stall_timeout=sdo[0x2003].raw / 1000.0, status_period=sdo[0x2002][2].raw / 1000.0,
+                         sensor_sums=bool(sdo[0x2002][1].raw), **fixed)
 
     # -- state ------------------------------------------------------------------
     @property

@@ -22,6 +22,7 @@ from pathlib import Path
 import can
 import numpy as np
 
+import dbc
 from module_fw.encoder import FrameEncoder
 from module_fw.sources import Event, Pulse
 from rotmod.revolution_stream import AxisGyroIndex, Increment, RevolutionStream
@@ -39,6 +40,7 @@ class EcuConfig:
     status_period: float = 0.1  #: s
     start_angle: float | None = None  #: known angle at the first sample (e.g. from gravity), rad
     rotating: bool = True  #: False: a fixed (chassis) IMU, increments every stall_timeout
+    sensor_sums: bool = True  #: send the sensor-frame sum frames (ROTMOD_SUM_ROT/VEL)
 
 
 class ModuleEcu:
@@ -57,6 +59,8 @@ class ModuleEcu:
         self.stalls = 0
         self.corrupt_samples = 0
         self._opened = False
+        self._sum_ids = {dbc.database().get_message_by_name(n).frame_id
+                         for n in ("ROTMOD_SUM_ROT", "ROTMOD_SUM_VEL")}
 
     def _make_stream(self, t0: float) -> RevolutionStream:
         start = None
@@ -85,6 +89,11 @@ class ModuleEcu:
         self.stream.add_pulse(t, direction)
         return self.encoder.pulse(t, direction, period, from_gyro)
 
+    def _increment_frames(self, inc: Increment, t: float) -> Iterator[can.Message]:
+        for msg in self.encoder.increment(inc, t):
+            if self.cfg.sensor_sums or msg.arbitration_id not in self._sum_ids:
+                yield msg
+
     def run(self, events: Iterable[Event]) -> Iterator[can.Message]:
         """Frames in module time order for a stream of events."""
         for ev in events:
@@ -106,7 +115,7 @@ class ModuleEcu:
             if not self._opened and self.stream.first_cut is not None:
                 # increment 0: zero totals at the first cut, so the host knows where they start
                 t_c, a_c, p_c = self.stream.first_cut
-                yield from self.encoder.increment(Increment(
+                yield from self._increment_frames(Increment(
                     0, t_c, t_c, a_c, a_c, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), 0,
                     False, p_c, False, False), ev.t1)
                 self._opened = True
@@ -116,7 +125,7 @@ class ModuleEcu:
                 if not inc.end_pulse:
                     self.stalls += 1
                 self.increments.append(inc)
-                yield from self.encoder.increment(inc, ev.t1)
+                yield from self._increment_frames(inc, ev.t1)
             while self._next_status is not None and ev.t1 >= self._next_status:
                 last = self.increments[-1] if self.increments else None
                 rate = 0.0 if last is None else last.turn / (last.t1 - last.t0)

@@ -3,6 +3,7 @@
 import time
 
 import can
+import numpy as np
 import pytest
 
 import dbc
@@ -165,3 +166,21 @@ def test_config_cli(link, capsys):
     assert main(["config", "set", "rotation rate setpoint", "5.5", *args]) == 0
     assert main(["config", "get", "rotation rate setpoint", "--node-id", "5", "--timeout", "0.2", *args]) == 1
     assert "no answer" in capsys.readouterr().err
+
+
+def test_the_object_dictionary_configures_the_ecu(link):
+    from module_fw.ecu import ModuleEcu
+    from rotmod_cli import scenarios
+
+    device, master, *_ = link
+    master.set("Stall timeout", 250)
+    master.set("Output options.Sensor sums on", 0)
+    master.set("Output options.Status period", 200)
+    cfg = device.ecu_config(sample_rate_hz=100.0)
+    assert (cfg.stall_timeout, cfg.status_period, cfg.sensor_sums) == (0.25, 0.2, False)
+    sc = scenarios.build("static", "vertical", seed=0, duration=20.0)
+    frames = list(ModuleEcu(cfg).run(scenarios.simulated(sc.samples, sc.pulses)))
+    ids = {m.arbitration_id for m in frames}
+    assert 0x117 not in ids and 0x118 not in ids and 0x111 in ids  # no sum frames, totals still
+    status_t = [m.timestamp for m in frames if m.arbitration_id == 0x11F]
+    assert abs(np.median(np.diff(status_t)) - 0.2) < 1e-6
