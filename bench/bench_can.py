@@ -24,7 +24,7 @@ import can
 import numpy as np
 
 import dbc
-from host_stack.pipeline import MODULE_FRAMES, run_host
+from host_stack.pipeline import module_frame_ids, run_host
 from host_stack.receive import from_bus, read_log
 from module_fw.ecu import send_on_bus, write_candump_log
 from rotmod import rotation
@@ -85,7 +85,7 @@ def main() -> None:
 
     # live latency: 20 s of driving, paced in real time on the virtual bus
     seg = [m for m in frames if 15.0 <= m.timestamp < 35.0]
-    ids = [db.get_message_by_name(n).frame_id for n in MODULE_FRAMES]
+    ids = module_frame_ids()
     host_bus = can.Bus(interface="virtual", channel="bench-latency")
     ecu_bus = can.Bus(interface="virtual", channel="bench-latency")
     latencies: list[float] = []

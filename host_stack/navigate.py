@@ -68,7 +68,6 @@ class HostNavigator:
                                      cfg.closure and cfg.mount not in ("none", "chassis"), cfg.vertical,
                                      standstill_hold=wheel)
         self._pending: list[HostIncrement] = []
-        self.used = 0
 
     def _step(self, inc: HostIncrement) -> Step:
         calibrate = (not inc.saturated) and inc.merged == 1
@@ -80,7 +79,6 @@ class HostNavigator:
     def _records(self, states: list[NavState]) -> Iterator[NavRecord]:
         for st in states:
             inc = self._pending.pop(0)
-            self.used += 1
             yield NavRecord(inc.t1, st, "degraded" if inc.merged > 1 else "navigating", inc.merged, inc.seq)
 
     def add(self, inc: HostIncrement) -> Iterator[NavRecord]:

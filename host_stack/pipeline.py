@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+import dbc
 from host_stack.assemble import IncrementAssembler
 from host_stack.decode import FrameDecoder
 from host_stack.navigate import HostConfig, HostNavigator, NavRecord
@@ -26,9 +27,12 @@ from host_stack.receive import Received, Unreadable
 from rotmod import earth
 from rotmod.evaluation import autonomy_time, path_length
 
-MODULE_FRAMES = ("ROTMOD_INDEX_PULSE", "ROTMOD_ROT_X", "ROTMOD_ROT_Y", "ROTMOD_ROT_Z", "ROTMOD_VEL_X",
-                 "ROTMOD_VEL_Y", "ROTMOD_VEL_Z", "ROTMOD_SUM_ROT", "ROTMOD_SUM_VEL", "ROTMOD_REV_TIME",
-                 "ROTMOD_REV_STATE", "ROTMOD_STATUS")
+MODULE_FRAMES = tuple(m.name for m in dbc.database().messages if "ROTMOD" in m.senders)
+
+
+def module_frame_ids() -> list[int]:
+    """Identifiers of the module's frames (the DBC's messages sent by ROTMOD)."""
+    return [m.frame_id for m in dbc.database().messages if m.name in MODULE_FRAMES]
 
 
 @dataclass

@@ -18,8 +18,6 @@ import dbc
 from rotmod.revolution_stream import Increment
 
 AXES = ("X", "Y", "Z")
-INCREMENT_MESSAGES = tuple([f"ROTMOD_ROT_{a}" for a in AXES] + [f"ROTMOD_VEL_{a}" for a in AXES]
-                           + ["ROTMOD_SUM_ROT", "ROTMOD_SUM_VEL", "ROTMOD_REV_TIME", "ROTMOD_REV_STATE"])
 STATE = {"init": 0, "rotating": 1, "stalled": 2, "stopped": 3, "fault": 4, "preoperational": 5}
 
 

@@ -77,6 +77,15 @@ class MountResult:
     figures: dict
 
 
+def wheel_start_angle(samples: ImuSamples, mount: Mount, traj: GroundTrajectory) -> float:
+    """The wheel's modulation angle at rest, from gravity over the levelling period (rad)."""
+    t = samples.t
+    n0 = int(np.searchsorted(t, t[0] + ALIGN_S))
+    f_s = samples.dv[:n0].sum(axis=0) / (t[n0] - t[0])
+    f_m = mount.c_bm.inv().apply(np.array([0.0, 0.0, -earth.gravity(traj.lat0, traj.alt0)]))
+    return angle_from_gravity(f_s, f_m)
+
+
 def _mount_and_profile(name: str, traj: GroundTrajectory, seed: int) -> tuple[Mount, RotationProfile]:
     if name == "chassis":
         return fixed_mount(), FixedProfile()
@@ -108,10 +117,7 @@ def run_mount(name: str, traj: GroundTrajectory, preset_name: str = "mti1", seed
         pulses = index_pulses(prof, t[-1])
         start = None
         if name == "wheel":  # at rest the wheel's angle comes from gravity
-            n0 = int(ALIGN_S * spec.rate_hz)
-            f_s = meas.dv[:n0].sum(axis=0) / (t[n0] - t[0])
-            f_m = c_bm.inv().apply(np.array([0.0, 0.0, -earth.gravity(traj.lat0, traj.alt0)]))
-            start = (t[0], angle_from_gravity(f_s, f_m))
+            start = (t[0], wheel_start_angle(meas, mount, traj))
         cuts = make_cuts(meas, pulses, stall_timeout=STALL_S, start=start)
         inc = revolution_increments(meas, cuts)
         dth_b, dv_b = compensate(inc, c_bm)  # for levelling only

@@ -159,13 +159,12 @@ def _cmd_ecu(args: argparse.Namespace) -> int:
 
 
 def _cmd_host(args: argparse.Namespace) -> int:
-    import dbc
-    from host_stack.pipeline import MODULE_FRAMES, run_host
+    from host_stack.pipeline import module_frame_ids, run_host
     from host_stack.publish import NavPublisher
     from host_stack.receive import from_bus
 
     cfg, scen = _host_config(args, None)
-    ids = [dbc.database().get_message_by_name(n).frame_id for n in MODULE_FRAMES]
+    ids = module_frame_ids()
     with _bus(args) as bus:
         pub = NavPublisher(bus) if args.publish else None
         run = run_host(from_bus(bus, ids, idle_stop=args.idle_stop), cfg, args.out,
@@ -178,8 +177,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     """ECU and host on one bus: python-can's virtual bus by default, or SocketCAN."""
     import can
 
-    import dbc
-    from host_stack.pipeline import MODULE_FRAMES, run_host
+    from host_stack.pipeline import module_frame_ids, run_host
     from host_stack.publish import NavPublisher
     from host_stack.receive import from_bus
     from module_fw.ecu import send_on_bus
@@ -192,7 +190,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
               f"({'real time' if args.realtime else 'as fast as the bus takes it'})")
     frames = list(scenarios.ecu_frames(sc))
     out = Path(args.out)
-    ids = [dbc.database().get_message_by_name(n).frame_id for n in MODULE_FRAMES]
+    ids = module_frame_ids()
     host_bus = can.Bus(interface=args.interface, channel=args.channel)
     ecu_bus = can.Bus(interface=args.interface, channel=args.channel)
     sender = threading.Thread(target=send_on_bus, args=(frames, ecu_bus, args.realtime), daemon=True)

@@ -23,12 +23,12 @@ from scipy.spatial.transform import Rotation
 from host_stack.navigate import HostConfig
 from module_fw.ecu import EcuConfig, ModuleEcu, write_candump_log
 from module_fw.sources import simulated
-from rotmod import earth, field_test
+from rotmod import field_test
 from rotmod.frames import euler_from_attitude
 from rotmod.imu_errors import ImuErrorState, corrupt, preset
 from rotmod.imu_sim import ImuSamples, PointTruth, axis_point_truth, sample_times, simulate_imu
 from rotmod.navigator import LevelledNavigator, Step
-from rotmod.revolution import angle_from_gravity, make_cuts, revolution_increments
+from rotmod.revolution import make_cuts, revolution_increments
 from rotmod.rotation import (
     FixedProfile,
     IndexPulses,
@@ -92,12 +92,7 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
     pulses = index_pulses(prof, t[-1]) if rotating else None
     if pulses is not None:  # the module's clock stamps them to the microsecond
         pulses.t = np.round(pulses.t * 1e6) * 1e-6
-    start_angle = None
-    if m.is_wheel:  # at rest the wheel's angle comes from gravity
-        n0 = int(field_test.ALIGN_S * spec.rate_hz)
-        f_s = samples.dv[:n0].sum(axis=0) / (t[n0] - t[0])
-        f_m = m.c_bm.inv().apply(np.array([0.0, 0.0, -earth.gravity(traj.lat0, traj.alt0)]))
-        start_angle = angle_from_gravity(f_s, f_m)
+    start_angle = field_test.wheel_start_angle(samples, m, traj) if m.is_wheel else None
     stall = 0.5 if rotating else 0.1
     ecu = EcuConfig(sample_rate_hz=spec.rate_hz, stall_timeout=stall, start_angle=start_angle,
                     rotating=rotating)
