@@ -24,11 +24,12 @@ import can
 import numpy as np
 
 import dbc
+from dbc import candump
 from host_stack.pipeline import module_frame_ids, run_host
 from host_stack.receive import from_bus, read_log
-from module_fw.ecu import send_on_bus, write_candump_log
-from rotmod import rotation
-from rotmod_cli import scenarios
+from module_fw import simulation
+from module_fw.ecu import send_on_bus
+from rotmod.sim import rotation, scenario
 
 FRAME_BITS = 135  # 8 data bytes, 11-bit identifier, worst-case stuffing (DESIGN §8)
 BITRATE = 500_000
@@ -51,17 +52,17 @@ def bus_load(frames: list[can.Message], t0: float, t1: float) -> float:
 def main() -> None:
     tmp = Path(tempfile.mkdtemp(prefix="rotmod-bench-"))
     t = time.perf_counter()
-    sc = scenarios.build("field", "wheel", seed=0, laps=13)  # 13 laps: just over an hour
-    frames = list(scenarios.ecu_frames(sc))
+    sc = scenario.build("field", "wheel", seed=0, laps=13)  # 13 laps: just over an hour
+    frames = list(simulation.ecu_frames(sc))
     log = tmp / "hour.log"
-    write_candump_log(frames, log)
+    candump.write_log(frames, log)
     span = sc.samples.t[-1] - sc.samples.t[0]
     size = log.stat().st_size / 1e6
     print(f"one-hour drive: {span:.0f} s module time, {len(frames)} frames, {size:.1f} MB "
           f"(built in {time.perf_counter() - t:.0f} s)")
 
-    tn = best_of(lambda: run_host(read_log(log), sc.host), 2)
-    to = best_of(lambda: run_host(read_log(log), sc.host, tmp / "out"), 1)
+    tn = best_of(lambda: run_host(read_log(log), sc.nav), 2)
+    to = best_of(lambda: run_host(read_log(log), sc.nav, tmp / "out"), 1)
     print(f"offline navigation of the log: {tn:.2f} s = {span / tn:.0f}x real time "
           f"({span / to:.0f}x writing nav.csv, track.gpx, report.json, plot); target 1000x")
 
@@ -112,7 +113,7 @@ def main() -> None:
     n_prime = [0]
     sender = threading.Thread(target=ecu, daemon=True)
     sender.start()
-    run_host(stamped(from_bus(host_bus, ids, timeout=0.05, idle_stop=1.5)), sc.host, on_record=on_record)
+    run_host(stamped(from_bus(host_bus, ids, timeout=0.05, idle_stop=1.5)), sc.nav, on_record=on_record)
     sender.join()
     host_bus.shutdown()
     ecu_bus.shutdown()
@@ -122,9 +123,9 @@ def main() -> None:
 
     # bus load: the module's traffic with index pulses at 4 rev/s (the frame count is what
     # matters here; the samples are those of the static scenario)
-    pl = scenarios.build("static", "vertical", seed=0, duration=30.0)
+    pl = scenario.build("static", "vertical", seed=0, duration=30.0)
     pl.pulses = rotation.index_pulses(rotation.constant_rate(4.0, 40.0), pl.samples.t[-1])
-    pl4 = list(scenarios.ecu_frames(pl))
+    pl4 = list(simulation.ecu_frames(pl))
     load4 = bus_load(pl4, 5.0, 25.0)
     speed = np.abs(sc.traj.motion(np.array([m.timestamp for m in frames]))[1])
     fast = [m for m, v in zip(frames, speed) if v > 13.5]

@@ -1,14 +1,19 @@
 """The network description: the DBC of every frame and the CANopen EDS of the module.
 
 These files are the single source of truth; code encodes and decodes through them.
-This package only finds and loads them, and applies the AUTOSAR E2E protection the
-DBC declares (profile 1, Data ID per message in the ``E2EDataId`` attribute, CRC in
+This package finds and loads them, holds what both ends of the link need to read
+and write the same bytes (the increment codec, the log format, the CiA 301 codes),
+and applies the AUTOSAR E2E protection the DBC declares (profile 1, Data ID per
+message in the ``E2EDataId`` attribute, CRC in
 byte 0, alive counter in the low nibble of byte 1).
 
 - :func:`database` the cantools database (``strict=True``), loaded once
 - :func:`data_id` a message's E2E Data ID
 - :func:`protect`, :func:`check` E2E profile 1 through the ``autosar-e2e`` package
 - :data:`DBC_PATH`, :data:`EDS_PATH`
+- :mod:`dbc.increment_codec` the increment frames both ends use (totals, wraps, differences)
+- :mod:`dbc.candump` the candump ``-L`` log format, read and written
+- :mod:`dbc.cia301` the CiA 301 codes both ends of the CANopen link name
 """
 
 from __future__ import annotations
@@ -65,10 +70,6 @@ class E2EEncoder:
     def __init__(self) -> None:
         self._msg = {m.name: m for m in database().messages}
         self._counter: dict[int, int] = {}
-        self.frames = 0
-
-    def message(self, name: str):
-        return self._msg[name]
 
     def encode(self, name: str, values: dict, scaling: bool = True) -> tuple[int, bytearray]:
         """``(frame_id, data)`` of message ``name`` with the next alive counter and its CRC."""
@@ -81,5 +82,4 @@ class E2EEncoder:
         c = (self._counter.get(msg.frame_id, -1) + 1) % COUNTER_MODULO
         self._counter[msg.frame_id] = c
         protect(msg.frame_id, data, c)
-        self.frames += 1
         return msg.frame_id, data

@@ -1,9 +1,10 @@
 """Increments from the module's frames: assembly by sequence number and differencing.
 
-Holds :class:`HostIncrement` and :class:`IncrementAssembler`. The ten frames of an
-increment share a sequence number (RevSeq); the eight that carry the navigation
-(rotation and velocity totals, time, state) make it complete. Each increment is
-the difference of its running totals from the previous complete one's, so when
+Holds :class:`IncrementAssembler`, which emits :class:`rotmod.types.Increment`
+records. The ten frames of an increment share a sequence number (RevSeq); the eight
+that carry the navigation (rotation and velocity totals, time, state) make it
+complete; the layout, wraps and differences are :class:`dbc.increment_codec.IncrementCodec`'s.
+Each increment is the difference of its running totals from the previous complete one's, so when
 increments are lost the next complete one spans them: a merged increment, counted
 as a gap, whose rotation and velocity are exact sums and whose composition is
 corrected to first order (``f (1 - f) theta x dv`` with the duration split ``f``).
@@ -22,49 +23,21 @@ from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import NDArray
 
-import dbc
+from dbc.increment_codec import ESSENTIAL, OPTIONAL, SEQ_MODULO, IncrementCodec, Totals
 from host_stack.decode import Decoded
 from rotmod.frames import cross3
+from rotmod.types import TWO_PI, Increment
 
-AXES = ("X", "Y", "Z")
-ESSENTIAL = tuple([f"ROTMOD_ROT_{a}" for a in AXES] + [f"ROTMOD_VEL_{a}" for a in AXES]
-                  + ["ROTMOD_REV_TIME", "ROTMOD_REV_STATE"])
-OPTIONAL = ("ROTMOD_SUM_ROT", "ROTMOD_SUM_VEL")
 MAX_PENDING = 8
-TWO_PI = 2.0 * np.pi
-
-
-@dataclass
-class HostIncrement:
-    """One increment as the host uses it (module time, mount frame at t0)."""
-
-    seq: int
-    t0: float  #: s, module time, unwrapped
-    t1: float
-    dtheta_m: NDArray  #: rad; z holds the turn
-    dv_m: NDArray  #: m/s
-    turn: float  #: rad
-    full: bool
-    end_pulse: bool
-    saturated: bool
-    stopped: bool
-    merged: int = 1  #: increments it stands for (more than 1 after a loss)
-    sums: NDArray | None = None  #: sensor-frame sums (rad, rad, m/s, m/s) when received
-
-    @property
-    def duration(self) -> float:
-        return self.t1 - self.t0
+HALF_SEQ = SEQ_MODULO // 2
 
 
 @dataclass
 class _State:
-    seq: int
-    totals: list[int]  # six raw totals
-    angle: int  # raw angle total
-    time_raw: int  # raw 32-bit microseconds
+    totals: Totals
     t: float  # unwrapped seconds
+    angle: float  # unwrapped angle, rad
 
 
 @dataclass
@@ -75,32 +48,19 @@ class IncrementAssembler:
     limit_velocity: float = 60.0  #: m/s in one increment
     limit_duration: float = 30.0  #: s
     counts: Counter[str] = field(default_factory=Counter)
+    codec: IncrementCodec = field(default_factory=IncrementCodec)
     _pending: dict[int, dict[str, Decoded]] = field(default_factory=dict)
     _last: _State | None = None
     _late_run: int = 0
 
-    def __post_init__(self) -> None:
-        db = dbc.database()
-        rot = db.get_message_by_name("ROTMOD_ROT_X").get_signal_by_name("DThetaTotal")
-        vel = db.get_message_by_name("ROTMOD_VEL_X").get_signal_by_name("DVTotal")
-        ang = db.get_message_by_name("ROTMOD_REV_STATE").get_signal_by_name("AngleTotal")
-        self._lsb = np.array([rot.scale] * 3 + [vel.scale] * 3)
-        self._wrap = 1 << rot.length
-        self._angle_lsb, self._angle_wrap = ang.scale, 1 << ang.length
-
-    @staticmethod
-    def _signed(delta: int, wrap: int) -> int:
-        delta %= wrap
-        return delta - wrap if delta >= wrap // 2 else delta
-
-    def add(self, frame: Decoded) -> list[HostIncrement]:
+    def add(self, frame: Decoded) -> list[Increment]:
         """Take one checked frame; returns the increments it completed (0 or 1)."""
         if frame.name not in ESSENTIAL and frame.name not in OPTIONAL:
             return []
         seq = frame.raw["RevSeq"]
         if self._last is not None and frame.name in ESSENTIAL:
-            d = (seq - self._last.seq) % 256
-            if d >= 128 and seq != 0 and self._late_run < 3:
+            d = (seq - self._last.totals.seq) % SEQ_MODULO
+            if d >= HALF_SEQ and seq != 0 and self._late_run < 3:
                 self.counts["late_frame"] += 1
                 return []
         slot = self._pending.setdefault(seq, {})
@@ -117,27 +77,23 @@ class IncrementAssembler:
         del self._pending[seq]
         return self._complete(seq, slot)
 
-    def _complete(self, seq: int, slot: dict[str, Decoded]) -> list[HostIncrement]:
-        totals = [slot[f"ROTMOD_ROT_{a}"].raw["DThetaTotal"] for a in AXES] + \
-                 [slot[f"ROTMOD_VEL_{a}"].raw["DVTotal"] for a in AXES]
-        rt, st = slot["ROTMOD_REV_TIME"], slot["ROTMOD_REV_STATE"]
-        time_raw, angle = rt.raw["EndTime"], st.raw["AngleTotal"]
+    def _complete(self, seq: int, slot: dict[str, Decoded]) -> list[Increment]:
+        new = self.codec.read(seq, {name: f.raw for name, f in slot.items()})
         last = self._last
-        restart = seq == 0 and last is not None and (seq - last.seq) % 256 != 1  # not a wrap 255 -> 0
+        restart = seq == 0 and last is not None and (seq - last.totals.seq) % SEQ_MODULO != 1  # not 255 -> 0
         if restart or last is None:
             if last is not None:
                 self.counts["restarts"] += 1
             if seq != 0:
                 self.counts["baseline_increment"] += 1  # joined late: this one only sets the totals
-            self._last = _State(seq, totals, angle, time_raw, time_raw * 1e-6)
+            self._last = _State(new, new.time_us * 1e-6, new.angle * self.codec.angle_lsb)
             self._drop_older(seq)
             return []
-        d = (seq - last.seq) % 256
-        dt_us = (time_raw - last.time_raw) % (1 << 32)
+        dtheta, dv, turn, duration, d = self.codec.difference(new, last.totals)
         if d == 0:
             self.counts["duplicate_increment"] += 1
             return []
-        if d >= 128 or dt_us >= 1 << 31:
+        if d >= HALF_SEQ or duration >= 2147.483648:  # behind the last one (half the time counter)
             self._late_run += 1
             if self._late_run < 3:
                 self.counts["late_frame"] += 1
@@ -146,41 +102,38 @@ class IncrementAssembler:
             # restarted and its increment 0 was missed; start again from this one
             self.counts["restarts"] += 1
             self._late_run = 0
-            self._last = _State(seq, totals, angle, time_raw, last.t)
+            self._last = _State(new, last.t, last.angle)
             self._drop_older(seq)
             return []
         self._late_run = 0
-        t1 = last.t + dt_us * 1e-6
-        delta = np.array([self._signed(a - b, self._wrap) for a, b in zip(totals, last.totals)]) * self._lsb
-        turn = self._signed(angle - last.angle, self._angle_wrap) * self._angle_lsb
-        dtheta, dv = delta[:3].copy(), delta[3:].copy()
         vehicle = dtheta - np.array([0.0, 0.0, turn])
         if (np.linalg.norm(vehicle) > self.limit_rotation * d or np.linalg.norm(dv) > self.limit_velocity * d
-                or not 0.0 < t1 - last.t <= self.limit_duration * d or abs(turn) > 2.0 * TWO_PI * d):
+                or not 0.0 < duration <= self.limit_duration * d or abs(turn) > 2.0 * TWO_PI * d):
             self.counts["implausible"] += 1
             return []
-        full = bool(st.raw["Full"]) and d == 1
         if d > 1:
             self.counts["gaps"] += 1
             self.counts["lost_increments"] += d - 1
             f = 0.5  # the lost part's share of the span is unknown: take half
             dv = dv + f * (1 - f) * cross3(vehicle, dv)
-        sums = None
-        if d == 1 and all(n in slot for n in OPTIONAL):
-            sr, sv = slot["ROTMOD_SUM_ROT"], slot["ROTMOD_SUM_VEL"]
-            sums = np.array([sr.value("SumThetaX"), sr.value("SumThetaY"),
-                             sv.value("SumDvX"), sv.value("SumDvY")])
-        inc = HostIncrement(seq=seq, t0=last.t, t1=t1, dtheta_m=dtheta, dv_m=dv, turn=turn, full=full,
-                            end_pulse=bool(st.raw["EndPulse"]),
-                            saturated=bool(st.raw["Saturated"]),
-                            stopped=bool(st.raw["Stopped"]) and d == 1, merged=d, sums=sums)
-        self._last = _State(seq, totals, angle, time_raw, t1)
+        sums_dtheta, sums_dv = np.full(3, np.nan), np.full(3, np.nan)
+        if d == 1 and new.sums is not None:
+            sums_dtheta[:2], sums_dv[:2] = new.sums[:2], new.sums[2:]
+        flags = new.flags
+        t1 = last.t + duration
+        inc = Increment(seq=seq, t0=last.t, t1=t1, turn=turn, angle1=last.angle + turn, dtheta_m=dtheta,
+                        dv_m=dv, sum_dtheta_s=sums_dtheta, sum_dv_s=sums_dv,
+                        n_samples=int(slot["ROTMOD_REV_TIME"].raw["SampleCount"]),
+                        full=bool(flags["Full"]) and d == 1, end_pulse=bool(flags["EndPulse"]),
+                        saturated=bool(flags["Saturated"]), stopped=bool(flags["Stopped"]) and d == 1,
+                        merged=d)
+        self._last = _State(new, t1, last.angle + turn)
         self._drop_older(seq)
         self.counts["increments"] += 1
         return [inc]
 
     def _drop_older(self, seq: int) -> None:
         for s in list(self._pending):
-            if (seq - s) % 256 < 128:
+            if (seq - s) % SEQ_MODULO < HALF_SEQ:
                 del self._pending[s]
                 self.counts["incomplete_increment"] += 1

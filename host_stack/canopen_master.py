@@ -18,20 +18,8 @@ import canopen
 from canopen.sdo.exceptions import SdoAbortedError, SdoCommunicationError
 
 import dbc
+from dbc.cia301 import NmtState, SdoAbort, Signature
 
-ABORTS = {
-    0x06020000: "no such object",
-    0x06010002: "read-only",
-    0x06010001: "write-only",
-    0x06090030: "value out of range",
-    0x06090031: "value too high",
-    0x06090032: "value too low",
-    0x06070010: "wrong length",
-    0x08000022: "not allowed in the module's present state",
-    0x08000020: "wrong signature",
-    0x06090011: "no such sub-index",
-}
-SAVE, LOAD = 0x65766173, 0x64616F6C
 NMT = {"start": "OPERATIONAL", "stop": "STOPPED", "preop": "PRE-OPERATIONAL", "reset": "RESET"}
 
 
@@ -62,7 +50,7 @@ class ModuleMaster:
     def _on_heartbeat(self, can_id: int, data: bytes, timestamp: float) -> None:
         with self._lock:
             self._beats.append(time.monotonic())
-            if data and data[0] == 0:
+            if data and data[0] == NmtState.INITIALISING:  # the boot-up message
                 self.boots += 1
 
     def _on_emcy(self, can_id: int, data: bytes, timestamp: float) -> None:
@@ -101,7 +89,8 @@ class ModuleMaster:
         try:
             return fn()
         except SdoAbortedError as e:
-            raise ConfigError(f"{what}: refused by the module, {ABORTS.get(e.code, 'abort')} "
+            meaning = SdoAbort(e.code).meaning if e.code in SdoAbort._value2member_map_ else "abort"
+            raise ConfigError(f"{what}: refused by the module, {meaning} "
                               f"(SDO abort 0x{e.code:08X})") from None
         except SdoCommunicationError as e:
             raise ConfigError(f"{what}: no answer from node {self.node_id} ({e})") from None
@@ -124,10 +113,10 @@ class ModuleMaster:
         self._sdo(write, f"set {var.name!r} to {value}")
 
     def save(self) -> None:
-        self._sdo(lambda: setattr(self.node.sdo[0x1010][1], "raw", SAVE), "save")
+        self._sdo(lambda: setattr(self.node.sdo[0x1010][1], "raw", Signature.SAVE), "save")
 
     def restore(self) -> None:
-        self._sdo(lambda: setattr(self.node.sdo[0x1011][1], "raw", LOAD), "restore")
+        self._sdo(lambda: setattr(self.node.sdo[0x1011][1], "raw", Signature.LOAD), "restore")
 
     def nmt(self, command: str) -> None:
         if command not in NMT:

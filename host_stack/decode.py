@@ -68,10 +68,6 @@ class FrameDecoder:
         self.notes: Counter[str] = Counter()
         self.examples: dict[str, str] = {}
 
-    @property
-    def frame_ids(self) -> list[int]:
-        return sorted(self._fields)
-
     def _reject(self, reason: str, where: str) -> None:
         self.rejected[reason] += 1
         self.examples.setdefault(reason, where)
@@ -119,7 +115,3 @@ class FrameDecoder:
             raw[name] = x
         self.accepted += 1
         return Decoded(self._names[fid], fid, float(msg.timestamp or 0.0), raw, where)
-
-    def reset_counters(self) -> None:
-        """Forget the alive counters (after the module restarted)."""
-        self._last_counter.clear()

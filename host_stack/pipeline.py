@@ -9,7 +9,6 @@ end) and ``nav.png``.
 
 from __future__ import annotations
 
-import csv
 from collections import Counter
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -20,12 +19,14 @@ import numpy as np
 import dbc
 from host_stack.assemble import IncrementAssembler
 from host_stack.decode import FrameDecoder
-from host_stack.navigate import HostConfig, HostNavigator, NavRecord
+from host_stack.navigate import HostNavigator, NavRecord
 from host_stack.outputs import GpxWriter, NavCsvWriter, plot_track, write_json
 from host_stack.publish import NavPublisher
 from host_stack.receive import Received, Unreadable
 from rotmod import earth
-from rotmod.evaluation import autonomy_time, path_length
+from rotmod.nav.config import NavConfig
+from rotmod.protocols.metrics import autonomy_time, path_length
+from rotmod.sim.scenario import read_track_csv
 
 MODULE_FRAMES = tuple(m.name for m in dbc.database().messages if "ROTMOD" in m.senders)
 
@@ -46,13 +47,8 @@ class Reference:
 
     @classmethod
     def from_csv(cls, path: str | Path) -> Reference:
-        """Read ``t_s,lat_deg,lon_deg,h_m`` (the truth file ``rotmod simulate`` writes)."""
-        with open(path, newline="") as f:
-            rows = list(csv.DictReader(f))
-        if not rows:
-            raise ValueError(f"{path}: no reference rows")
-        a = {k: np.array([float(r[k]) for r in rows]) for k in ("t_s", "lat_deg", "lon_deg", "h_m")}
-        return cls(a["t_s"], np.deg2rad(a["lat_deg"]), np.deg2rad(a["lon_deg"]), a["h_m"])
+        """Read a track CSV (:func:`rotmod.sim.scenario.read_track_csv`: ``t_s,lat_deg,lon_deg,h_m``)."""
+        return cls(*read_track_csv(path))
 
     def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return (np.interp(t, self.t, self.lat), np.interp(t, self.t, self.lon),
@@ -127,7 +123,7 @@ def score(records: list[NavRecord], reference: Reference) -> dict:
             "autonomy_s": {f"{int(k)}m": v for k, v in auto.items()}}
 
 
-def run_host(items: Iterable[Received | Unreadable], cfg: HostConfig, out_dir: str | Path | None = None,
+def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: str | Path | None = None,
              reference: Reference | None = None, publisher: NavPublisher | None = None,
              report_every: int = 200, on_record: Callable[[NavRecord], None] | None = None) -> HostRun:
     """Decode, check, assemble and navigate ``items``; write the outputs as it goes."""

@@ -4,9 +4,8 @@ Holds :class:`Received` (a frame with where it came from), :class:`Unreadable` (
 log line or record that could not be read, with file and line), :func:`read_log`
 and :func:`from_bus`.
 
-candump ``-L`` logs are read line by line here so that one bad line is reported
-(file and line) and skipped rather than ending the read, which python-can's reader
-does on the first malformed line; ``.asc`` and ``.blf`` go through
+candump ``-L`` logs are read line by line (:mod:`dbc.candump`) so that one bad line
+is reported (file and line) and skipped rather than ending the read; ``.asc`` and ``.blf`` go through
 ``can.LogReader``, and an error there ends the read with the position reached.
 """
 
@@ -17,6 +16,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import can
+
+from dbc import candump
 
 
 @dataclass
@@ -35,46 +36,18 @@ class Unreadable:
     reason: str
 
 
-def _parse_candump(line: str) -> can.Message:
-    parts = line.split()
-    if len(parts) < 3 or not (parts[0].startswith("(") and parts[0].endswith(")")):
-        raise ValueError("not '(time) channel ID#DATA'")
-    ts = float(parts[0][1:-1])
-    ident, sep, data = parts[2].partition("#")
-    if not sep:
-        raise ValueError("no '#' between identifier and data")
-    if data.startswith("#"):
-        raise ValueError("CAN FD frame on a classic CAN bus")
-    if data[:1] in ("R", "r"):
-        return can.Message(timestamp=ts, arbitration_id=int(ident, 16), is_remote_frame=True,
-                           is_extended_id=len(ident) > 3, channel=parts[1])
-    if len(data) % 2 or len(data) > 16:
-        raise ValueError(f"data field of {len(data)} hex digits")
-    if len(ident) not in (3, 8):
-        raise ValueError(f"identifier {ident!r} is neither 3 nor 8 hex digits")
-    can_id = int(ident, 16)
-    return can.Message(timestamp=ts, arbitration_id=can_id & 0x1FFFFFFF, is_extended_id=len(ident) == 8,
-                       data=bytes.fromhex(data), channel=parts[1], is_error_frame=bool(can_id & 0x20000000))
-
-
 def read_log(path: str | Path) -> Iterator[Received | Unreadable]:
     """Frames of a log file, with every unreadable line reported in place."""
     path = Path(path)
     if path.suffix.lower() == ".log":
         try:
-            f = path.open("r", errors="replace")
+            for lineno, text, frame in candump.read_lines(path):
+                if isinstance(frame, ValueError):
+                    yield Unreadable(f"{path}:{lineno}", f"unreadable line ({frame}): {text[:60]!r}")
+                else:
+                    yield Received(frame, f"{path}:{lineno}")
         except OSError as e:
             yield Unreadable(str(path), f"cannot open: {e.strerror}")
-            return
-        with f:
-            for lineno, line in enumerate(f, start=1):
-                text = line.strip()
-                if not text or text.startswith("#"):
-                    continue
-                try:
-                    yield Received(_parse_candump(text), f"{path}:{lineno}")
-                except ValueError as e:
-                    yield Unreadable(f"{path}:{lineno}", f"unreadable line ({e}): {text[:60]!r}")
         return
     n = 0
     try:

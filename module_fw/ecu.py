@@ -1,12 +1,12 @@
 """The module ECU: revolution processing, stall handling, encoding, pacing, output.
 
 Holds :class:`EcuConfig`, :class:`ModuleEcu` (events in, CAN frames out, in module
-time order) and the sinks: :func:`send_on_bus` (any python-can bus, paced in real
-time or as fast as possible) and :func:`write_candump_log` (a candump ``-L`` log
-stamped in module time).
+time order; its configuration can change while it runs, as the CANopen device
+applies it) and :func:`send_on_bus` (any python-can bus, paced in real time or as
+fast as possible). Logs are written with :func:`dbc.candump.write_log`.
 
 Encoder-less mode (``index="axis_gyro"``): index events are made where the
-integrated axis gyro completes a turn (:class:`rotmod.revolution_stream.AxisGyroIndex`);
+integrated axis gyro completes a turn (:class:`rotmod.revolution.cuts.AxisGyroIndex`);
 the WID recordings need it. Stall: without a pulse for ``stall_timeout`` s flagged
 partial increments go out every ``stall_timeout`` s, marked ``Stopped`` when the
 module holds the angle (standstill), and the status says ``stalled`` or ``stopped``.
@@ -16,8 +16,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass
-from pathlib import Path
+from dataclasses import dataclass, replace
 
 import can
 import numpy as np
@@ -25,7 +24,12 @@ import numpy as np
 import dbc
 from module_fw.encoder import FrameEncoder
 from module_fw.sources import Event, Pulse
-from rotmod.revolution_stream import AxisGyroIndex, Increment, RevolutionStream
+from rotmod.revolution.cuts import STANDSTILL_RATE, AxisGyroIndex
+from rotmod.revolution.stream import RevolutionStream
+from rotmod.sim.scenario import Scenario
+from rotmod.types import Increment
+
+INDEX_MODES = ("sensor", "axis_gyro")
 
 
 @dataclass(frozen=True)
@@ -36,11 +40,21 @@ class EcuConfig:
     index: str = "sensor"  #: "sensor" (index pulses given) or "axis_gyro" (encoder-less)
     index_angle: float = 0.0  #: rad
     stall_timeout: float = 0.5  #: s
-    standstill_rate: float = np.deg2rad(0.3)  #: rad/s
+    standstill_rate: float = STANDSTILL_RATE  #: rad/s
     status_period: float = 0.1  #: s
     start_angle: float | None = None  #: known angle at the first sample (e.g. from gravity), rad
     rotating: bool = True  #: False: a fixed (chassis) IMU, increments every stall_timeout
     sensor_sums: bool = True  #: send the sensor-frame sum frames (ROTMOD_SUM_ROT/VEL)
+
+    def __post_init__(self) -> None:
+        if self.index not in INDEX_MODES:
+            raise ValueError(f"index must be one of {INDEX_MODES}, not {self.index!r}")
+
+    @classmethod
+    def for_scenario(cls, sc: Scenario, **changes: object) -> EcuConfig:
+        """The module's configuration for a simulated scenario (its rate, stall timeout, start)."""
+        return replace(cls(sample_rate_hz=sc.sample_rate_hz, stall_timeout=sc.stall_timeout,
+                           start_angle=sc.start_angle, rotating=sc.mount.rotating), **changes)
 
 
 class ModuleEcu:
@@ -52,8 +66,10 @@ class ModuleEcu:
         self.stream: RevolutionStream | None = None
         self.indexer = AxisGyroIndex(config.start_angle or 0.0, config.index_angle) \
             if config.index == "axis_gyro" else None
-        self.increments: list[Increment] = []
+        self.last: Increment | None = None  #: the last increment sent
         self._last_pulse: float | None = None
+        self.pulse_period: float | None = None  #: s between the last two index pulses
+        self.pulses = 0
         self._next_status: float | None = None
         self.saturations = 0
         self.stalls = 0
@@ -69,22 +85,43 @@ class ModuleEcu:
         elif self.cfg.start_angle is not None:
             start = (t0, self.cfg.start_angle)
         return RevolutionStream(1.0 / self.cfg.sample_rate_hz, self.cfg.index_angle,
-                                self.cfg.stall_timeout,
-                                np.inf if not self.cfg.rotating else self.cfg.standstill_rate, start,
-                                self.encoder.angle_quantum)
+                                self.cfg.stall_timeout, self.cfg.standstill_rate, start,
+                                self.encoder.angle_quantum, self.cfg.rotating)
 
-    def _state(self) -> str:
-        if not self.increments:
+    def apply(self, config: EcuConfig) -> None:
+        """A new configuration while running: stall timeout, status period and output
+        options take effect at once; the index mode from the next sample (an encoder-less
+        index starts counting turns from the angle the stream last cut at)."""
+        if config.index != self.cfg.index:
+            start = self.stream.schedule.last.angle if self.stream and self.stream.schedule.last else 0.0
+            self.indexer = AxisGyroIndex(start, config.index_angle) if config.index == "axis_gyro" else None
+        if self.stream is not None and config.stall_timeout != self.cfg.stall_timeout:
+            self.stream.set_stall_timeout(config.stall_timeout)
+        if self._next_status is not None and config.status_period != self.cfg.status_period:
+            self._next_status += config.status_period - self.cfg.status_period
+        self.cfg = config
+
+    @property
+    def state(self) -> str:
+        """The module state as the status frame reports it (a :data:`module_fw.encoder.STATE` name)."""
+        last = self.last
+        if last is None:
             return "init"
-        last = self.increments[-1]
         if last.full or last.end_pulse:
             return "rotating"
         return "stopped" if last.stopped else "stalled"
 
+    @property
+    def rotation_rate(self) -> float:
+        """Mean rotation rate of the last increment, rad/s."""
+        last = self.last
+        return 0.0 if last is None or last.duration <= 0 else last.turn / last.duration
+
     def _pulse_frame(self, t: float, direction: int, from_gyro: bool) -> can.Message:
-        t = round(t * 1e6) * 1e-6  # the module timestamps pulses on its microsecond clock
         period = None if self._last_pulse is None else t - self._last_pulse
         self._last_pulse = t
+        self.pulse_period = period
+        self.pulses += 1
         assert self.stream is not None
         self.stream.add_pulse(t, direction)
         return self.encoder.pulse(t, direction, period, from_gyro)
@@ -112,24 +149,21 @@ class ModuleEcu:
                 for tp, d in self.indexer.add_sample(ev.t0, ev.t1, ev.dtheta[2]):
                     yield self._pulse_frame(tp, d, True)
             new = self.stream.add_sample(ev.t0, ev.t1, ev.dtheta, ev.dv, ev.saturated)
-            if not self._opened and self.stream.first_cut is not None:
+            first = self.stream.first_cut
+            if not self._opened and first is not None:
                 # increment 0: zero totals at the first cut, so the host knows where they start
-                t_c, a_c, p_c = self.stream.first_cut
                 yield from self._increment_frames(Increment(
-                    0, t_c, t_c, a_c, a_c, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), 0,
-                    False, p_c, False, False), ev.t1)
+                    seq=0, t0=first.t, t1=first.t, turn=0.0, angle1=first.angle, dtheta_m=np.zeros(3),
+                    dv_m=np.zeros(3), sum_dtheta_s=np.zeros(3), sum_dv_s=np.zeros(3),
+                    end_pulse=first.is_pulse), ev.t1)
                 self._opened = True
             for inc in new:
-                if not self.cfg.rotating:
-                    inc.stopped = False  # a fixed IMU has no modulation to stop
                 if not inc.end_pulse:
                     self.stalls += 1
-                self.increments.append(inc)
+                self.last = inc
                 yield from self._increment_frames(inc, ev.t1)
             while self._next_status is not None and ev.t1 >= self._next_status:
-                last = self.increments[-1] if self.increments else None
-                rate = 0.0 if last is None else last.turn / (last.t1 - last.t0)
-                yield self.encoder.status(self._next_status, self._state(), rate, self.saturations,
+                yield self.encoder.status(self._next_status, self.state, self.rotation_rate, self.saturations,
                                           self.stalls)
                 self._next_status += self.cfg.status_period
 
@@ -147,27 +181,4 @@ def send_on_bus(frames: Iterable[can.Message], bus: can.BusABC, realtime: bool =
                 time.sleep(delay)
         bus.send(msg)
         n += 1
-    return n
-
-
-def candump_line(msg: can.Message, channel: str) -> str:
-    """One line of ``candump -L`` format: ``(seconds) channel ID#DATA``.
-
-    Written here rather than with python-can's writer, which appends a direction
-    marker (`` R``/`` T``) that candump's own format does not have.
-    """
-    ident = f"{msg.arbitration_id:08X}" if msg.is_extended_id else f"{msg.arbitration_id:03X}"
-    return f"({msg.timestamp:.6f}) {channel} {ident}#{bytes(msg.data).hex().upper()}\n"
-
-
-def write_candump_log(frames: Iterable[can.Message], path: str | Path, channel: str = "can0") -> int:
-    """Write frames to a candump ``-L`` log stamped in module time; returns the count.
-
-    Flushed line by line: a crash leaves a valid log up to the last frame.
-    """
-    n = 0
-    with open(path, "w", buffering=1) as f:
-        for msg in frames:
-            f.write(candump_line(msg, channel))
-            n += 1
     return n

@@ -1,8 +1,11 @@
 """Sample and index-pulse events for the module, in module time order.
 
 Holds :class:`Sample` and :class:`Pulse` (the two event kinds), :func:`simulated`
-(events from the core's simulator) and :func:`wid_recording` (events from a WID
-recording: real wheel-mounted Xsens DOT data at 120 Hz, no index sensor).
+(events from the core's simulator), :func:`wid_recording` (events from a WID
+recording: real wheel-mounted Xsens DOT data at 120 Hz, no index sensor), and the
+live sources the running module draws from as its clock advances:
+:class:`ReplaySource` (a precomputed or recorded stream) and :class:`PlatformSource`
+(a platform simulated as it runs, its motor following the rate setpoint).
 
 Times are seconds of the module's own clock; increments are in the sensor frame at
 each sample's start (rad, m/s). Corrupt recorded samples (NaN or denormal values,
@@ -13,16 +16,20 @@ counted, never passed on silently.
 from __future__ import annotations
 
 import csv
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
-from rotmod.imu_sim import ImuSamples
-from rotmod.increments import from_rates
-from rotmod.rotation import IndexPulses
+from rotmod.rate_integration import from_rates
+from rotmod.sim.imu_errors import ImuErrorState, preset
+from rotmod.sim.live import LivePlatform, SetpointMotor
+from rotmod.sim.scenario import Scenario
+from rotmod.types import TWO_PI, ImuSamples, IndexPulses
+
+MOTOR_ACCEL_REV_S2 = 4.0  #: the platform motor's acceleration, rev/s^2
 
 
 @dataclass
@@ -139,3 +146,75 @@ def wid_recording(rec: WidRecord) -> Iterator[Sample]:
     bad = rec.corrupt[:-1] | rec.corrupt[1:]
     for k in range(len(dth)):
         yield Sample(float(rec.t[k]), float(rec.t[k + 1]), dth[k], dv[k], bool(bad[k]), bool(bad[k]))
+
+
+def event_time(ev: Event) -> float:
+    """When an event is available: a pulse at its instant, a sample at its end."""
+    return ev.t if isinstance(ev, Pulse) else ev.t1
+
+
+class ReplaySource:
+    """Events of a recorded or precomputed stream, served up to a module time as it passes.
+
+    The rotation is the record's own: a rate setpoint cannot change it.
+    """
+
+    def __init__(self, events: Iterable[Event], end: float) -> None:
+        self._it = iter(events)
+        self._next: Event | None = next(self._it, None)
+        self.end = end  #: module time of the last event, s
+
+    def advance(self, t: float) -> list[Event]:
+        """The events available by module time ``t`` (s)."""
+        out = []
+        while self._next is not None and event_time(self._next) <= t:
+            out.append(self._next)
+            self._next = next(self._it, None)
+        return out
+
+    def set_rate(self, t: float, rev_s: float) -> bool:
+        return False
+
+    def set_preset(self, name: str) -> bool:
+        return False
+
+
+class PlatformSource:
+    """A powered platform simulated as time passes: its motor follows the rate setpoint."""
+
+    def __init__(self, platform: LivePlatform, end: float = np.inf) -> None:
+        self.platform = platform
+        self.end = end
+
+    def advance(self, t: float) -> list[Event]:
+        samples, pulses = self.platform.advance(min(t, self.end))
+        return list(simulated(samples, pulses)) if len(samples) else []
+
+    def set_rate(self, t: float, rev_s: float) -> bool:
+        """A new setpoint (rev/s) from module time ``t`` (s) on."""
+        self.platform.motor.command(max(t, self.platform.t), TWO_PI * rev_s)
+        return True
+
+    def set_preset(self, name: str) -> bool:
+        """Another IMU model from now on (its errors drawn anew, seeded by the preset's name)."""
+        self.platform.errors = ImuErrorState.draw(preset(name), sum(map(ord, name)))
+        return True
+
+
+LiveSource = ReplaySource | PlatformSource
+
+
+def platform_source(sc: Scenario, rev_s: float | None = None) -> PlatformSource:
+    """The scenario's platform, live: same trajectory, mount and IMU errors, a setpoint motor."""
+    if not sc.mount.rotating or sc.mount.is_wheel:
+        raise ValueError(f"mount {sc.mount.kind!r} has no motor: replay the scenario instead")
+    rate = sc.rotation_hz if rev_s is None else rev_s
+    motor = SetpointMotor(TWO_PI * rate, TWO_PI * MOTOR_ACCEL_REV_S2)
+    live = LivePlatform(sc.traj, sc.mount, motor, ImuErrorState.draw(sc.spec, sc.seed), sc.sample_rate_hz,
+                        float(sc.samples.t[0]))
+    return PlatformSource(live, float(sc.samples.t[-1]))
+
+
+def replay_source(sc: Scenario) -> ReplaySource:
+    """The scenario's precomputed samples and pulses, served as module time passes."""
+    return ReplaySource(simulated(sc.samples, sc.pulses), float(sc.samples.t[-1]))

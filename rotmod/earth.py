@@ -79,14 +79,6 @@ def schuler_rate(lat: ArrayLike, alt: ArrayLike = 0.0) -> NDArray:
     return np.sqrt(gravity(lat, alt) / np.sqrt(rn * re))
 
 
-def gravity_n(lat: ArrayLike, alt: ArrayLike = 0.0) -> NDArray:
-    """Normal gravity vector in NED, m/s^2, shape ``(..., 3)`` (along the ellipsoid normal)."""
-    g = gravity(lat, alt)
-    out = np.zeros(np.shape(g) + (3,))
-    out[..., 2] = g
-    return out
-
-
 def rate_n(lat: ArrayLike) -> NDArray:
     """Earth rotation rate resolved in NED, rad/s, shape ``(..., 3)``."""
     lat = np.asarray(lat, dtype=float)
@@ -166,7 +158,7 @@ def down_ecef(lat: ArrayLike, lon: ArrayLike) -> NDArray:
 def gravitation_ecef(r_e: ArrayLike) -> NDArray:
     """Gravitational acceleration (gravity less centrifugal) in ECEF, m/s^2, ``(..., 3)``.
 
-    Built from :func:`gravity_n` so that a navigator using normal gravity in NED and
+    Built from normal gravity (:func:`gravity`) so that a navigator using it in NED and
     one using gravitation in an inertial frame see the same field.
     """
     r = np.asarray(r_e, dtype=float)

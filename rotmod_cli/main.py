@@ -24,7 +24,7 @@ def _progress(msg: str) -> None:
 
 
 def _cmd_static_test(args: argparse.Namespace) -> int:
-    from rotmod import static_test
+    from rotmod.protocols import static_test
 
     st = static_test.StaticTestSettings(duration_s=args.duration, rotation_hz=args.rotation_hz,
                                         preset=args.preset)
@@ -36,7 +36,7 @@ def _cmd_static_test(args: argparse.Namespace) -> int:
 
 
 def _cmd_field_test(args: argparse.Namespace) -> int:
-    from rotmod import field_test
+    from rotmod.protocols import field_test
 
     result = field_test.run_field_test(laps=args.laps, preset=args.preset, seed=args.seed,
                                        progress=None if args.quiet else _progress)
@@ -47,17 +47,17 @@ def _cmd_field_test(args: argparse.Namespace) -> int:
 
 
 def _scenario(args: argparse.Namespace):
-    from rotmod_cli import scenarios
+    from rotmod.sim import scenario
 
-    return scenarios.build(args.scenario, args.mount, seed=args.seed, preset_name=args.preset,
+    return scenario.build(args.scenario, args.mount, seed=args.seed, preset_name=args.preset,
                            laps=getattr(args, "laps", 1), duration=getattr(args, "duration", 300.0))
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from rotmod_cli import scenarios
+    from module_fw import simulation
 
     sc = _scenario(args)
-    paths = scenarios.write(sc, args.out)
+    paths = simulation.write(sc, args.out)
     meta = json.loads(paths["scenario"].read_text())
     print(f"{sc.name}: {meta['frames']} frames")
     for p in paths.values():
@@ -94,30 +94,29 @@ def _print_report(rep: dict) -> None:
 
 
 def _host_config(args: argparse.Namespace, log: Path | None):
-    from host_stack.navigate import HostConfig
-    from rotmod_cli.scenarios import host_config_from
+    """The navigation's configuration and the scenario's truth file (or None)."""
+    from rotmod.nav.config import NavConfig
+    from rotmod.sim.scenario import read_nav_config
 
-    scen = Path(args.scenario_file) if args.scenario_file else (log.parent / "scenario.json" if log else None)
-    if scen is not None and scen.exists():
-        return host_config_from(scen), scen
+    if args.scenario_file:
+        return read_nav_config(args.scenario_file)
+    beside = log.parent / "scenario.json" if log else None
+    if beside is not None and beside.exists():
+        return read_nav_config(beside)
     if args.lat is None or args.lon is None:
         raise SystemExit("rotmod: give --scenario-file, or --mount, --lat, --lon, --alt and --heading")
     import numpy as np
 
-    return HostConfig(mount=args.mount, lat=np.deg2rad(args.lat), lon=np.deg2rad(args.lon),
-                      alt=args.alt, heading=np.deg2rad(args.heading)), None
+    return NavConfig(mount=args.mount, lat=np.deg2rad(args.lat), lon=np.deg2rad(args.lon),
+                     alt=args.alt, heading=np.deg2rad(args.heading)), None
 
 
-def _reference(args: argparse.Namespace, scen: Path | None):
+def _reference(args: argparse.Namespace, truth: Path | None):
     from host_stack.pipeline import Reference
 
     if args.reference:
         return Reference.from_csv(args.reference)
-    if scen is not None:
-        ref = scen.parent / json.loads(scen.read_text()).get("truth", "truth.csv")
-        if ref.exists():
-            return Reference.from_csv(ref)
-    return None
+    return Reference.from_csv(truth) if truth is not None else None
 
 
 def _cmd_navigate(args: argparse.Namespace) -> int:
@@ -128,9 +127,10 @@ def _cmd_navigate(args: argparse.Namespace) -> int:
     if not log.exists():
         print(f"rotmod navigate: {log}: no such file", file=sys.stderr)
         return 1
-    cfg, scen = _host_config(args, log)
-    run = run_host(read_log(log), cfg, args.out, _reference(args, scen))
-    rep = run.report(_reference(args, scen))
+    cfg, truth = _host_config(args, log)
+    ref = _reference(args, truth)
+    run = run_host(read_log(log), cfg, args.out, ref)
+    rep = run.report(ref)
     _print_report(rep)
     for name in ("nav.csv", "track.gpx", "report.json", "nav.png"):
         if (Path(args.out) / name).exists():
@@ -148,13 +148,30 @@ def _bus(args: argparse.Namespace):
 
 
 def _cmd_ecu(args: argparse.Namespace) -> int:
-    from module_fw.ecu import send_on_bus
-    from rotmod_cli import scenarios
+    """The module live: CANopen node and ECU on one bus, until the scenario ends (or Ctrl-C)."""
+    from module_fw.canopen.device import ModuleDevice
+    from module_fw.ecu import EcuConfig
+    from module_fw.sources import platform_source, replay_source
 
     sc = _scenario(args)
+    has_motor = sc.mount.rotating and not sc.mount.is_wheel
+    source = platform_source(sc) if has_motor else replay_source(sc)
+    store = Path(args.store)
+    store.parent.mkdir(parents=True, exist_ok=True)
     with _bus(args) as bus:
-        n = send_on_bus(scenarios.ecu_frames(sc), bus, realtime=not args.fast)
-    print(f"sent {n} frames on {args.interface}:{args.channel}")
+        dev = ModuleDevice(bus, store, node_id=args.node_id, source=source, base=EcuConfig.for_scenario(sc),
+                           realtime=not args.fast, self_start=not args.wait_for_nmt)
+        dev.set_scenario_defaults(sc)
+        _progress(f"ecu: {sc.name}, CANopen node {dev.node_id} on {args.interface}:{args.channel}"
+                  + (", waiting for NMT start" if args.wait_for_nmt else ""))
+        dev.start()
+        try:
+            dev.wait()
+        except KeyboardInterrupt:
+            _progress("ecu: interrupted")
+        finally:
+            dev.stop()
+    print(f"sent {dev.frames_sent} frames on {args.interface}:{args.channel}")
     return 0
 
 
@@ -163,13 +180,13 @@ def _cmd_host(args: argparse.Namespace) -> int:
     from host_stack.publish import NavPublisher
     from host_stack.receive import from_bus
 
-    cfg, scen = _host_config(args, None)
+    cfg, truth = _host_config(args, None)
+    ref = _reference(args, truth)
     ids = module_frame_ids()
     with _bus(args) as bus:
         pub = NavPublisher(bus) if args.publish else None
-        run = run_host(from_bus(bus, ids, idle_stop=args.idle_stop), cfg, args.out,
-                       _reference(args, scen), pub)
-    _print_report(run.report(_reference(args, scen)))
+        run = run_host(from_bus(bus, ids, idle_stop=args.idle_stop), cfg, args.out, ref, pub)
+    _print_report(run.report(ref))
     return 0 if run.navigated else 1
 
 
@@ -180,21 +197,22 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from host_stack.pipeline import module_frame_ids, run_host
     from host_stack.publish import NavPublisher
     from host_stack.receive import from_bus
+    from module_fw import simulation
     from module_fw.ecu import send_on_bus
-    from rotmod_cli import scenarios
+    from rotmod.protocols.field_test import core_navigation
 
     t0 = time.monotonic()
     args.scenario, args.mount = args.scenario or "field", args.mount or "wheel"
     sc = _scenario(args)
     _progress(f"demo: {sc.name} on {args.interface}:{args.channel} "
               f"({'real time' if args.realtime else 'as fast as the bus takes it'})")
-    frames = list(scenarios.ecu_frames(sc))
+    frames = list(simulation.ecu_frames(sc))
     out = Path(args.out)
     ids = module_frame_ids()
     host_bus = can.Bus(interface=args.interface, channel=args.channel)
     ecu_bus = can.Bus(interface=args.interface, channel=args.channel)
     sender = threading.Thread(target=send_on_bus, args=(frames, ecu_bus, args.realtime), daemon=True)
-    scenarios.write(sc, out / "simulated")  # the same traffic as a log, with truth and GNSS
+    simulation.write(sc, out / "simulated")  # the same traffic as a log, with truth and GNSS
     from host_stack.pipeline import Reference
 
     ref = Reference.from_csv(out / "simulated" / "truth.csv")
@@ -207,7 +225,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     sender.start()
     try:
-        run = run_host(from_bus(host_bus, ids, timeout=0.2, idle_stop=2.0), sc.host, out / "host", ref,
+        run = run_host(from_bus(host_bus, ids, timeout=0.2, idle_stop=2.0), sc.nav, out / "host", ref,
                        NavPublisher(host_bus), on_record=tick)
     finally:
         sender.join()
@@ -217,11 +235,12 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     print(f"demo: {sc.name}, {len(frames)} frames sent by the module ECU, host on {args.interface}")
     _print_report(rep)
     if run.records:  # the same samples through the core alone: the CAN path must equal it
+        from dbc.increment_codec import IncrementCodec
         from host_stack.navigate import NavRecord
         from host_stack.pipeline import score
-        from rotmod.strapdown import NavState
+        from rotmod.types import NavState
 
-        core = scenarios.core_navigation(sc)
+        core = core_navigation(sc, IncrementCodec().angle_lsb)
         recs = [NavRecord(float(core.t[i]), NavState(core.t[i], core.lat[i], core.lon[i], core.alt[i],
                                                      core.velocity_n[i], core.c_nb[i]), "navigating", 1, i)
                 for i in range(1, len(core.t))]
@@ -282,7 +301,7 @@ def _cmd_config(args: argparse.Namespace) -> int:
 
 
 def _add_scenario_args(p: argparse.ArgumentParser, positional: bool = True) -> None:
-    from rotmod.imu_errors import PRESETS
+    from rotmod.sim.imu_errors import PRESETS
 
     if positional:
         p.add_argument("scenario", choices=["static", "field"], help="static turntable or field drive")
@@ -313,7 +332,7 @@ def _add_bus_args(p: argparse.ArgumentParser, default_interface: str = "virtual"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from rotmod.imu_errors import PRESETS
+    from rotmod.sim.imu_errors import PRESETS
 
     parser = argparse.ArgumentParser(prog="rotmod", description="Rotation-modulated MEMS IMU tools")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -345,6 +364,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scenario_args(p)
     _add_bus_args(p)
     p.add_argument("--fast", action="store_true", help="as fast as possible instead of real time")
+    p.add_argument("--node-id", type=int, default=None, help="CANopen node-id (default: the DBC's, 33)")
+    p.add_argument("--store", default="out/ecu/parameters.json",
+                   help="file of the parameters stored by 'rotmod config save'")
+    p.add_argument("--wait-for-nmt", action="store_true",
+                   help="stay pre-operational until the master sends NMT start")
     p.set_defaults(func=_cmd_ecu)
     p = sub.add_parser("host", help="the host live on a bus")
     _add_host_args(p)

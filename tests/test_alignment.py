@@ -1,8 +1,9 @@
 import numpy as np
 import pytest
 
-from rotmod import alignment, earth
+from rotmod import earth
 from rotmod.frames import attitude_from_euler, euler_from_attitude
+from rotmod.nav import alignment
 
 
 def test_levelling_recovers_roll_and_pitch():

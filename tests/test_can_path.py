@@ -10,21 +10,28 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import dbc
+from dbc import candump
 from host_stack.assemble import IncrementAssembler
 from host_stack.decode import FrameDecoder
 from host_stack.pipeline import run_host
 from host_stack.receive import Received, read_log
-from module_fw.ecu import candump_line, write_candump_log
-from rotmod import earth, revolution, rotation
-from rotmod.revolution_stream import AxisGyroIndex, RevolutionStream
-from rotmod_cli import scenarios
+from module_fw import simulation
+from rotmod import earth
+from rotmod.mount import platform_mount
+from rotmod.protocols.field_test import core_navigation
+from rotmod.revolution.cuts import AxisGyroIndex, make_cuts, pulses_from_axis_gyro
+from rotmod.revolution.demodulation import revolution_increments
+from rotmod.revolution.stream import RevolutionStream
+from rotmod.sim import rotation, scenario
 from rotmod_cli.main import main
+
+QUANTUM = 2 * np.pi / 2**18  # the angle grid the module reports cut angles on
 
 
 @pytest.fixture(scope="module")
 def wheel():
-    sc = scenarios.build("field", "wheel", seed=0)
-    return sc, list(scenarios.ecu_frames(sc))
+    sc = scenario.build("field", "wheel", seed=0)
+    return sc, list(simulation.ecu_frames(sc))
 
 
 def _received(frames):
@@ -50,20 +57,61 @@ def _attitude_errors(run, track):
 @pytest.mark.parametrize("kind,mount", [("field", "wheel"), ("static", "vertical"), ("field", "chassis")])
 def test_can_path_equals_core_pipeline_to_quantisation(kind, mount, wheel):
     sc, frames = wheel if (kind, mount) == ("field", "wheel") else \
-        (lambda s: (s, list(scenarios.ecu_frames(s))))(scenarios.build(kind, mount, seed=1))
-    run = run_host(_received(frames), sc.host)
-    core = scenarios.core_navigation(sc)
+        (lambda s: (s, list(simulation.ecu_frames(s))))(scenario.build(kind, mount, seed=1))
+    run = run_host(_received(frames), sc.nav)
+    core = core_navigation(sc, QUANTUM)
     assert abs(len(run.records) - (len(core.t) - 1)) <= 1
     assert _position_errors(run, core).max() < 0.01  # metres
     assert _attitude_errors(run, core).max() < 0.001  # degrees
     assert run.report()["frames_rejected_total"] == 0
 
 
+def test_can_path_equals_a_second_method_on_the_same_increments():
+    """Host (closure off) against the inertial-frame batch solver on the core's increments.
+
+    Independent of the navigator: the batch solver integrates in the inertial frame
+    with its own gravitation model, from the host's first state after levelling. The
+    longitudinal platform: its policy has no standstill hold, so with closure off the
+    host integrates the increments as they are.
+    """
+    import dataclasses
+
+    from conftest import mount_to_body
+
+    from rotmod.nav.strapdown import integrate_batch
+    from rotmod.types import NavState
+
+    sc = scenario.build("field", "longitudinal", seed=1)
+    frames = list(simulation.ecu_frames(sc))
+    cfg = dataclasses.replace(sc.nav, closure=False)
+    run = run_host(_received(frames), cfg)
+    cuts = make_cuts(sc.samples, sc.pulses, stall_timeout=sc.stall_timeout, angle_quantum=QUANTUM)
+    inc = revolution_increments(sc.samples, cuts)
+    k = int(np.searchsorted(inc.t1, inc.t0[0] + cfg.align_s - 1e-6)) + 1  # the levelling period
+    r0 = run.records[k - 1]
+    st0 = NavState(r0.t, r0.state.lat, r0.state.lon, r0.state.alt, r0.state.velocity_n, r0.state.c_nb)
+    th, dv = mount_to_body(inc, sc.mount.c_bm)
+    t_b = np.concatenate([inc.t0[k:k + 1], inc.t1[k:]])
+    batch = integrate_batch(st0, t_b, th[k:], dv[k:], vertical="hold")
+    lat = np.array([r.state.lat for r in run.records[k - 1:]])
+    lon = np.array([r.state.lon for r in run.records[k - 1:]])
+    n = min(len(lat), len(batch.lat))
+    d = earth.lla_difference_ned(lat[:n], lon[:n], 0.0, batch.lat[:n], batch.lon[:n], 0.0)
+    hz = np.hypot(d[:, 0], d[:, 1])
+    truth = scenario.truth(sc)
+    t = np.array([r.t for r in run.records[k - 1:]])[:n]
+    dt = earth.lla_difference_ned(lat[:n], lon[:n], 0.0, np.interp(t, truth.t, truth.lat),
+                                  np.interp(t, truth.t, truth.lon), 0.0)
+    err = np.hypot(dt[:, 0], dt[:, 1])
+    assert n > 1000 and err[-1] > 1000.0  # a long drive with a km-scale unaided error ...
+    assert np.all(hz < 0.01 + 2e-3 * err)  # ... on which the two methods agree to a 500th of it
+
+
 def test_stream_equals_batch_revolution_processing(wheel):
     sc, _ = wheel
-    start = (sc.samples.t[0], sc.ecu.start_angle)
-    cuts = revolution.make_cuts(sc.samples, sc.pulses, stall_timeout=0.5, start=start)
-    batch = revolution.revolution_increments(sc.samples, cuts)
+    start = (sc.samples.t[0], sc.start_angle)
+    cuts = make_cuts(sc.samples, sc.pulses, stall_timeout=0.5, start=start)
+    batch = revolution_increments(sc.samples, cuts)
     stream = RevolutionStream(0.01, stall_timeout=0.5, start=start)
     out, j, most = [], 0, 0
     for k in range(len(sc.samples)):
@@ -80,12 +128,12 @@ def test_stream_equals_batch_revolution_processing(wheel):
 
 
 def test_encoder_less_index_matches_the_batch_function():
-    from rotmod import imu_sim, trajectory
+    from rotmod.sim import imu_sim, trajectory
 
     traj = trajectory.static(12.0)
     prof = rotation.constant_rate(3.0, 12.0, phi0=0.2)
-    s = imu_sim.simulate_imu(traj, rotation.platform_mount("vertical"), prof, imu_sim.sample_times(10, 100))
-    batch = revolution.pulses_from_axis_gyro(s, phi0=0.2)
+    s = imu_sim.simulate_imu(traj, platform_mount("vertical"), prof, imu_sim.sample_times(10, 100))
+    batch = pulses_from_axis_gyro(s, phi0=0.2)
     idx = AxisGyroIndex(0.2)
     ev = [e for k in range(len(s)) for e in idx.add_sample(s.t[k], s.t[k + 1], s.dtheta[k, 2])]
     assert np.allclose([e[0] for e in ev], batch.t, atol=1e-12)
@@ -93,13 +141,13 @@ def test_encoder_less_index_matches_the_batch_function():
 
 def test_totals_never_stray_more_than_one_lsb(wheel):
     sc, frames = wheel
-    run = run_host(_received(frames), sc.host)
+    run = run_host(_received(frames), sc.nav)
     a = IncrementAssembler()
     d = FrameDecoder()
     incs = [i for m in frames if (x := d.decode(m)) for i in a.add(x)]
-    core = revolution.revolution_increments(
-        sc.samples, revolution.make_cuts(sc.samples, sc.pulses, stall_timeout=0.5,
-                                         start=(sc.samples.t[0], sc.ecu.start_angle),
+    core = revolution_increments(
+        sc.samples, make_cuts(sc.samples, sc.pulses, stall_timeout=0.5,
+                                         start=(sc.samples.t[0], sc.start_angle),
                                          angle_quantum=2 * np.pi / 2**18))
     err = np.cumsum(np.array([i.dtheta_m for i in incs]) - core.dtheta_m[:len(incs)], axis=0)
     assert np.abs(err).max() <= 1e-8 + 1e-12  # one LSB of the rotation totals
@@ -129,8 +177,8 @@ def test_flipped_bits_are_rejected_exactly_as_lost_frames(wheel):
     rng = np.random.default_rng(3)
     flipped = _corrupt(frames, rng, "flip", 0.02)
     kept = [m for m, f in zip(frames, flipped) if bytes(m.data) == bytes(f.data)]
-    a = run_host(_received(flipped), sc.host)
-    b = run_host(_received(kept), sc.host)
+    a = run_host(_received(flipped), sc.nav)
+    b = run_host(_received(kept), sc.nav)
     assert a.report()["frames_rejected"]["crc"] == len(frames) - len(kept)
     pa = np.array([[r.state.lat, r.state.lon] for r in a.records])
     pb = np.array([[r.state.lat, r.state.lon] for r in b.records])
@@ -140,7 +188,7 @@ def test_flipped_bits_are_rejected_exactly_as_lost_frames(wheel):
 @pytest.mark.parametrize("kind,rate", [("drop", 0.01), ("drop", 0.10), ("dup", 0.05)])
 def test_loss_and_duplicates_are_detected_and_navigation_goes_on(wheel, kind, rate):
     sc, frames = wheel
-    run = run_host(_received(_corrupt(frames, np.random.default_rng(5), kind, rate)), sc.host)
+    run = run_host(_received(_corrupt(frames, np.random.default_rng(5), kind, rate)), sc.nav)
     rep = run.report()
     assert run.navigated and rep["increments"] > 100
     if kind == "drop":
@@ -151,15 +199,15 @@ def test_loss_and_duplicates_are_detected_and_navigation_goes_on(wheel, kind, ra
 
 def test_one_percent_frame_loss_grows_the_final_error_by_under_ten_percent(wheel):
     sc, frames = wheel
-    ref = scenarios.truth(sc)
+    ref = scenario.truth(sc)
     from host_stack.pipeline import Reference, score
 
     reference = Reference(ref.t, ref.lat, ref.lon, ref.alt)
-    clean = score(run_host(_received(frames), sc.host).records, reference)["final_horizontal_m"]
+    clean = score(run_host(_received(frames), sc.nav).records, reference)["final_horizontal_m"]
     worst = []
     for seed in range(3):
         lossy = _corrupt(frames, np.random.default_rng(100 + seed), "drop", 0.01)
-        worst.append(score(run_host(_received(lossy), sc.host).records, reference)["final_horizontal_m"])
+        worst.append(score(run_host(_received(lossy), sc.nav).records, reference)["final_horizontal_m"])
     assert max(worst) <= 1.10 * clean
 
 
@@ -174,7 +222,7 @@ def test_bursts_reordering_wrong_dlc_and_unknown_ids(wheel):
     noise = [can.Message(arbitration_id=0x7A0 + (i % 16), data=bytes(8), is_extended_id=False)
              for i in range(8000)]
     mixed = [m for pair in zip(f, noise) for m in pair] + f[len(noise):]
-    rep = run_host(_received(mixed), sc.host).report()
+    rep = run_host(_received(mixed), sc.nav).report()
     assert rep["frames_rejected"]["unknown_id"] == 8000
     assert rep["frames_rejected"]["bad_dlc"] == 1
     assert rep["gaps"] >= 1 and rep["lost_increments"] >= 25
@@ -184,7 +232,7 @@ def test_bursts_reordering_wrong_dlc_and_unknown_ids(wheel):
 def test_log_with_garbage_lines_and_truncation(tmp_path, wheel):
     sc, frames = wheel
     path = tmp_path / "drive.log"
-    write_candump_log(frames[:9000], path)
+    candump.write_log(frames[:9000], path)
     text = path.read_text().splitlines()
     text.insert(10, "this is not a candump line")
     text.insert(500, "(12.0) can0 11G#0011")
@@ -193,13 +241,13 @@ def test_log_with_garbage_lines_and_truncation(tmp_path, wheel):
     items = list(read_log(path))
     bad = [i for i in items if not isinstance(i, Received)]
     assert len(bad) == 3 and f"{path}:11" in bad[0].where
-    run = run_host(items, sc.host, tmp_path / "out")
+    run = run_host(items, sc.nav, tmp_path / "out")
     assert run.navigated and run.report()["frames_rejected"]["unreadable_line"] == 3
 
 
 def test_cli_navigate_exit_codes_and_outputs(tmp_path, wheel, capsys):
     sc, _frames = wheel
-    paths = scenarios.write(sc, tmp_path / "sim")
+    paths = simulation.write(sc, tmp_path / "sim")
     assert main(["navigate", str(paths["log"]), "--out", str(tmp_path / "nav")]) == 0
     out = tmp_path / "nav"
     rows = (out / "nav.csv").read_text().splitlines()
@@ -220,7 +268,7 @@ def test_gpx_is_valid_xml_after_every_point(tmp_path, wheel):
     from host_stack.outputs import GpxWriter
 
     sc, frames = wheel
-    run = run_host(_received(frames[:3000]), sc.host)
+    run = run_host(_received(frames[:3000]), sc.nav)
     g = GpxWriter(tmp_path / "t.gpx")
     for r in run.records[:5]:
         g.write(r)
@@ -272,7 +320,7 @@ def test_assembler_survives_any_order_and_never_emits_implausible_increments(whe
 
 def test_candump_line_format():
     m = can.Message(arbitration_id=0x11A, data=bytes(range(8)), timestamp=1.5, is_extended_id=False)
-    assert candump_line(m, "vcan0") == "(1.500000) vcan0 11A#0001020304050607\n"
+    assert candump.format_line(m, "vcan0") == "(1.500000) vcan0 11A#0001020304050607\n"
     first = next(iter(read_log_from_text("(1.500000) vcan0 11A#0001020304050607\n")))
     assert first.msg.data == bytes(range(8))
 
@@ -296,8 +344,8 @@ def test_asc_and_blf_logs_navigate_like_the_candump_log(tmp_path, wheel, suffix)
     with can.Logger(str(path)) as writer:
         for m in part:
             writer.on_message_received(m)
-    a = run_host(read_log(path), sc.host)
-    b = run_host(_received(part), sc.host)
+    a = run_host(read_log(path), sc.nav)
+    b = run_host(_received(part), sc.nav)
     assert a.report()["frames_rejected_total"] == 0 and len(a.records) == len(b.records) > 100
     pa = np.array([[r.state.lat, r.state.lon] for r in a.records])
     pb = np.array([[r.state.lat, r.state.lon] for r in b.records])
@@ -307,7 +355,7 @@ def test_asc_and_blf_logs_navigate_like_the_candump_log(tmp_path, wheel, suffix)
 def test_live_ecu_and_host_commands_on_a_shared_bus(tmp_path, capsys):
     import threading
 
-    paths = scenarios.write(scenarios.build("static", "vertical", seed=2, duration=30.0), tmp_path / "sim")
+    paths = simulation.write(scenario.build("static", "vertical", seed=2, duration=30.0), tmp_path / "sim")
     host_rc = {}
 
     def host() -> None:

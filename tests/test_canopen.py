@@ -8,7 +8,7 @@ import pytest
 
 import dbc
 from host_stack.canopen_master import ConfigError, ModuleMaster
-from module_fw.canopen_device import ModuleDevice
+from module_fw.canopen.device import ModuleDevice
 from rotmod_cli.main import main
 
 
@@ -132,9 +132,9 @@ def test_heartbeat_loss_is_found_within_three_periods(link):
 
 def test_emcy_on_saturation(link):
     device, master, *_ = link
-    from module_fw.canopen_device import EMCY_SATURATION
+    from module_fw.canopen.emcy import EmcyCode
 
-    device.saturations += 1
+    EMCY_SATURATION = EmcyCode.SATURATION
     device.emergency(EMCY_SATURATION)
     time.sleep(0.2)
     assert (EMCY_SATURATION, 0x81) in master.emcy
@@ -170,7 +170,8 @@ def test_config_cli(link, capsys):
 
 def test_the_object_dictionary_configures_the_ecu(link):
     from module_fw.ecu import ModuleEcu
-    from rotmod_cli import scenarios
+    from module_fw.sources import simulated
+    from rotmod.sim import scenario
 
     device, master, *_ = link
     master.set("Stall timeout", 250)
@@ -178,9 +179,49 @@ def test_the_object_dictionary_configures_the_ecu(link):
     master.set("Output options.Status period", 200)
     cfg = device.ecu_config(sample_rate_hz=100.0)
     assert (cfg.stall_timeout, cfg.status_period, cfg.sensor_sums) == (0.25, 0.2, False)
-    sc = scenarios.build("static", "vertical", seed=0, duration=20.0)
-    frames = list(ModuleEcu(cfg).run(scenarios.simulated(sc.samples, sc.pulses)))
+    sc = scenario.build("static", "vertical", seed=0, duration=20.0)
+    frames = list(ModuleEcu(cfg).run(simulated(sc.samples, sc.pulses)))
     ids = {m.arbitration_id for m in frames}
     assert 0x117 not in ids and 0x118 not in ids and 0x111 in ids  # no sum frames, totals still
     status_t = [m.timestamp for m in frames if m.arbitration_id == 0x11F]
     assert abs(np.median(np.diff(status_t)) - 0.2) < 1e-6
+
+
+def test_rotmod_config_changes_the_running_ecus_index_period(tmp_path):
+    """``rotmod ecu`` (node 33) and ``rotmod config set`` in one process: the host sees the new period."""
+    import threading
+
+    from host_stack.decode import FrameDecoder
+
+    channel = "ecu-config-live"
+    spy = can.Bus(interface="virtual", channel=channel)
+    args = ["--interface", "virtual", "--channel", channel]
+    rc = {}
+    ecu = threading.Thread(target=lambda: rc.setdefault("ecu", main(
+        ["ecu", "field", "--mount", "vertical", "--store", str(tmp_path / "p.json"), *args])), daemon=True)
+    ecu.start()
+    decoder = FrameDecoder()
+
+    def periods(seconds):
+        out, t0 = [], time.monotonic()
+        while time.monotonic() - t0 < seconds:
+            m = spy.recv(0.05)
+            x = decoder.decode(m) if m is not None else None
+            if x is not None and x.name == "ROTMOD_INDEX_PULSE" and x.raw["PeriodValid"]:
+                out.append(x.value("Period"))
+        return out
+
+    try:
+        t0 = time.monotonic()
+        while not periods(0.3):  # the ECU builds its scenario first
+            assert time.monotonic() - t0 < 20.0, "no index pulse from rotmod ecu"
+        before = periods(1.5)
+        assert len(before) >= 4 and abs(np.median(before) - 0.25) < 0.01  # the field platform: 4 rev/s
+        assert main(["config", "set", "Rotation rate setpoint", "8", *args]) == 0
+        periods(1.5)  # one second of slewing at 4 rev/s^2
+        after = periods(1.0)
+        assert len(after) >= 6 and abs(np.median(after) - 0.125) < 0.005
+        assert main(["config", "get", "Measured rotation rate", *args]) == 0
+    finally:
+        main(["config", "nmt", "stop", *args])
+        spy.shutdown()

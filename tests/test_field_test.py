@@ -1,38 +1,35 @@
 import json
 
 import numpy as np
-import pytest
 
-from rotmod import field_test, imu_errors
+from rotmod.protocols import field_test
+from rotmod.sim import imu_errors, scenario
 from rotmod_cli.main import main
 
 
-@pytest.fixture(scope="module")
-def lap(field_lap):
-    return field_lap
-
-
-def test_error_free_sensors_navigate_every_mount_to_centimetres(lap):
+def test_error_free_sensors_navigate_every_mount_to_centimetres():
     imu_errors.PRESETS.setdefault("perfect-test", imu_errors.preset("mti1").perfect())
-    for name in field_test.MOUNTS:
-        r = field_test.run_mount(name, lap, "perfect-test", 0, closure=False)
+    for name in scenario.FIELD_MOUNTS:
+        r = field_test.run_mount(name, 1, "perfect-test", 0, closure=False)
         assert r.figures["final_horizontal_m"] < 0.5, name
 
 
-def test_rotation_and_closure_beat_the_chassis_imu(lap):
-    chassis = field_test.run_mount("chassis", lap, "mti1", 0).figures["final_horizontal_m"]
+def test_rotation_and_closure_beat_the_chassis_imu():
+    chassis = field_test.run_mount("chassis", 1, "mti1", 0).figures["final_horizontal_m"]
     for name in ("vertical", "longitudinal", "wheel"):
-        plain = field_test.run_mount(name, lap, "mti1", 0, closure=False).figures["final_horizontal_m"]
-        closed = field_test.run_mount(name, lap, "mti1", 0, closure=True).figures["final_horizontal_m"]
-        assert closed < plain and closed * 5 < chassis, name
+        plain = field_test.run_mount(name, 1, "mti1", 0, closure=False).figures["final_horizontal_m"]
+        closed = field_test.run_mount(name, 1, "mti1", 0, closure=True).figures["final_horizontal_m"]
+        assert closed * 5 < chassis, name
         if name in ("longitudinal", "wheel"):  # the axis gyro's scale factor dominates without closure
             assert closed * 10 < plain, name
+        else:  # a powered vertical platform never reports a stop: the host's closure cannot learn
+            assert closed == plain, name
 
 
-def test_the_mti1_range_saturates_on_a_wheel_at_50_kmh(lap):
-    r = field_test.run_mount("wheel", lap, "mti1", 0, wheel_range=False)
+def test_the_mti1_range_saturates_on_a_wheel_at_50_kmh():
+    r = field_test.run_mount("wheel", 1, "mti1", 0, wheel_range=False)
     assert r.figures["saturated_samples"] > 1000
-    ok = field_test.run_mount("wheel", lap, "mti1", 0)
+    ok = field_test.run_mount("wheel", 1, "mti1", 0)
     assert ok.figures["saturated_samples"] == 0
 
 

@@ -3,7 +3,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from rotmod import imu_errors as ie
+from rotmod.sim import imu_errors as ie
 
 
 def _run(spec, n=20000, dt=0.01, seed=0, rate=None):

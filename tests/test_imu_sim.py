@@ -1,11 +1,13 @@
 import numpy as np
 
-from rotmod import earth, imu_sim, rotation, trajectory
+from rotmod import earth
+from rotmod.mount import Mount, fixed_mount, platform_mount, wheel_mount
+from rotmod.sim import imu_sim, rotation, trajectory
 
 
 def test_static_imu_reads_earth_rate_and_gravity():
     traj = trajectory.static(5.0)
-    s = imu_sim.simulate_imu(traj, rotation.fixed_mount(), rotation.FixedProfile(),
+    s = imu_sim.simulate_imu(traj, fixed_mount(), rotation.FixedProfile(),
                              imu_sim.sample_times(5.0, 100))
     assert np.allclose(s.dtheta / 0.01, earth.rate_n(traj.lat0), atol=1e-12)
     f = s.dv / 0.01
@@ -16,7 +18,7 @@ def test_static_imu_reads_earth_rate_and_gravity():
 def test_turntable_axis_gyro_reads_the_rate_plus_earth():
     traj = trajectory.static(5.0)
     prof = rotation.constant_rate(2.0, 5.0)
-    s = imu_sim.simulate_imu(traj, rotation.platform_mount("vertical"), prof,
+    s = imu_sim.simulate_imu(traj, platform_mount("vertical"), prof,
                              imu_sim.sample_times(4.0, 100, 1.0))
     w_z = s.dtheta[:, 2] / 0.01
     assert np.allclose(w_z, 4 * np.pi + earth.rate_n(traj.lat0)[2], atol=1e-9)
@@ -26,7 +28,7 @@ def test_off_axis_imu_sees_centripetal_acceleration():
     traj = trajectory.static(5.0)
     r = 0.1
     prof = rotation.constant_rate(3.0, 5.0)
-    mount = rotation.Mount(kind="vertical", lever_r=(r, 0.0, 0.0))
+    mount = Mount(kind="vertical", lever_r=(r, 0.0, 0.0))
     s = imu_sim.simulate_imu(traj, mount, prof, imu_sim.sample_times(3.0, 1000, 1.5))
     f = s.dv / 0.001
     w = 6 * np.pi
@@ -35,7 +37,7 @@ def test_off_axis_imu_sees_centripetal_acceleration():
 
 
 def test_axis_point_truth_of_hub_in_a_curve(field_lap):
-    mount = rotation.wheel_mount("right")
+    mount = wheel_mount("right")
     t = np.array([50.0])  # in the first corner
     st = field_lap.state(t)
     tr = imu_sim.axis_point_truth(field_lap, mount, t)

@@ -2,22 +2,27 @@ import dataclasses
 
 import numpy as np
 
-from rotmod import imu_errors as ie
-from rotmod import imu_sim, navigator, revolution, rotation
-from rotmod.modulation import ClosureCalibrator
-from rotmod.strapdown import NavState
+from rotmod.mount import platform_mount
+from rotmod.nav import navigator
+from rotmod.nav.policy import MountPolicy
+from rotmod.revolution.cuts import make_cuts
+from rotmod.revolution.demodulation import revolution_increments
+from rotmod.sim import imu_errors as ie
+from rotmod.sim import imu_sim
+from rotmod.types import ImuSamples, NavState
 
 
 def _navigate(rec, spec, closure, hold, axis_scale=0.0):
     s, mount = rec["samples"], rec["mount"]
     dth, dv, sat = ie.corrupt(ie.ImuErrorState.draw(spec, 0), s.dt, s.dtheta, s.dv)
     dth[:, 2] *= 1.0 + axis_scale
-    meas = imu_sim.ImuSamples(s.t, dth, dv, sat)
-    cuts = revolution.make_cuts(meas, rec["pulses"], stall_timeout=0.5)
-    inc = revolution.revolution_increments(meas, cuts)
+    meas = ImuSamples(s.t, dth, dv, sat)
+    cuts = make_cuts(meas, rec["pulses"], stall_timeout=0.5)
+    inc = revolution_increments(meas, cuts)
     tr = imu_sim.axis_point_truth(rec["traj"], mount, cuts.t)
     st0 = NavState(cuts.t[0], tr.lat[0], tr.lon[0], tr.alt[0], tr.velocity_n[0], tr.c_nb[0])
-    nav = navigator.navigate(st0, inc, mount.c_bm, closure, "hold", standstill_hold=hold)
+    policy = dataclasses.replace(MountPolicy.for_mount(mount, closure=closure), standstill_hold=hold)
+    nav = navigator.navigate(st0, inc, mount.c_bm, policy, "hold")
     return nav, tr
 
 
@@ -28,8 +33,8 @@ def _final_pitch_error(nav, tr):
 def test_closure_shrinks_the_wheels_pitch_error(wheel_record):
     """The axle gyro's scale factor times the wheel rate is the paper's pitch (distance) error."""
     spec = ie.preset("mti1").perfect()
-    plain = _final_pitch_error(*_navigate(wheel_record, spec, None, True, 5e-4))
-    closed = _final_pitch_error(*_navigate(wheel_record, spec, ClosureCalibrator(), True, 5e-4))
+    plain = _final_pitch_error(*_navigate(wheel_record, spec, False, True, 5e-4))
+    closed = _final_pitch_error(*_navigate(wheel_record, spec, True, True, 5e-4))
     assert plain > np.deg2rad(1.0)
     assert closed < plain / 20
 
@@ -42,7 +47,7 @@ def test_standstill_hold_removes_the_unmodulated_bias_at_stops(wheel_record):
     spec = dataclasses.replace(base, gyro=ie.SensorSpec(bias_repeatability=np.deg2rad(0.3)))
     errors = []
     for hold in (False, True):
-        nav, tr = _navigate(wheel_record, spec, ClosureCalibrator(), hold)
+        nav, tr = _navigate(wheel_record, spec, True, hold)
         d = earth.lla_difference_ned(nav.lat, nav.lon, nav.alt, tr.lat, tr.lon, tr.alt)
         errors.append(np.hypot(d[-1, 0], d[-1, 1]))
     assert errors[1] < errors[0] / 1.5  # about half on this lap (2 to 8 times over a lap in field-test)
@@ -50,8 +55,8 @@ def test_standstill_hold_removes_the_unmodulated_bias_at_stops(wheel_record):
 
 def test_error_free_navigation_is_unchanged_by_closure(wheel_record):
     spec = ie.preset("mti1").perfect()
-    a, tr = _navigate(wheel_record, spec, None, False)
-    b, _ = _navigate(wheel_record, spec, ClosureCalibrator(), True)
+    a, tr = _navigate(wheel_record, spec, False, False)
+    b, _ = _navigate(wheel_record, spec, True, True)
     from rotmod import earth
 
     for nav in (a, b):
@@ -63,7 +68,8 @@ def test_expected_axis_rotation_is_the_earth_rate_at_rest():
     from scipy.spatial.transform import Rotation
 
     st0 = NavState(0.0, 0.5, 0.0, 0.0, np.zeros(3), Rotation.identity())
-    nav = navigator.RevolutionNavigator(st0, rotation.platform_mount("vertical").c_bm)
+    mount = platform_mount("vertical")
+    nav = navigator.RevolutionNavigator(st0, mount.c_bm, MountPolicy.for_mount(mount))
     from rotmod import earth
 
     assert np.isclose(nav.expected_axis_rotation(2.0, np.zeros(3), 0.0), earth.rate_n(0.5)[2] * 2.0)

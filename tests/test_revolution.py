@@ -2,18 +2,25 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import mount_to_body
 from scipy.spatial.transform import Rotation
 
-from rotmod import earth, imu_sim, revolution, rotation, trajectory
-from rotmod import imu_errors as ie
+from rotmod import earth
 from rotmod.frames import rotation_z
+from rotmod.mount import platform_mount
+from rotmod.revolution.comparison import modulation_angle, naive_increments
+from rotmod.revolution.cuts import Cuts, make_cuts, pulses_from_axis_gyro
+from rotmod.revolution.demodulation import revolution_increments, single_increment, split_sample
+from rotmod.sim import imu_errors as ie
+from rotmod.sim import imu_sim, rotation, trajectory
+from rotmod.types import ImuSamples, NavState
 
 
 def _turntable(axis="vertical", hz=4.0, rate=100.0, duration=20.0, phi0=0.1, **kw):
     """A turntable at rest; ``phi0`` puts the index instants 4 ms before a sample boundary."""
     traj = trajectory.static(duration + 1.0)
     prof = rotation.constant_rate(hz, duration + 1.0, phi0=phi0, **kw)
-    mount = rotation.platform_mount(axis)
+    mount = platform_mount(axis)
     samples = imu_sim.simulate_imu(traj, mount, prof, imu_sim.sample_times(duration, rate))
     pulses = rotation.index_pulses(prof, duration)
     return samples, pulses, prof, mount
@@ -21,13 +28,13 @@ def _turntable(axis="vertical", hz=4.0, rate=100.0, duration=20.0, phi0=0.1, **k
 
 def _bias_only(samples, bias):
     dth = samples.dtheta + np.asarray(bias) * samples.dt[:, None]
-    return imu_sim.ImuSamples(samples.t, dth, samples.dv, samples.saturated)
+    return ImuSamples(samples.t, dth, samples.dv, samples.saturated)
 
 
 def test_split_sample_recomposes_exactly():
     th = np.array([0.01, -0.2, 0.25])
     dv = np.array([0.05, 0.1, -0.098])
-    b_th, b_dv, a_th, a_dv = revolution.split_sample(th, dv, 0.37, np.array([0.01, 0.0, 0.05]))
+    b_th, b_dv, a_th, a_dv = split_sample(th, dv, 0.37, np.array([0.01, 0.0, 0.05]))
     r = Rotation.from_rotvec(b_th) * Rotation.from_rotvec(a_th)
     assert (r * Rotation.from_rotvec(th).inv()).magnitude() < 1e-15
     assert np.allclose(b_dv + Rotation.from_rotvec(b_th).apply(a_dv), dv, atol=1e-16)
@@ -36,12 +43,12 @@ def test_split_sample_recomposes_exactly():
 def test_demodulation_cancels_perpendicular_bias():
     """First order exactly; what remains is second order in bias / rotation rate."""
     samples, pulses, _, _ = _turntable()
-    cuts = revolution.make_cuts(samples, pulses)
-    truth = revolution.revolution_increments(samples, cuts)
+    cuts = make_cuts(samples, pulses)
+    truth = revolution_increments(samples, cuts)
     span = truth.t1[-1] - truth.t0[0]
 
     def residual(bias):
-        meas = revolution.revolution_increments(_bias_only(samples, bias), cuts)
+        meas = revolution_increments(_bias_only(samples, bias), cuts)
         return np.abs((meas.dtheta_m - truth.dtheta_m).sum(axis=0) / span).max(), meas
 
     bias = np.array([np.deg2rad(0.5), np.deg2rad(-0.3), 0.0])
@@ -58,10 +65,10 @@ def test_demodulation_cancels_perpendicular_bias():
 
 def test_axis_bias_passes_through_unchanged():
     samples, pulses, _, _ = _turntable()
-    cuts = revolution.make_cuts(samples, pulses)
+    cuts = make_cuts(samples, pulses)
     bias = np.array([0.0, 0.0, np.deg2rad(0.2)])
-    truth = revolution.revolution_increments(samples, cuts)
-    meas = revolution.revolution_increments(_bias_only(samples, bias), cuts)
+    truth = revolution_increments(samples, cuts)
+    meas = revolution_increments(_bias_only(samples, bias), cuts)
     dw = (meas.dtheta_m - truth.dtheta_m) / meas.duration[:, None]
     assert np.allclose(dw[:, 2], bias[2], rtol=1e-9)
     assert np.abs(dw[:, :2]).max() < 1e-9
@@ -70,8 +77,8 @@ def test_axis_bias_passes_through_unchanged():
 def test_sub_sample_interpolation_of_the_index_instant_matters():
     # horizontal axis: gravity turns in the rotation plane; 100 Hz, 4 rev/s = 25 samples a turn
     samples, pulses, _prof, mount = _turntable("longitudinal")
-    cuts = revolution.make_cuts(samples, pulses)
-    inc = revolution.revolution_increments(samples, cuts)
+    cuts = make_cuts(samples, pulses)
+    inc = revolution_increments(samples, cuts)
     # at rest dv_m is the specific force -g (up) times T in mount axes, less the Earth's
     # turn within the revolution (g W_ie T^2 / 2 ~ 2e-5 m/s)
     site = trajectory.DEFAULT_SITE
@@ -81,8 +88,8 @@ def test_sub_sample_interpolation_of_the_index_instant_matters():
     # the same cuts moved to the nearest sample boundary (no interpolation) misplace
     # the start frame by up to half a sample of rotation
     k = np.round((cuts.t - samples.t[0]) * 100.0)
-    snapped = revolution.Cuts(samples.t[0] + k / 100.0, cuts.angle, cuts.is_pulse)
-    bad = revolution.revolution_increments(samples, snapped)
+    snapped = Cuts(samples.t[0] + k / 100.0, cuts.angle, cuts.is_pulse)
+    bad = revolution_increments(samples, snapped)
     err_bad = np.abs(bad.dv_m - g_m * bad.duration[:, None]).max()
     assert err_bad > 0.1  # m/s in one revolution of 0.25 s: a tenth of the whole increment
     assert err_bad > 1000 * err
@@ -90,17 +97,17 @@ def test_sub_sample_interpolation_of_the_index_instant_matters():
 
 def test_streaming_form_equals_batch_form(wheel_record):
     s, cuts = wheel_record["samples"], wheel_record["cuts"]
-    batch = revolution.revolution_increments(s, cuts)
+    batch = revolution_increments(s, cuts)
     for j in (5, 300, 700):
-        one = revolution.single_increment(s, cuts.t[j], cuts.t[j + 1], cuts.angle[j], cuts.angle[j + 1])
-        assert np.allclose(one.dtheta_m[0], batch.dtheta_m[j], atol=1e-12)
+        one = single_increment(s, cuts.t[j], cuts.t[j + 1], cuts.angle[j], cuts.angle[j + 1])
+        assert np.allclose(one.dtheta_m, batch.dtheta_m[j], atol=1e-12)
         assert np.allclose(one.dv_m[0], batch.dv_m[j], atol=1e-12)
 
 
 def test_composition_in_mount_frame_telescopes(wheel_record):
     """Second method: compose sample by sample in the mount frame with exact encoder angles."""
     s, cuts, prof = wheel_record["samples"], wheel_record["cuts"], wheel_record["profile"]
-    inc = revolution.revolution_increments(s, cuts)
+    inc = revolution_increments(s, cuts)
     j = np.nonzero(inc.full)[0][400]
     k0 = np.searchsorted(s.t, cuts.t[j]) + 1
     k1 = np.searchsorted(s.t, cuts.t[j + 1]) - 1
@@ -117,33 +124,33 @@ def test_composition_in_mount_frame_telescopes(wheel_record):
 
 
 def test_per_revolution_increments_reproduce_truth_where_naive_sums_fail(wheel_record):
-    from rotmod import earth, strapdown
-    from rotmod.imu_sim import axis_point_truth
-    from rotmod.modulation import compensate
+    from rotmod import earth
+    from rotmod.nav import strapdown
+    from rotmod.sim.imu_sim import axis_point_truth
 
     s, cuts, mount = wheel_record["samples"], wheel_record["cuts"], wheel_record["mount"]
     traj = wheel_record["traj"]
     tb = cuts.t
     truth = axis_point_truth(traj, mount, tb)
-    st0 = strapdown.NavState(tb[0], truth.lat[0], truth.lon[0], truth.alt[0], truth.velocity_n[0],
+    st0 = NavState(tb[0], truth.lat[0], truth.lon[0], truth.alt[0], truth.velocity_n[0],
                              truth.c_nb[0])
 
     def final_error(inc):
-        dth, dv = compensate(inc, mount.c_bm)
+        dth, dv = mount_to_body(inc, mount.c_bm)
         nav = strapdown.integrate_batch(st0, tb, dth, dv, vertical="hold")
         d = earth.lla_difference_ned(nav.lat, nav.lon, nav.alt, truth.lat, truth.lon, truth.alt)
         return np.hypot(d[:, 0], d[:, 1]).max()
 
-    exact = final_error(revolution.revolution_increments(s, cuts))
-    phi = revolution.modulation_angle(s, cuts, "encoder", wheel_record["encoder"])
-    naive = final_error(revolution.naive_increments(s, cuts, phi))
+    exact = final_error(revolution_increments(s, cuts))
+    phi = modulation_angle(s, cuts, "encoder", wheel_record["encoder"])
+    naive = final_error(naive_increments(s, cuts, phi))
     assert exact < 0.05
     assert naive > 100.0
 
 
 def test_pulses_from_axis_gyro_match_true_pulses():
     samples, pulses, prof, _ = _turntable(hz=2.0, duration=10.0)
-    g = revolution.pulses_from_axis_gyro(samples, phi0=float(prof.angle(samples.t[0])))
+    g = pulses_from_axis_gyro(samples, phi0=float(prof.angle(samples.t[0])))
     n = min(len(g.t), len(pulses.t))
     # the gyro also sees the Earth's rate about the axis: 4e-5 rad/s over 2 rad/s-ish
     assert np.abs(g.t[:n] - pulses.t[:n]).max() < 2e-4
@@ -156,7 +163,7 @@ def test_stall_cuts_keep_increments_flowing_and_hold_the_angle_at_standstill(whe
     assert gaps.max() <= 0.5 + 0.03
     partial = ~cuts.is_pulse
     assert partial.sum() > 40  # the stops and the slow phases
-    inc = revolution.revolution_increments(wheel_record["samples"], cuts)
+    inc = revolution_increments(wheel_record["samples"], cuts)
     stopped = (~inc.full) & (inc.turn == 0)
     assert stopped.sum() > 30  # the 10 s start, the junction, the halts, the end
     speed = np.abs(wheel_record["traj"].motion(0.5 * (inc.t0 + inc.t1))[1])
@@ -165,8 +172,8 @@ def test_stall_cuts_keep_increments_flowing_and_hold_the_angle_at_standstill(whe
 
 def test_gyro_angle_source_with_encoder_cross_check(wheel_record):
     s, cuts = wheel_record["samples"], wheel_record["cuts"]
-    phi_g = revolution.modulation_angle(s, cuts, "gyro")
-    phi_e = revolution.modulation_angle(s, cuts, "encoder", wheel_record["encoder"])
+    phi_g = modulation_angle(s, cuts, "gyro")
+    phi_e = modulation_angle(s, cuts, "encoder", wheel_record["encoder"])
     inside = (s.t > cuts.t[0]) & (s.t < cuts.t[-1])
     assert np.abs(phi_g - phi_e)[inside].max() < 0.01
 
@@ -174,7 +181,7 @@ def test_gyro_angle_source_with_encoder_cross_check(wheel_record):
 def test_bad_cut_is_refused():
     samples, _pulses, _, _ = _turntable(duration=2.0)
     with pytest.raises(ValueError, match="outside"):
-        revolution.revolution_increments(samples, revolution.Cuts(np.array([0.5, 9.0]), np.zeros(2),
+        revolution_increments(samples, Cuts(np.array([0.5, 9.0]), np.zeros(2),
                                                                   np.ones(2, bool)))
 
 
@@ -184,6 +191,6 @@ def test_saturation_flag_reaches_the_revolution():
     st = ie.ImuErrorState.draw(spec, 0)
     dth, dv, sat = ie.corrupt(st, samples.dt, samples.dtheta * 1.0, samples.dv)
     sat[150] = True
-    meas = imu_sim.ImuSamples(samples.t, dth, dv, sat)
-    inc = revolution.revolution_increments(meas, revolution.make_cuts(meas, pulses))
+    meas = ImuSamples(samples.t, dth, dv, sat)
+    inc = revolution_increments(meas, make_cuts(meas, pulses))
     assert inc.saturated.sum() == 1

@@ -1,6 +1,7 @@
 import numpy as np
 
-from rotmod import rotation, trajectory
+from rotmod.mount import wheel_mount
+from rotmod.sim import rotation, trajectory
 
 
 def test_index_pulses_fire_at_the_index_angle():
@@ -22,15 +23,15 @@ def test_motor_slews_at_finite_acceleration_then_holds_setpoint():
 
 def test_wheel_rolls_without_slip_and_mirrors():
     traj = trajectory.straight(200.0, 10.0)
-    right = rotation.WheelProfile(traj, rotation.wheel_mount("right"), 0.3)
-    left = rotation.WheelProfile(traj, rotation.wheel_mount("left"), 0.3)
+    right = rotation.WheelProfile(traj, wheel_mount("right"), 0.3)
+    left = rotation.WheelProfile(traj, wheel_mount("left"), 0.3)
     t = np.linspace(0, traj.duration, 50)
     s, _, _ = traj.motion(t)
     assert np.allclose(right.angle(t), -s / 0.3) and np.allclose(left.angle(t), s / 0.3)
 
 
 def test_wheel_reversing_gives_pulses_of_both_directions(field_lap):
-    prof = rotation.WheelProfile(field_lap, rotation.wheel_mount("right"), 0.3)
+    prof = rotation.WheelProfile(field_lap, wheel_mount("right"), 0.3)
     p = rotation.index_pulses(prof, field_lap.duration)
     assert (p.direction > 0).sum() >= 5 and (p.direction < 0).sum() > 1000
     # revolutions: distance / circumference
@@ -51,3 +52,16 @@ def test_encoder_quantisation():
     e = rotation.encoder_angle(prof, t, 1024)
     err = prof.angle(t) - e
     assert np.all((err >= 0) & (err < 2 * np.pi / 1024))
+
+
+def test_setpoint_motor_slews_at_its_acceleration_and_holds_the_setpoint():
+    from rotmod.sim.live import SetpointMotor
+
+    m = SetpointMotor(setpoint=2.0, max_accel=4.0)
+    m.command(1.0, 10.0)  # from 2 to 10 rad/s at 4 rad/s^2: 2 s of slewing
+    t = np.array([0.5, 1.0, 2.0, 3.0, 4.0])
+    assert np.allclose(m.rate(t), [2.0, 2.0, 6.0, 10.0, 10.0])
+    # angle: 2 t to t = 1, then 2 + 2 tau + 2 tau^2, then linear at 10 rad/s
+    assert np.allclose(m.angle(t), [1.0, 2.0, 2 + 2 + 2, 2 + 4 + 8, 14 + 10])
+    m.command(3.5, 0.0)  # a later command replaces what follows it
+    assert np.isclose(m.rate(6.0), 0.0) and np.isclose(m.angle(3.0), 14.0)

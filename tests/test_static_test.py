@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from rotmod import static_test
+from rotmod.protocols import static_test
 from rotmod_cli.main import main
 
 

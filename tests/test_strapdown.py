@@ -2,12 +2,17 @@
 
 import numpy as np
 import pytest
-from conftest import body_increments
+from conftest import body_increments, mount_to_body
 
-from rotmod import earth, imu_sim, revolution, rotation, strapdown, trajectory
+from rotmod import earth
 from rotmod.frames import attitude_from_euler
-from rotmod.imu_sim import axis_point_truth
-from rotmod.modulation import compensate
+from rotmod.mount import fixed_mount, wheel_mount
+from rotmod.nav import strapdown
+from rotmod.revolution.cuts import make_cuts
+from rotmod.revolution.demodulation import revolution_increments
+from rotmod.sim import imu_sim, rotation, trajectory
+from rotmod.sim.imu_sim import axis_point_truth
+from rotmod.types import NavState
 
 DURATION = 1800.0  # the first 30 minutes
 RATE = 2.0  # Hz: any step length works; 2 Hz keeps the 3600-step runs quick
@@ -17,8 +22,8 @@ RATE = 2.0  # Hz: any step length works; 2 Hz keeps the 3600-step runs quick
 def stationary():
     traj = trajectory.static(DURATION + 1.0, heading=0.0)
     t = imu_sim.sample_times(DURATION, RATE)
-    s = imu_sim.simulate_imu(traj, rotation.fixed_mount(), rotation.FixedProfile(), t)
-    st0 = strapdown.NavState(0.0, traj.lat0, traj.lon0, traj.alt0, np.zeros(3),
+    s = imu_sim.simulate_imu(traj, fixed_mount(), rotation.FixedProfile(), t)
+    st0 = NavState(0.0, traj.lat0, traj.lon0, traj.alt0, np.zeros(3),
                              attitude_from_euler(0.0, 0.0, 0.0))
     return traj, t, s, st0
 
@@ -65,7 +70,7 @@ def test_east_gyro_bias_schuler(stationary):
 def test_initial_tilt_schuler(stationary):
     traj, t, s, _st0 = stationary
     tilt = 1e-3  # rad, believed nose up: gravity leaks into north as -g tilt
-    st = strapdown.NavState(0.0, traj.lat0, traj.lon0, traj.alt0, np.zeros(3),
+    st = NavState(0.0, traj.lat0, traj.lon0, traj.alt0, np.zeros(3),
                             attitude_from_euler(0.0, tilt, 0.0))
     nav = strapdown.integrate(st, t, s.dtheta, s.dv, vertical="hold")
     ws = earth.schuler_rate(traj.lat0, traj.alt0)
@@ -77,7 +82,7 @@ def test_initial_tilt_schuler(stationary):
 def test_initial_velocity_error_schuler(stationary):
     traj, t, s, st0 = stationary
     dv0 = 0.1
-    st = strapdown.NavState(0.0, traj.lat0, traj.lon0, traj.alt0, np.array([dv0, 0.0, 0.0]), st0.c_nb)
+    st = NavState(0.0, traj.lat0, traj.lon0, traj.alt0, np.array([dv0, 0.0, 0.0]), st0.c_nb)
     nav = strapdown.integrate(st, t, s.dtheta, s.dv, vertical="hold")
     ws = earth.schuler_rate(traj.lat0, traj.alt0)
     formula = dv0 * np.sin(ws * t) / ws
@@ -97,7 +102,7 @@ def test_batch_inertial_solver_agrees_with_ned_mechanisation(stationary):
 
 def _wheel_drive(laps: int):
     traj = trajectory.field_route(laps)
-    mount = rotation.wheel_mount("right")
+    mount = wheel_mount("right")
     prof = rotation.WheelProfile(traj, mount, 0.3)
     t = imu_sim.sample_times(traj.duration - 0.5, 100.0)
     s = imu_sim.simulate_imu(traj, mount, prof, t)
@@ -113,7 +118,7 @@ def test_error_free_field_route_at_100hz_both_mechanisations(wheel_record):
     traj, mount, prof, s = (wheel_record[k] for k in ("traj", "mount", "profile", "samples"))
     dth, dv = body_increments(s, mount, prof)
     truth = axis_point_truth(traj, mount, s.t)
-    st0 = strapdown.NavState(s.t[0], truth.lat[0], truth.lon[0], truth.alt[0], truth.velocity_n[0],
+    st0 = NavState(s.t[0], truth.lat[0], truth.lon[0], truth.alt[0], truth.velocity_n[0],
                              truth.c_nb[0])
     for solver in (strapdown.integrate, strapdown.integrate_batch):
         nav = solver(st0, s.t, dth, dv, vertical="free")
@@ -128,17 +133,17 @@ def test_error_free_30_minute_drive_at_100hz_and_per_revolution():
     # 100 Hz samples
     dth, dv = body_increments(s, mount, prof)
     truth = axis_point_truth(traj, mount, t)
-    st0 = strapdown.NavState(t[0], truth.lat[0], truth.lon[0], truth.alt[0], truth.velocity_n[0],
+    st0 = NavState(t[0], truth.lat[0], truth.lon[0], truth.alt[0], truth.velocity_n[0],
                              truth.c_nb[0])
     nav = strapdown.integrate_batch(st0, t, dth, dv, vertical="hold")
     assert _horizontal_error(nav, truth)[-1] < 1.0
     # per-revolution steps, through the streaming NED mechanisation
     pulses = rotation.index_pulses(prof, t[-1])
-    cuts = revolution.make_cuts(s, pulses, stall_timeout=0.5)
-    inc = revolution.revolution_increments(s, cuts)
-    dth_b, dv_b = compensate(inc, mount.c_bm)
+    cuts = make_cuts(s, pulses, stall_timeout=0.5)
+    inc = revolution_increments(s, cuts)
+    dth_b, dv_b = mount_to_body(inc, mount.c_bm)
     truth = axis_point_truth(traj, mount, cuts.t)
-    st0 = strapdown.NavState(cuts.t[0], truth.lat[0], truth.lon[0], truth.alt[0], truth.velocity_n[0],
+    st0 = NavState(cuts.t[0], truth.lat[0], truth.lon[0], truth.alt[0], truth.velocity_n[0],
                              truth.c_nb[0])
     nav = strapdown.integrate(st0, cuts.t, dth_b, dv_b, vertical="hold")
     assert _horizontal_error(nav, truth)[-1] < 1.0
@@ -147,5 +152,5 @@ def test_error_free_30_minute_drive_at_100hz_and_per_revolution():
 
 def test_vertical_channel_options():
     with pytest.raises(ValueError, match="vertical"):
-        strapdown.Strapdown(strapdown.NavState(0, 0, 0, 0, np.zeros(3), attitude_from_euler(0, 0, 0)),
+        strapdown.Strapdown(NavState(0, 0, 0, 0, np.zeros(3), attitude_from_euler(0, 0, 0)),
                             vertical="damped")

@@ -1,6 +1,7 @@
 import numpy as np
 
-from rotmod import earth, trajectory
+from rotmod import earth
+from rotmod.sim import trajectory
 
 
 def test_field_route_is_the_papers(field_lap):

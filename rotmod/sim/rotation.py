@@ -1,17 +1,13 @@
-"""Rotation kinematics of the modulated IMU: mounts, platform motor, wheel, index pulses.
+"""Rotation kinematics of the modulated IMU: platform motor, wheel, index pulses.
 
-Holds :class:`Mount` (where the rotation axis sits on the vehicle, the lever arm
-and misalignment of the IMU on the rotating part), the rotation profiles
+Holds the rotation profiles
 :class:`MotorProfile` (a platform motor with finite acceleration, rate jitter and
 a once-per-revolution rate ripple) and :class:`WheelProfile` (a wheel rolling
 without slip), the index-pulse events (:func:`index_pulses`) and an optional
 quantised encoder angle (:func:`encoder_angle`).
 
-Frames (see :mod:`rotmod.frames`): the mount frame m is fixed to the vehicle, its
-z axis is the rotation axis and its x axis points where the rotating part is at
-angle zero; the rotating frame r is ``C_mr = Rz(phi)``; the sensor frame s is the
-rotating frame turned by a small misalignment ``C_rs``. The sensor is at
-``p_axis + C_bm C_mr r_lever`` in the body frame. Angles in rad, rates in rad/s.
+The mount geometry is :mod:`rotmod.mount`'s; the profile is the rotating frame's
+angle about the mount z axis. Angles in rad, rates in rad/s.
 """
 
 from __future__ import annotations
@@ -23,79 +19,10 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import cumulative_trapezoid
 from scipy.interpolate import CubicHermiteSpline
 from scipy.signal import lfilter
-from scipy.spatial.transform import Rotation
 
-from rotmod.frames import mount_frame
-from rotmod.trajectory import GroundTrajectory
-
-MOUNT_AXES = {
-    # name: (rotation axis in body FRD, x axis of the mount frame in body)
-    "none": ((0.0, 0.0, 1.0), (1.0, 0.0, 0.0)),
-    "chassis": ((0.0, 0.0, 1.0), (1.0, 0.0, 0.0)),
-    "vertical": ((0.0, 0.0, 1.0), (1.0, 0.0, 0.0)),
-    "longitudinal": ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
-    "lateral": ((0.0, 1.0, 0.0), (1.0, 0.0, 0.0)),
-    "wheel-right": ((0.0, 1.0, 0.0), (1.0, 0.0, 0.0)),
-    "wheel-left": ((0.0, -1.0, 0.0), (1.0, 0.0, 0.0)),
-}
-
-
-@dataclass(frozen=True)
-class Mount:
-    """Geometry of the rotating IMU on the vehicle.
-
-    ``kind`` is one of :data:`MOUNT_AXES`; ``axis_position_b`` (m) is the point of the
-    rotation axis (platform centre or wheel hub) relative to the reference point;
-    ``lever_r`` (m) the IMU offset from the axis in the rotating frame;
-    ``misalignment`` (rad, rotation vector) the sensor frame relative to the rotating
-    frame; ``index_angle`` (rad) the angle at which the index pulse fires.
-    """
-
-    kind: str = "vertical"
-    axis_position_b: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    lever_r: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    misalignment: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    index_angle: float = 0.0
-    rotating: bool = True
-
-    @property
-    def c_bm(self) -> Rotation:
-        """``C_bm``: mount frame to body frame."""
-        axis, x = MOUNT_AXES[self.kind]
-        return mount_frame(axis, x)
-
-    @property
-    def c_rs(self) -> Rotation:
-        """``C_rs``: sensor frame to rotating frame (the misalignment)."""
-        return Rotation.from_rotvec(np.asarray(self.misalignment, dtype=float))
-
-    @property
-    def is_wheel(self) -> bool:
-        return self.kind.startswith("wheel")
-
-
-def platform_mount(axis: str = "vertical", **kw: object) -> Mount:
-    """A powered turntable with its axis ``vertical``, ``longitudinal`` or ``lateral``."""
-    if axis not in ("vertical", "longitudinal", "lateral"):
-        raise ValueError(f"platform axis must be vertical, longitudinal or lateral, not {axis!r}")
-    return Mount(kind=axis, **kw)  # type: ignore[arg-type]
-
-
-def fixed_mount() -> Mount:
-    """An IMU fixed to the body (no rotation), sensor axes = body axes."""
-    return Mount(kind="none", rotating=False)
-
-
-def wheel_mount(side: str = "right", track: float = 1.5, **kw: object) -> Mount:
-    """A rear (non-steering) wheel hub, sensor z along the axle pointing outwards.
-
-    The right wheel spins negatively about its outward sensor z when driving forward,
-    the left one positively (mirror mounting, as the WID IMU1/2 vs IMU3/4).
-    """
-    if side not in ("right", "left"):
-        raise ValueError(f"wheel side must be right or left, not {side!r}")
-    y = track / 2 if side == "right" else -track / 2
-    return Mount(kind=f"wheel-{side}", axis_position_b=(0.0, y, 0.0), **kw)  # type: ignore[arg-type]
+from rotmod.mount import Mount
+from rotmod.sim.trajectory import GroundTrajectory
+from rotmod.types import IndexPulses
 
 
 class RotationProfile:
@@ -227,30 +154,16 @@ class WheelProfile(RotationProfile):
         return -self._sign() * self._hub(t)[1] / self.radius
 
 
-@dataclass
-class IndexPulses:
-    """Index-pulse events.
-
-    ``t`` instants (s); ``direction`` +1/-1, the sense in which the mark was crossed;
-    ``turn`` the multiple of 2 pi crossed, so the angle there is
-    ``index_angle + 2 pi turn``.
-    """
-
-    t: NDArray
-    direction: NDArray
-    turn: NDArray
-
-
 def index_pulses(profile: RotationProfile, duration: float, index_angle: float = 0.0,
-                 jitter_s: float = 0.0, seed: int | None = 0, search_dt: float = 1e-3
-                 ) -> IndexPulses:
-    """Instants where ``phi - index_angle`` crosses a multiple of 2 pi, in (0, duration).
+                 jitter_s: float = 0.0, seed: int | None = 0, search_dt: float = 1e-3,
+                 start: float = 0.0) -> IndexPulses:
+    """Instants where ``phi - index_angle`` crosses a multiple of 2 pi, in (start, duration).
 
     Each crossing is bracketed on a ``search_dt`` grid and refined by Newton steps on
     the profile's own angle and rate; ``jitter_s`` adds white timing noise (1 sigma).
     A wheel that reverses through the mark gives pulses of both directions.
     """
-    t = np.arange(0.0, duration, search_dt)
+    t = np.arange(start, duration, search_dt)
     k = np.floor((profile.angle(t) - index_angle) / (2 * np.pi))
     idx = np.nonzero(np.diff(k))[0]
     direction = np.sign(k[idx + 1] - k[idx])

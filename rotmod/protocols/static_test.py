@@ -18,8 +18,11 @@ identically from error-free samples. The figures are the asymptotic estimates at
 
 - ``integral``: exact composition over each revolution (this project's method);
 - ``point``: the paper's point sample at the index instant, bias-corrected;
-- ``closure``: ``integral`` with the axis gyro calibrated online by revolution
-  closure (:class:`rotmod.modulation.ClosureCalibrator`);
+- ``closure``: ``integral`` with the axis gyro calibrated by revolution closure as
+  the host's navigator does it (:class:`rotmod.nav.navigator.RevolutionNavigator`
+  over the record, the turntable known to stand still; its retro-correction means
+  the attitude it ends with is that of the final estimate applied throughout, so
+  the residual is taken with that estimate);
 - ``integral_white``, ``point_white``: the same with white noise as the only error
   (the physical floor of each mode).
 
@@ -41,20 +44,19 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from rotmod import earth
-from rotmod.evaluation import asymptotic
-from rotmod.imu_errors import ImuErrorState, ImuSpec, corrupt, preset
-from rotmod.imu_sim import ImuSamples, sample_times, simulate_imu
-from rotmod.modulation import ClosureCalibrator, compensate
-from rotmod.revolution import (
-    Cuts,
-    RevolutionIncrements,
-    make_cuts,
-    point_sample_increments,
-    revolution_increments,
-)
-from rotmod.rotation import FixedProfile, constant_rate, fixed_mount, index_pulses, platform_mount
-from rotmod.trajectory import static
+from rotmod.mount import Mount
+from rotmod.nav.navigator import RevolutionNavigator
+from rotmod.nav.policy import MountPolicy
+from rotmod.protocols.metrics import asymptotic
+from rotmod.revolution.comparison import point_sample_increments
+from rotmod.revolution.cuts import Cuts, make_cuts
+from rotmod.revolution.demodulation import revolution_increments
+from rotmod.sim.imu_errors import ImuErrorState, ImuSpec, corrupt, preset
+from rotmod.sim.imu_sim import sample_times, simulate_imu
+from rotmod.sim.rotation import index_pulses
+from rotmod.sim.scenario import turntable
+from rotmod.sim.trajectory import static
+from rotmod.types import ImuSamples, Increments, NavState
 
 CONFIGS = ("static", "vertical", "horizontal")
 AXES = ("x", "y", "z")
@@ -71,7 +73,7 @@ PAPER: dict[str, dict[str, dict[str, float]]] = {
                  "z": {"e_deg": 14.07, "dV_mps": 95.76, "dS_km": 8.79}},
     "horizontal": {"x": {"e_deg": 1.08, "dV_mps": 30.83, "dS_km": 3.3},
                    "y": {"e_deg": 0.86, "dV_mps": 32.96, "dS_km": 6.08},
-                   "z": {"e_deg": 9.2, "dV_mps": 11.73, "dS_km": 23.16}},
+                   "z": {"e_deg": 9.2, "dV_mps": 117.3, "dS_km": 23.16}},
 }
 
 
@@ -91,36 +93,44 @@ class StaticTestSettings:
 
 @dataclass
 class Run:
-    """One simulated run: exact samples, the cut schedule, the mount and its attitude."""
+    """One simulated run: exact samples, the cut schedule, the mount and the start state."""
 
     config: str
     seed: int
     exact: ImuSamples
     cuts: Cuts
+    mount_kind: str
     c_bm: Rotation
-    earth_rate_axis: float  #: Earth rate about the mount z axis, rad/s
-    truth: RevolutionIncrements  #: the exact samples through the same cuts
+    start: NavState  #: the true navigation state at the start
+    truth: Increments  #: the exact samples through the same cuts
 
 
 def simulate_run(config: str, seed: int, st: StaticTestSettings) -> Run:
     """Simulate the exact IMU samples and index pulses of one configuration and seed."""
     traj = static(st.duration_s + 1.0, heading=np.deg2rad(st.heading_deg))
     t = sample_times(st.duration_s, st.imu_rate_hz)
-    if config == "static":
-        mount = fixed_mount()
-        exact = simulate_imu(traj, mount, FixedProfile(), t)
-        ct = np.arange(0.0, st.duration_s + 1e-9, 1.0)
-        cuts = Cuts(ct, np.zeros_like(ct), np.zeros(len(ct), dtype=bool))
-    else:
-        mount = platform_mount("vertical" if config == "vertical" else "longitudinal")
-        prof = constant_rate(st.rotation_hz, st.duration_s + 1.0, ripple=st.ripple,
-                             jitter=st.rate_jitter, seed=seed + 1000)
-        exact = simulate_imu(traj, mount, prof, t)
+    rig = {"static": "none", "vertical": "vertical", "horizontal": "horizontal"}[config]
+    mount, prof = turntable(rig, st.duration_s + 1.0, seed, st.rotation_hz, st.ripple, st.rate_jitter)
+    exact = simulate_imu(traj, mount, prof, t)
+    if mount.rotating:
         pulses = index_pulses(prof, st.duration_s, jitter_s=st.pulse_jitter_s, seed=seed + 2000)
         cuts = make_cuts(exact, pulses)
-    c_nb = traj.state([0.0]).c_nb[0]
-    w_m = (c_nb * mount.c_bm).inv().apply(earth.rate_n(traj.lat0))
-    return Run(config, seed, exact, cuts, mount.c_bm, float(w_m[2]), revolution_increments(exact, cuts))
+    else:
+        ct = np.arange(0.0, st.duration_s + 1e-9, 1.0)
+        cuts = Cuts(ct, np.zeros_like(ct), np.zeros(len(ct), dtype=bool), rotating=False)
+    s0 = traj.state([0.0])
+    start = NavState(0.0, float(s0.lat[0]), float(s0.lon[0]), float(s0.alt[0]), np.zeros(3), s0.c_nb[0])
+    return Run(config, seed, exact, cuts, mount.kind, mount.c_bm, start, revolution_increments(exact, cuts))
+
+
+def _closure_axis(run: Run, inc: Increments) -> NDArray:
+    """The axis components as the host's closure corrects them, with its final estimate."""
+    policy = MountPolicy.for_mount(Mount(kind=run.mount_kind), stationary=True)
+    nav = RevolutionNavigator(run.start, run.c_bm, policy)
+    for x in inc:
+        nav.feed(x)
+    assert nav.closure is not None
+    return (inc.dtheta_m[:, 2] - nav.closure.bias * inc.duration) / (1.0 + nav.closure.scale)
 
 
 def run_residuals(run: Run, spec: ImuSpec, mode: str) -> tuple[NDArray, NDArray]:
@@ -133,13 +143,12 @@ def run_residuals(run: Run, spec: ImuSpec, mode: str) -> tuple[NDArray, NDArray]
         inc = point_sample_increments(meas, run.cuts)
     else:
         inc = revolution_increments(meas, run.cuts)
-    closure = ClosureCalibrator() if mode == "closure" and run.config != "static" else None
-    mount_frame = Rotation.identity()  # residuals stay in the mount frame
-    dth_m, dv_m = compensate(inc, mount_frame, closure, run.earth_rate_axis * inc.duration)
-    dth_t, dv_t = compensate(truth, mount_frame)
+    dth_m = inc.dtheta_m.copy()
+    if mode == "closure" and run.config != "static":
+        dth_m[:, 2] = _closure_axis(run, inc)
     span = float(inc.t1[-1] - inc.t0[0])
-    dw = (dth_m.sum(axis=0) - dth_t.sum(axis=0)) / span
-    da = (dv_m.sum(axis=0) - dv_t.sum(axis=0)) / span
+    dw = (dth_m.sum(axis=0) - truth.dtheta_m.sum(axis=0)) / span
+    da = (inc.dv_m.sum(axis=0) - truth.dv_m.sum(axis=0)) / span
     return dw, da
 
 

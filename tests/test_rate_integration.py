@@ -3,7 +3,7 @@
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from rotmod import increments
+from rotmod import rate_integration
 
 
 def _coning(t, half_angle=0.1, freq=5.0):
@@ -25,7 +25,7 @@ def test_coning_term_removes_the_coning_drift():
     truth = _coning(t[:1]).inv() * _coning(t[-1:])
 
     def drift(coning: bool, end_correction: bool = True) -> float:
-        dth, _ = increments.from_rates(t, w, np.zeros_like(w), coning=coning,
+        dth, _ = rate_integration.from_rates(t, w, np.zeros_like(w), coning=coning,
                                        end_correction=end_correction)
         r = Rotation.identity()
         for d in dth:
@@ -45,9 +45,9 @@ def test_sculling_term_against_rotating_specific_force():
     t = np.arange(0.0, 0.2, 0.01)
     f_body = np.stack([np.cos(w * t), -np.sin(w * t), 0 * t], axis=-1)
     gyro = np.tile([0.0, 0.0, w], (len(t), 1))
-    _, dv = increments.from_rates(t, gyro, f_body)
+    _, dv = rate_integration.from_rates(t, gyro, f_body)
     att = Rotation.from_rotvec(np.outer(w * t[:-1], [0, 0, 1]))
     dv_start = att.apply(dv)
-    plain = att.apply(increments.from_rates(t, gyro, f_body, coning=False, end_correction=False)[1])
+    plain = att.apply(rate_integration.from_rates(t, gyro, f_body, coning=False, end_correction=False)[1])
     # 0.2 rad a step: what is left is the third-order term, (w h)^2 / 6 of the increment
     assert np.abs(dv_start - [0.01, 0, 0]).max() < np.abs(plain - [0.01, 0, 0]).max() / 10

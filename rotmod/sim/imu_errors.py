@@ -26,7 +26,7 @@ each preset.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -163,6 +163,8 @@ class TriadErrors:
 
     bias: NDArray  #: turn-on bias, units, (3,)
     matrix: NDArray  #: I + S + M, (3, 3)
+    drift: NDArray | None = None  #: Gauss-Markov bias at the end of the last call (None: not started)
+    walk: NDArray = field(default_factory=lambda: np.zeros(3))  #: random-walk bias so far
 
 
 @dataclass
@@ -197,7 +199,7 @@ def _corrupt_triad(s: SensorSpec, e: TriadErrors, rate: NDArray, dt: NDArray,
         # exact discretisation of a first-order Gauss-Markov process per step
         phi = np.exp(-dt / s.bias_correlation_time)
         drive = rng.normal(0.0, 1.0, (n, 3)) * (s.bias_instability * np.sqrt(1.0 - phi**2))[:, None]
-        b0 = rng.normal(0.0, s.bias_instability, 3)
+        b0 = rng.normal(0.0, s.bias_instability, 3) if e.drift is None else e.drift
         if np.all(phi == phi[0]):
             b = lfilter([1.0], [1.0, -phi[0]], drive, axis=0, zi=(phi[0] * b0)[None, :])[0]
         else:
@@ -206,8 +208,12 @@ def _corrupt_triad(s: SensorSpec, e: TriadErrors, rate: NDArray, dt: NDArray,
                 b0 = phi[i] * b0 + drive[i]
                 b[i] = b0
         out += b
+        e.drift = b[-1].copy()
     if s.random_walk > 0.0:
-        out += np.cumsum(rng.normal(0.0, 1.0, (n, 3)) * (s.random_walk * np.sqrt(dt))[:, None], axis=0)
+        steps = rng.normal(0.0, 1.0, (n, 3)) * (s.random_walk * np.sqrt(dt))[:, None]
+        walk = e.walk + np.cumsum(steps, axis=0)
+        out += walk
+        e.walk = walk[-1].copy()
     if s.noise_density > 0.0:
         out += rng.normal(0.0, 1.0, (n, 3)) * (s.noise_density / np.sqrt(dt))[:, None]
     saturated = np.abs(out) > s.range
@@ -224,7 +230,8 @@ def corrupt(state: ImuErrorState, dt: NDArray, dtheta: NDArray, dv: NDArray
     Parameters: ``dt`` (n,) sample intervals, s; ``dtheta`` (n, 3) exact rotation
     increments, rad; ``dv`` (n, 3) exact velocity increments, m/s, both in the sensor
     frame at the start of each interval. Returns measured ``dtheta``, ``dv`` and a
-    per-sample saturation flag (n,).
+    per-sample saturation flag (n,). The in-run processes continue from one call to
+    the next (a record may be corrupted in pieces, as a live simulation does).
     """
     dt = np.asarray(dt, dtype=float)
     w, sat_w = _corrupt_triad(state.spec.gyro, state.gyro, dtheta / dt[:, None], dt, state.rng)

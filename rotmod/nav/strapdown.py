@@ -32,7 +32,7 @@ pyins ``strapdown.py``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -40,21 +40,7 @@ from scipy.spatial.transform import Rotation
 
 from rotmod import earth
 from rotmod.frames import cross3, cumulative_product, quat_multiply, rotation_z, rotvec_matrix
-
-
-@dataclass
-class NavState:
-    """Navigation solution: time (s), lat, lon (rad), alt (m), NED velocity (m/s), ``C_nb``."""
-
-    t: float
-    lat: float
-    lon: float
-    alt: float
-    velocity_n: NDArray
-    c_nb: Rotation
-
-    def copy(self) -> NavState:
-        return replace(self, velocity_n=np.array(self.velocity_n, dtype=float))
+from rotmod.types import NavState, NavTrack
 
 
 class Strapdown:
@@ -134,21 +120,6 @@ class Strapdown:
         self.v = v_new
         self.C = rotvec_matrix(-w_in * dt) @ self.C @ rotvec_matrix(dtheta_b)
         self.t += dt
-
-
-@dataclass
-class NavTrack:
-    """A navigation solution over time (arrays); ``c_nb`` holds one rotation per instant."""
-
-    t: NDArray
-    lat: NDArray
-    lon: NDArray
-    alt: NDArray
-    velocity_n: NDArray
-    c_nb: Rotation
-
-    def __len__(self) -> int:
-        return len(self.t)
 
 
 def integrate(state: NavState, t: ArrayLike, dtheta_b: NDArray, dv_b: NDArray,

@@ -30,34 +30,10 @@ from scipy.spatial.transform import Rotation
 
 from rotmod import earth
 from rotmod.frames import rotation_z
-from rotmod.rotation import Mount, RotationProfile
-from rotmod.strapdown import NavTrack
-from rotmod.trajectory import GroundTrajectory
-
-
-@dataclass
-class ImuSamples:
-    """Per-sample increments in the sensor frame at the start of each interval.
-
-    Sample ``k`` covers ``[t[k], t[k+1]]`` and is available at ``t[k+1]``.
-    """
-
-    t: NDArray  #: interval boundaries, s, (n + 1,)
-    dtheta: NDArray  #: rotation increments, rad, (n, 3)
-    dv: NDArray  #: velocity increments, m/s, (n, 3)
-    saturated: NDArray  #: per-sample saturation flag, (n,)
-
-    @property
-    def dt(self) -> NDArray:
-        return np.diff(self.t)
-
-    def __len__(self) -> int:
-        return len(self.dtheta)
-
-    def slice(self, start: int, stop: int) -> ImuSamples:
-        """Samples ``start`` to ``stop - 1``."""
-        return ImuSamples(self.t[start:stop + 1], self.dtheta[start:stop], self.dv[start:stop],
-                          self.saturated[start:stop])
+from rotmod.mount import Mount
+from rotmod.sim.rotation import RotationProfile
+from rotmod.sim.trajectory import GroundTrajectory
+from rotmod.types import ImuSamples, NavTrack
 
 
 def sample_times(duration: float, rate_hz: float, t0: float = 0.0) -> NDArray:

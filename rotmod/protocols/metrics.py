@@ -1,8 +1,7 @@
 """Evaluation figures: asymptotic error estimates, errors against truth, autonomy time.
 
 Holds :func:`asymptotic` (DESIGN §1: attitude, velocity and position error growth
-from residual gyro and accelerometer errors), :func:`residual_errors` (those
-residuals from measured and true increments), :func:`navigation_errors`
+from residual gyro and accelerometer errors), :func:`navigation_errors`
 (position, velocity and attitude error of a navigation track against truth),
 :func:`autonomy_time` (time until the horizontal error first exceeds each
 threshold, DESIGN §6) and :func:`path_length`.
@@ -17,8 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from rotmod import earth
 from rotmod.frames import euler_from_attitude
-from rotmod.imu_sim import PointTruth
-from rotmod.strapdown import NavTrack
+from rotmod.types import NavTrack
 
 G_ASYMPTOTIC = 9.81  #: g of the asymptotic estimates, m/s^2 (DESIGN §1)
 
@@ -41,18 +39,7 @@ def asymptotic(dw: ArrayLike, da: ArrayLike, t: ArrayLike) -> dict[str, NDArray]
     }
 
 
-def residual_errors(dtheta: NDArray, dv: NDArray, dtheta_true: NDArray, dv_true: NDArray,
-                    duration: float) -> tuple[NDArray, NDArray]:
-    """Mean residual rate errors over a record: ``(dw, da)`` in rad/s and m/s^2 per axis.
-
-    Inputs are increments (n, 3) in one frame, measured and true, over ``duration`` s.
-    """
-    dw = (np.sum(dtheta, axis=0) - np.sum(dtheta_true, axis=0)) / duration
-    da = (np.sum(dv, axis=0) - np.sum(dv_true, axis=0)) / duration
-    return dw, da
-
-
-def navigation_errors(nav: NavTrack, truth: PointTruth) -> dict[str, NDArray]:
+def navigation_errors(nav: NavTrack, truth: NavTrack) -> dict[str, NDArray]:
     """Errors of ``nav`` against ``truth`` at the same instants.
 
     Returns ``ned_m`` (n, 3), ``horizontal_m`` (n,), ``velocity_mps`` (n, 3, NED) and

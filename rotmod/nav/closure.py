@@ -1,10 +1,8 @@
-"""Modulation-rate compensation: the host side of the rotation modulation.
+"""Revolution closure: calibrating the axis gyro on the modulation turn.
 
-Holds :func:`remove_turn` (take the modulation turn out of the axis component),
-:func:`mount_to_body` (mount-frame increments into the vehicle FRD frame),
-:class:`ClosureCalibrator` (online estimate of the axis gyro's scale-factor error
-and bias from revolution closure) and :func:`compensate`, which chains them over a
-record of :class:`~rotmod.revolution.RevolutionIncrements`.
+Holds :class:`ClosureCalibrator`, the online estimate of the axis gyro's
+scale-factor error and bias from revolution closure; the navigator
+(:mod:`rotmod.nav.navigator`) is the one place that applies it.
 
 Why closure matters (DESIGN §2): the axis gyro's scale-factor error multiplies the
 whole modulation rate, 0.1 % of 4 rev/s being 1.4 deg/s of false rotation. Between
@@ -18,7 +16,7 @@ its duration. ``r`` is known when the vehicle stands still (Earth rate) and
 averages out on a wheel axle (pitch); on a moving vertical axis it does not, and
 there only the scale factor can be separated, through changes of ``T``.
 
-Units: rad, s. Frames: m mount (z = rotation axis), b body FRD.
+Units: rad, s. Frame: m mount (z = rotation axis).
 """
 
 from __future__ import annotations
@@ -26,26 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation
-
-from rotmod.revolution import RevolutionIncrements
-
-
-def remove_turn(dtheta_m: NDArray, turn: ArrayLike) -> NDArray:
-    """Mount-frame rotation increments with the modulation turn (rad) taken off z."""
-    out = np.array(dtheta_m, dtype=float)
-    out[..., 2] -= np.asarray(turn, dtype=float)
-    return out
-
-
-def mount_to_body(dtheta_m: NDArray, dv_m: NDArray, c_bm: Rotation) -> tuple[NDArray, NDArray]:
-    """Rotation and velocity increments from the mount frame into the body frame.
-
-    A rotation vector maps like a vector under the constant ``C_bm``
-    (``C_bm exp(x) C_mb = exp(C_bm x)``).
-    """
-    return c_bm.apply(dtheta_m), c_bm.apply(dv_m)
+from numpy.typing import NDArray
 
 
 @dataclass
@@ -73,7 +52,6 @@ class ClosureCalibrator:
     x: NDArray = field(default_factory=lambda: np.zeros(2))
     _totals: NDArray = field(default_factory=lambda: np.zeros(3), repr=False)  # y, h1, h2
     P: NDArray = field(init=False)
-    n_updates: int = 0
 
     def __post_init__(self) -> None:
         self.P = np.diag([self.sigma_scale**2, self.sigma_bias**2 if self.estimate_bias else 0.0])
@@ -101,29 +79,3 @@ class ClosureCalibrator:
         k = ph / (h @ ph + self.sigma_revolution**2)
         self.x = self.x + k * (y - h @ self.x)
         self.P = self.P - np.outer(k, ph)
-        self.n_updates += 1
-
-
-def compensate(inc: RevolutionIncrements, c_bm: Rotation, closure: ClosureCalibrator | None = None,
-               vehicle_rotation: ArrayLike | None = None, calibrate: ArrayLike | None = None
-               ) -> tuple[NDArray, NDArray]:
-    """Body-frame increments ``(dtheta_b, dv_b)`` from demodulated mount-frame ones.
-
-    Each full revolution is corrected with the calibrator's estimate from the
-    revolutions before it (causal, as live); where ``calibrate`` (bool per increment,
-    default all) allows, it then updates the calibrator. ``vehicle_rotation`` (rad
-    per increment) is the vehicle's known rotation about the axis, if any: on a
-    vertical axis closure is only valid where it is known (at standstill).
-    """
-    dtheta = np.array(inc.dtheta_m, dtype=float)
-    r = np.zeros(len(inc)) if vehicle_rotation is None else np.asarray(vehicle_rotation, dtype=float)
-    allowed = np.ones(len(inc), dtype=bool) if calibrate is None else np.asarray(calibrate, dtype=bool)
-    if closure is not None:
-        for j in range(len(inc)):
-            if not inc.full[j] or inc.turn[j] == 0.0:
-                continue
-            raw = dtheta[j, 2]
-            dtheta[j, 2] = closure.correct(raw, inc.duration[j])
-            if allowed[j]:
-                closure.update(raw, inc.turn[j], inc.duration[j], r[j])
-    return mount_to_body(remove_turn(dtheta, inc.turn), inc.dv_m, c_bm)

@@ -1,0 +1,275 @@
+"""The module as a CANopen device wrapped round the running ECU: one loop, one bus.
+
+Holds :class:`ModuleDevice`, a ``canopen.LocalNode`` built from
+``dbc/rotmod_module.eds`` whose dictionary configures the :class:`module_fw.ecu.ModuleEcu`
+it runs. Its loop advances the module clock (in real time, or as fast as it can),
+draws the sample and pulse events that time brings from a live source
+(:mod:`module_fw.sources`), runs them through the ECU and sends the ECU's frames on
+the bus while the node is OPERATIONAL.
+
+What the dictionary does to the running module (applied by the loop, between two
+chunks of samples):
+
+- 0x2000 rotation-rate setpoint: the platform motor slews towards it (a wheel or a
+  replayed record has no motor: stored, no effect);
+- 0x2001 operating mode (only outside OPERATIONAL, else 0x08000022): fixed, index
+  sensor, or encoder-less (axis-gyro) index;
+- 0x2002 output options (sensor-sum frames on/off, status period) and 0x2003 stall
+  timeout: at once;
+- 0x2005 wheel radius: the standstill threshold is a rolling speed
+  (:data:`STANDSTILL_SPEED`), so the rate threshold is that speed over the radius;
+- 0x2006 IMU preset: the simulated IMU's model (a live platform only);
+- 0x1017 heartbeat period (canopen's own handler); 0x1010/0x1011 store and restore.
+
+Limits come from the EDS (:mod:`module_fw.canopen.limits`); EMCY is sent on
+entering a stall, on the first saturated and the first corrupt sample after clean
+ones, and on a rejected configuration; a reset node reloads the stored parameters
+(:mod:`module_fw.canopen.nmt`).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import can
+import canopen
+from canopen.sdo.exceptions import SdoAbortedError
+
+import dbc
+from dbc.cia301 import SdoAbort, Signature
+from module_fw.canopen import limits, objects
+from module_fw.canopen.emcy import EmcyCode, ErrorHistory
+from module_fw.canopen.nmt import NmtSlaveService
+from module_fw.canopen.objects import OperatingMode
+from module_fw.canopen.storage import ParameterStore
+from module_fw.ecu import EcuConfig, ModuleEcu
+from module_fw.encoder import STATE
+from module_fw.sources import LiveSource, PlatformSource
+from rotmod.mount import platform_mount
+from rotmod.sim.imu_errors import ImuErrorState, preset
+from rotmod.sim.live import LivePlatform, SetpointMotor
+from rotmod.sim.scenario import Scenario
+from rotmod.sim.trajectory import static
+from rotmod.types import TWO_PI
+
+STANDSTILL_SPEED = 0.3 * TWO_PI / 360.0 * 0.3  #: m/s: 0.3 deg/s on a 0.3 m wheel
+FAST_CHUNK_S = 1.0  #: module time per loop pass when running as fast as possible
+DEFAULT_DAY = 24 * 3600.0  #: how long the default turntable runs, s
+
+
+def default_source(rev_s: float = 4.0) -> PlatformSource:
+    """A vertical platform at rest on the bench, MTi-1, turning at ``rev_s``: the module alone."""
+    from module_fw.sources import MOTOR_ACCEL_REV_S2
+
+    spec = preset("mti1")
+    live = LivePlatform(static(DEFAULT_DAY), platform_mount("vertical"),
+                        SetpointMotor(TWO_PI * rev_s, TWO_PI * MOTOR_ACCEL_REV_S2),
+                        ImuErrorState.draw(spec, 0), spec.rate_hz)
+    return PlatformSource(live, DEFAULT_DAY - 1.0)
+
+
+class ModuleDevice:
+    """The module: CANopen node ``node_id`` (the DBC's by default) running its ECU on ``bus``.
+
+    ``store`` is the file of the stored parameters; ``source`` the live events (the
+    default: :func:`default_source`); ``base`` the ECU settings the dictionary does
+    not hold (sample rate, start angle, index angle); ``realtime`` paces the module
+    clock by the wall clock, else it runs as fast as it can; ``self_start`` enters
+    OPERATIONAL after boot without waiting for the master's NMT start.
+    """
+
+    def __init__(self, bus: can.BusABC, store: str | Path, node_id: int | None = None,
+                 source: LiveSource | None = None, base: EcuConfig | None = None, realtime: bool = True,
+                 self_start: bool = False, tick: float = 0.02) -> None:
+        self.node_id = node_id or dbc.module_node_id()
+        self.network = canopen.Network(bus)  # the bus is given: its one Notifier is ours
+        self.network.notifier = can.Notifier(bus, self.network.listeners, 0.05)
+        self.node = canopen.LocalNode(self.node_id, str(dbc.EDS_PATH))
+        self.network.add_node(self.node)
+        self.limits = limits.eds_limits()
+        self.storage = ParameterStore(store, self.node)
+        self.errors = ErrorHistory(self.node)
+        self.nmt = NmtSlaveService(self.network, self.node, self._reset_application, self_start)
+        self.source = source or default_source()
+        self.base = base or EcuConfig()
+        self.realtime, self.tick = realtime, tick
+        self.ecu = ModuleEcu(self.ecu_config())
+        self.node.add_write_callback(self._on_write)
+        self.node.add_read_callback(self._on_read)
+        self.rejected = 0
+        self.frames_sent = 0
+        self.module_time = float("nan")  #: s, the module clock
+        self._dirty = False
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._flags = {"stall": False, "saturation": 0, "corrupt": 0}
+
+    # -- the dictionary ------------------------------------------------------------
+    def _raw(self, index: int, sub: int = 0):
+        return (self.node.sdo[index][sub] if sub else self.node.sdo[index]).raw
+
+    def set_scenario_defaults(self, sc: Scenario) -> None:
+        """This build's defaults for a simulated scenario: its rate, mode and stall timeout.
+
+        They stand where the EDS's would, at every reset; stored parameters still win.
+        """
+        d = self.storage.defaults
+        if sc.rotation_hz is not None:
+            d[(objects.RATE_SETPOINT, 0)] = sc.rotation_hz
+        d[(objects.OPERATING_MODE, 0)] = int(OperatingMode.INDEX_SENSOR if sc.mount.rotating
+                                            else OperatingMode.FIXED)
+        d[(objects.STALL_TIMEOUT_MS, 0)] = round(sc.stall_timeout * 1000)
+        for (index, sub), value in d.items():
+            limits.check(self.limits.get((index, sub), (float("-inf"), float("inf"))), value)
+
+    def ecu_config(self, **fixed: object) -> EcuConfig:
+        """The ECU's configuration as the dictionary now holds it, over ``base`` (and ``fixed``)."""
+        mode = OperatingMode(self._raw(objects.OPERATING_MODE))
+        radius = float(self._raw(objects.WHEEL_RADIUS_M))
+        cfg = replace(self.base,
+                      stall_timeout=self._raw(objects.STALL_TIMEOUT_MS) / 1000.0,
+                      status_period=self._raw(objects.OUTPUT_OPTIONS, objects.STATUS_PERIOD_MS) / 1000.0,
+                      sensor_sums=bool(self._raw(objects.OUTPUT_OPTIONS, objects.SENSOR_SUMS_ON)),
+                      rotating=mode != OperatingMode.FIXED,
+                      index="axis_gyro" if mode == OperatingMode.AXIS_GYRO else "sensor",
+                      standstill_rate=STANDSTILL_SPEED / radius)
+        return replace(cfg, **fixed)
+
+    def _on_read(self, index: int, subindex: int, od, **kwargs):
+        ecu = self.ecu
+        if index == objects.MEASURED_RATE:
+            return 0.0 if not ecu.pulse_period else 1.0 / ecu.pulse_period
+        if index == objects.REVOLUTION_COUNT:
+            return ecu.pulses
+        if index == objects.MODULE_STATE:
+            return self.state_code
+        if index == objects.ERROR_REGISTER:
+            return self.errors.register
+        if index == objects.ERROR_COUNTERS and subindex:
+            return {objects.SATURATIONS: ecu.saturations, objects.STALLS: ecu.stalls,
+                    objects.REJECTED: self.rejected}.get(subindex)
+        if index == objects.ERROR_HISTORY:
+            return self.errors.read(subindex)
+        return None
+
+    def _on_write(self, index: int, subindex: int, od, data: bytes, **kwargs) -> None:
+        value = od.decode_raw(data)
+        bounds = self.limits.get((index, subindex))
+        try:
+            if bounds is not None:
+                limits.check(bounds, value)
+            if index == objects.OPERATING_MODE and self.nmt.operational:
+                raise SdoAbortedError(SdoAbort.NOT_IN_THIS_STATE)
+        except SdoAbortedError:
+            self.rejected += 1
+            self.errors.raise_error(EmcyCode.PARAMETER)
+            raise
+        if index == objects.ERROR_HISTORY and subindex == 0:
+            self.errors.write(value)
+        elif index == objects.STORE_PARAMETERS and subindex == 1:
+            if value != Signature.SAVE:
+                raise SdoAbortedError(SdoAbort.WRONG_SIGNATURE)
+            self.storage.save()
+        elif index == objects.RESTORE_DEFAULTS and subindex == 1:
+            if value != Signature.LOAD:
+                raise SdoAbortedError(SdoAbort.WRONG_SIGNATURE)
+            self.storage.forget()
+        # the value itself is stored by the LocalNode after this returns: the loop applies it
+        self._dirty = True
+
+    # -- state -----------------------------------------------------------------------
+    @property
+    def state_code(self) -> int:
+        """0x2102: the module state (``preoperational`` outside OPERATIONAL)."""
+        return STATE["preoperational"] if not self.nmt.operational else STATE[self.ecu.state]
+
+    def emergency(self, code: int) -> None:
+        """Raise an emergency (EMCY frame, 0x1001, 0x1003)."""
+        self.errors.raise_error(code)
+
+    def _reset_application(self) -> None:
+        self.storage.load()
+        self._dirty = True
+
+    def boot(self) -> None:
+        """Power-up or reset node: stored parameters (or defaults), boot-up, pre-operational
+        (operational at once for a self-starting device)."""
+        self.nmt.boot()
+
+    # -- the loop ------------------------------------------------------------------------
+    def _apply(self) -> None:
+        """Bring the running ECU and the source in line with the dictionary."""
+        with self._lock:
+            self._dirty = False
+            cfg = self.ecu_config()
+            t = self.module_time if self.module_time == self.module_time else 0.0
+            self.source.set_rate(t, float(self._raw(objects.RATE_SETPOINT)))
+            self.source.set_preset(objects.IMU_PRESETS[int(self._raw(objects.IMU_PRESET))])
+        self.ecu.apply(cfg)
+
+    def _supervise(self) -> None:
+        """EMCY on entering a stall and on the first saturated / corrupt sample after clean ones."""
+        ecu, f = self.ecu, self._flags
+        stalled = ecu.state == "stalled"
+        if stalled and not f["stall"]:
+            self.emergency(EmcyCode.STALL)
+        f["stall"] = stalled
+        for key, count, code in (("saturation", ecu.saturations, EmcyCode.SATURATION),
+                                 ("corrupt", ecu.corrupt_samples, EmcyCode.SENSOR)):
+            if count > f[key]:
+                self.emergency(code)
+            f[key] = count
+
+    def step(self, t: float) -> int:
+        """Advance the module clock to ``t`` (s): events through the ECU, frames out; returns frames sent."""
+        if self._dirty:
+            self._apply()
+        self.module_time = t
+        n = 0
+        for msg in self.ecu.run(self.source.advance(t)):
+            if self.nmt.operational:
+                self.network.bus.send(msg)
+                n += 1
+        self.frames_sent += n
+        self._supervise()
+        return n
+
+    def run(self) -> None:
+        """The loop until the source ends or :meth:`stop`."""
+        wall0 = time.monotonic()
+        t0 = t = self._first_time()
+        while not self._stop.is_set() and t < self.source.end:
+            if self.realtime:
+                time.sleep(self.tick)
+                t = min(t0 + time.monotonic() - wall0, self.source.end)
+            else:
+                t = min(t + FAST_CHUNK_S, self.source.end)
+            self.step(t)
+
+    def _first_time(self) -> float:
+        src = self.source
+        return float(src.platform.t) if isinstance(src, PlatformSource) else 0.0
+
+    def start(self) -> None:
+        """Boot and run the loop in a thread."""
+        self.boot()
+        self._apply()
+        self._thread = threading.Thread(target=self.run, daemon=True)
+        self._thread.start()
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Wait for the loop to end (the source exhausted); True when it has."""
+        assert self._thread is not None
+        self._thread.join(timeout)
+        return not self._thread.is_alive()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+        self.node.nmt.stop_heartbeat()
+        self.network.notifier.stop()

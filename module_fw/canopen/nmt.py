@@ -1,0 +1,55 @@
+"""NMT: boot-up, reset node, reset communication and the state that gates the application.
+
+canopen's ``NmtSlave`` sets the state on a command but leaves a reset in
+INITIALISING; here a reset runs its boot sequence: reset node reloads the
+application's parameters (the stored set, or the defaults), both resets send the
+boot-up message and enter PRE-OPERATIONAL with the heartbeat of 0x1017.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Callable
+
+import canopen
+
+from dbc.cia301 import NmtCommand
+
+NMT_ID = 0x000
+
+
+class NmtSlaveService:
+    """The device's NMT state machine on top of canopen's ``NmtSlave``."""
+
+    def __init__(self, network: canopen.Network, node: canopen.LocalNode,
+                 on_reset_node: Callable[[], None], self_start: bool = False) -> None:
+        self.node = node
+        self.on_reset_node = on_reset_node
+        self.self_start = self_start  #: enter OPERATIONAL after every boot (CiA 302 NMT start-up)
+        self.boots = 0
+        network.subscribe(NMT_ID, self._on_command)  # after the LocalNode's own handler
+
+    @property
+    def operational(self) -> bool:
+        return self.node.nmt.state == "OPERATIONAL"
+
+    def boot(self, reset_application: bool = True) -> None:
+        """Power-up or reset: parameters (on a node reset), boot-up, PRE-OPERATIONAL."""
+        if reset_application:
+            self.on_reset_node()
+        self.node.nmt.send_command(NmtCommand.RESET_NODE)  # INITIALISING: the boot-up message
+        self.node.nmt.send_command(NmtCommand.ENTER_PREOPERATIONAL)  # the heartbeat starts
+        self.boots += 1
+        if self.self_start:
+            self.node.nmt.send_command(NmtCommand.START)
+
+    def _on_command(self, can_id: int, data: bytes, timestamp: float) -> None:
+        if len(data) < 2:
+            return
+        cmd, node_id = struct.unpack_from("BB", data)
+        if node_id not in (self.node.id, 0):
+            return
+        if cmd == NmtCommand.RESET_NODE:
+            self.boot(reset_application=True)
+        elif cmd == NmtCommand.RESET_COMMUNICATION:
+            self.boot(reset_application=False)

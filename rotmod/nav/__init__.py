@@ -1,0 +1,9 @@
+"""Navigation: the host's side of the mathematics.
+
+- :mod:`rotmod.nav.strapdown`  NED mechanisation (step by step) and an inertial-frame batch solver
+- :mod:`rotmod.nav.alignment`  levelling, heading from a track
+- :mod:`rotmod.nav.closure`    revolution closure: the axis gyro's scale factor and bias
+- :mod:`rotmod.nav.config`     what the navigation must know (mount, start, levelling)
+- :mod:`rotmod.nav.policy`     what the mount implies: closure, when to calibrate, standstill hold
+- :mod:`rotmod.nav.navigator`  compensation and strapdown per increment, levelling first
+"""

@@ -1,0 +1,6 @@
+"""The evaluation protocols (DESIGN §6), run through the host's navigator.
+
+- :mod:`rotmod.protocols.metrics`     asymptotic estimates, errors against truth, autonomy time
+- :mod:`rotmod.protocols.static_test` the paper's static turntable test
+- :mod:`rotmod.protocols.field_test`  the ~2 km field route with four mounts
+"""

@@ -1,0 +1,273 @@
+"""The cut schedule: where the sample stream is cut into increments.
+
+Holds :class:`Cuts` (a record's cut instants and angles), :class:`CutSchedule` (the
+one schedule, one sample and one pulse at a time, as the firmware runs it),
+:func:`make_cuts` (the same schedule driven over a whole record),
+:func:`is_standstill` (the one rule for "the rotating part did not turn"), and the
+index events of a module without an index sensor (:class:`AxisGyroIndex`, streaming,
+and :func:`pulses_from_axis_gyro` driving it over a record).
+
+Cuts are made at every index pulse, plus a stall cut when no pulse comes within
+``stall_timeout`` s (and again every ``stall_timeout`` s), so that partial increments
+keep flowing. A stall cut's angle is the axis gyro integrated since the last cut,
+normalised by the last full revolution so that a revolution is one turn, and held
+when it turned less than ``standstill_rate`` allows (the gyro's bias and the Earth
+rate are then not mistaken for rotation). All of it is causal: only data up to the
+cut are used.
+
+Units: s, rad.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rotmod.types import TWO_PI, ImuSamples, IndexPulses
+
+STANDSTILL_RATE = np.deg2rad(0.3)  #: rad/s, default below which a stall interval is standstill
+
+
+def is_standstill(turned: float, duration: float, standstill_rate: float) -> bool:
+    """True when ``turned`` rad in ``duration`` s is no rotation at ``standstill_rate`` rad/s."""
+    return abs(turned) <= standstill_rate * duration
+
+
+@dataclass
+class Cuts:
+    """Where a record is cut into increments.
+
+    ``t`` instants (s, increasing); ``angle`` the modulation angle there (rad);
+    ``is_pulse`` True at index pulses (angle exact), False at stall cuts (angle
+    estimated); ``rotating`` False for a fixed IMU (cut on time alone, never stopped).
+    """
+
+    t: NDArray
+    angle: NDArray
+    is_pulse: NDArray
+    rotating: bool = True
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
+@dataclass(frozen=True)
+class Cut:
+    """One cut: instant (s), modulation angle there (rad), whether at an index pulse."""
+
+    t: float
+    angle: float
+    is_pulse: bool
+
+
+class CutSchedule:
+    """The cut schedule, streaming: boundaries of samples and index pulses in, cuts out.
+
+    ``sample_dt`` is the nominal sample interval, s. ``start = (t, angle)`` opens the
+    schedule before the first pulse with a known angle (for instance from gravity);
+    without it the first index pulse opens it (at ``index_angle``). ``angle_quantum``
+    (rad) rounds stall-cut angles to the grid the module reports them on (the index
+    marks lie on it exactly). ``rotating=False`` (a fixed IMU): cuts every
+    ``stall_timeout`` s at angle zero.
+
+    A cut inside sample k is decided once the stream has reached ``2 sample_dt``
+    beyond it: a stall cut must not fall within two samples of an index pulse (and
+    the demodulation's split needs the rate slope over k). Pulses must be added
+    before the sample that holds them.
+    """
+
+    def __init__(self, sample_dt: float, index_angle: float = 0.0, stall_timeout: float = np.inf,
+                 standstill_rate: float = STANDSTILL_RATE, start: tuple[float, float] | None = None,
+                 angle_quantum: float = 0.0, rotating: bool = True) -> None:
+        self.index_angle = index_angle
+        self.stall_timeout = stall_timeout
+        self.standstill_rate = standstill_rate if rotating else np.inf
+        self.angle_quantum = angle_quantum
+        self.rotating = rotating
+        self.min_gap = 2.0 * sample_dt
+        self.t: list[float] = []  #: sample boundaries held (since about the last cut)
+        self._gyro: list[float] = []  # cumulative axis gyro at those boundaries
+        self._pulses: deque[tuple[float, int]] = deque()
+        self._start = None if start is None else (float(start[0]), self._quantise(float(start[1])))
+        self.last: Cut | None = None  #: the last cut made
+        self.first: Cut | None = None  #: the cut that opened the schedule
+        self._mark: float | None = None  # angle of the last mark crossed
+        self._side = 0  # +1: crossed upwards (above it), -1: below
+        self._norm = 1.0  # gyro normaliser from the last full revolution
+
+    def _quantise(self, angle: float) -> float:
+        q = self.angle_quantum
+        return round(angle / q) * q if q > 0.0 else angle
+
+    def add_pulse(self, t: float, direction: int) -> None:
+        """An index pulse at ``t`` (s) crossing the mark in ``direction`` (+1/-1)."""
+        self._pulses.append((float(t), int(direction)))
+
+    def add_sample(self, t0: float, t1: float, gyro_z: float) -> list[Cut]:
+        """One sample over ``[t0, t1]`` with axis rotation ``gyro_z`` (rad); returns new cuts."""
+        if not self.t:
+            self.t.append(float(t0))
+            self._gyro.append(0.0)
+            if self._start is not None:
+                self.last = self.first = Cut(self._start[0], self._start[1], False)
+        self.t.append(float(t1))
+        self._gyro.append(self._gyro[-1] + float(gyro_z))
+        return self._process(self.t[-1] - self.min_gap)
+
+    def finish(self) -> list[Cut]:
+        """The cuts still due at the end of the record (pulses up to its last boundary)."""
+        return self._process(self.t[-1]) if self.t else []
+
+    def trim(self) -> int:
+        """Drop boundaries before the sample holding the last cut, keeping one before it.
+
+        Returns how many were dropped (the caller drops as many samples).
+        """
+        if self.last is None:
+            k = len(self.t) - 4  # nothing to keep before the first cut
+        else:
+            k = int(np.searchsorted(self.t, self.last.t, side="right")) - 2
+        if k <= 0:
+            return 0
+        del self.t[:k], self._gyro[:k]
+        return k
+
+    def _gyro_at(self, tq: float) -> float:
+        return float(np.interp(tq, self.t, self._gyro))
+
+    def _pulse_angle(self, direction: int) -> float:
+        """Absolute angle of the mark crossed now, counted from the marks crossed before.
+
+        After crossing a mark upwards the rotating part is above it: the next upward
+        crossing is the next mark, a downward one the same mark (a reversal through
+        it). The first mark after a start angle is the nearest one in the direction of
+        travel. Estimated stall-cut angles never decide which mark it is.
+        """
+        if self._mark is None:
+            assert self.last is not None
+            a = self.last.angle
+            m = np.ceil((a - self.index_angle) / TWO_PI) if direction > 0 else \
+                np.floor((a - self.index_angle) / TWO_PI)
+            mark = float(self.index_angle + TWO_PI * m)
+        elif direction > 0:
+            mark = self._mark + (TWO_PI if self._side > 0 else 0.0)
+        else:
+            mark = self._mark - (TWO_PI if self._side < 0 else 0.0)
+        self._mark, self._side = mark, direction
+        return mark
+
+    def _process(self, horizon: float) -> list[Cut]:
+        out: list[Cut] = []
+        while True:
+            if self.last is None:  # waiting for the first pulse
+                if self._pulses and self._pulses[0][0] <= horizon:
+                    tp, d = self._pulses.popleft()
+                    if tp > self.t[0]:
+                        self.last = self.first = Cut(tp, self.index_angle, True)
+                        self._mark, self._side = self.index_angle, d
+                    continue
+                break
+            last = self.last
+            next_pulse = self._pulses[0][0] if self._pulses else None
+            tc = last.t + self.stall_timeout
+            if next_pulse is not None and next_pulse - tc <= self.min_gap:
+                if next_pulse > horizon or next_pulse >= self.t[-1]:
+                    break
+                tp, d = self._pulses.popleft()
+                ang = self._pulse_angle(d)
+                if last.is_pulse and ang != last.angle:
+                    turned = self._gyro_at(tp) - self._gyro_at(last.t)
+                    if turned != 0.0:
+                        self._norm = (ang - last.angle) / turned
+                self.last = Cut(tp, ang, True)
+                out.append(self.last)
+                continue
+            # a stall cut at tc is due once no pulse can come within min_gap of it
+            if not np.isfinite(tc) or tc + self.min_gap > self.t[-1]:
+                break
+            turned = self._norm * (self._gyro_at(tc) - self._gyro_at(last.t))
+            hold = is_standstill(turned, self.stall_timeout, self.standstill_rate)
+            self.last = Cut(tc, self._quantise(last.angle + (0.0 if hold else turned)), False)
+            out.append(self.last)
+        return out
+
+
+def make_cuts(samples: ImuSamples, pulses: IndexPulses | None, index_angle: float = 0.0,
+              stall_timeout: float = np.inf, standstill_rate: float = STANDSTILL_RATE,
+              start: tuple[float, float] | None = None, angle_quantum: float = 0.0,
+              rotating: bool = True) -> Cuts:
+    """The cut schedule of a whole record: :class:`CutSchedule` driven sample by sample.
+
+    ``pulses`` may be None for a fixed IMU (``rotating=False``, which needs ``start``).
+    Raises ``ValueError`` when nothing opens the schedule (no pulse and no start) or
+    the start lies after the first pulse.
+    """
+    t = samples.t
+    pt = np.array([]) if pulses is None else np.asarray(pulses.t, dtype=float)
+    pd = np.array([], dtype=int) if pulses is None else np.asarray(pulses.direction)
+    keep = (pt > t[0]) & (pt < t[-1])
+    pt, pd = pt[keep], pd[keep]
+    if start is not None and len(pt) and pt[0] <= start[0]:
+        raise ValueError("start must come before the first index pulse")
+    if start is None and not len(pt):
+        raise ValueError("no index pulse within the sample stream")
+    dt = samples.dt
+    sched = CutSchedule(float(np.max(dt)), index_angle, stall_timeout, standstill_rate, start,
+                        angle_quantum, rotating)
+    cuts: list[Cut] = []
+    j = 0
+    gz = samples.dtheta[:, 2]
+    for k in range(len(samples)):
+        while j < len(pt) and pt[j] < t[k + 1]:
+            sched.add_pulse(pt[j], pd[j])
+            j += 1
+        cuts += sched.add_sample(t[k], t[k + 1], gz[k])
+        sched.trim()
+    cuts += sched.finish()
+    assert sched.first is not None
+    every = [sched.first, *cuts]
+    return Cuts(np.array([c.t for c in every]), np.array([c.angle for c in every]),
+                np.array([c.is_pulse for c in every]), rotating)
+
+
+class AxisGyroIndex:
+    """Index events for a module without an index sensor, one sample at a time.
+
+    An event is made where the integrated axis gyro crosses ``index_angle + 2 pi n``,
+    interpolated linearly within the sample; ``phi0`` is the angle at the first
+    sample. Such cuts are defined by the gyro, so revolution closure cannot
+    calibrate that gyro (DESIGN §2).
+    """
+
+    def __init__(self, phi0: float = 0.0, index_angle: float = 0.0) -> None:
+        self.g = phi0
+        self.index_angle = index_angle
+
+    def add_sample(self, t0: float, t1: float, dtheta_z: float) -> list[tuple[float, int]]:
+        """Events ``(time, direction)`` within ``[t0, t1]``."""
+        return [(t, d) for t, d, _ in self._events(t0, t1, dtheta_z)]
+
+    def _events(self, t0: float, t1: float, dtheta_z: float) -> list[tuple[float, int, int]]:
+        """``(time, direction, mark)`` per crossing; the mark crossed is ``index_angle + 2 pi mark``."""
+        g0, g1 = self.g, self.g + float(dtheta_z)
+        self.g = g1
+        k0 = int(np.floor((g0 - self.index_angle) / TWO_PI))
+        k1 = int(np.floor((g1 - self.index_angle) / TWO_PI))
+        if k0 == k1:
+            return []
+        d = 1 if k1 > k0 else -1
+        marks = range(k0 + 1, k1 + 1) if d > 0 else range(k0, k1, -1)
+        return [(t0 + (self.index_angle + TWO_PI * k - g0) / (g1 - g0) * (t1 - t0), d, k) for k in marks]
+
+
+def pulses_from_axis_gyro(samples: ImuSamples, phi0: float = 0.0, index_angle: float = 0.0
+                          ) -> IndexPulses:
+    """:class:`AxisGyroIndex` over a whole record, as :class:`~rotmod.types.IndexPulses`."""
+    idx = AxisGyroIndex(phi0, index_angle)
+    ev = [e for k in range(len(samples))
+          for e in idx._events(samples.t[k], samples.t[k + 1], samples.dtheta[k, 2])]
+    return IndexPulses(np.array([e[0] for e in ev]), np.array([e[1] for e in ev], dtype=int),
+                       np.array([e[2] for e in ev], dtype=int))

@@ -1,0 +1,259 @@
+"""Scenarios: one simulated run, everything the module and the navigation need to know.
+
+Holds :class:`Scenario` (trajectory, mount, rotation profile, measured samples,
+index pulses, the module's settings and the navigation's start), :func:`build` (the
+``static`` turntable and ``field`` drive scenarios every caller uses: the command
+line, the field protocol, the tests and benchmarks), :func:`truth` (the axis point's
+truth), and the file format of a reference track: :func:`write_track_csv` (truth or
+GNSS, ``t_s,lat_deg,lon_deg,h_m`` first) and :func:`read_track_csv`.
+
+Field mounts: the IMU on the chassis (no rotation), a 4 Hz platform with a vertical
+or a longitudinal axis, the rear right wheel. Static mounts: ``none`` (no rotation),
+``vertical`` and ``horizontal`` (a longitudinal axis) turning at 0.5 Hz on a
+laboratory turntable. The car (or turntable) stands still for the first 10 s; the
+navigation levels on the first ``ALIGN_S`` of them with the heading given. A wheel's
+angle at rest comes from gravity, as the module finds it at power-up. At 50 km/h a
+0.3 m wheel turns at 2650 deg/s, beyond the MTi-1's +-2000 deg/s: the wheel mount
+gets a +-4000 deg/s gyro with otherwise the same figures.
+
+Units: SI, rad; the CSV files in degrees.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rotmod import earth
+from rotmod.frames import euler_from_attitude
+from rotmod.mount import Mount, fixed_mount, platform_mount, wheel_mount
+from rotmod.nav.config import NavConfig
+from rotmod.revolution.demodulation import start_angle_from_gravity
+from rotmod.sim.imu_errors import ImuErrorState, ImuSpec, corrupt, preset
+from rotmod.sim.imu_sim import PointTruth, axis_point_truth, sample_times, simulate_imu
+from rotmod.sim.rotation import FixedProfile, RotationProfile, WheelProfile, constant_rate, index_pulses
+from rotmod.sim.trajectory import GroundTrajectory, field_route, simulate_gnss, static
+from rotmod.types import ImuSamples, IndexPulses
+
+FIELD_MOUNTS = ("chassis", "vertical", "longitudinal", "wheel")
+STATIC_MOUNTS = {"none": "none", "vertical": "vertical", "horizontal": "longitudinal"}
+WHEEL_GYRO_RANGE = np.deg2rad(4000.0)  #: rad/s; 50 km/h on a 0.3 m wheel is 2650 deg/s
+WHEEL_RADIUS = 0.3  #: m
+PLATFORM_HZ = 4.0  #: rev/s, as the paper's powered platform
+STATIC_HZ = 0.5  #: rev/s, the paper's turntable
+ALIGN_S = 9.0  #: levelling period within the initial 10 s stop, s
+STALL_S = 0.5  #: stall timeout of a rotating module, s
+FIXED_STEP_S = 0.1  #: increment period of a fixed IMU, s
+MAX_DURATION_S = 24 * 3600.0  #: longest scenario simulated in one piece
+#: resolution of the module's index-pulse timer capture, s: a 16 MHz timer, as the nRF52840 of the
+#: paper's Arduino Nano 33 BLE has. Microsecond capture costs 4 m on an error-free longitudinal lap
+#: (grid rounding is not zero-mean over a revolution's split), 62.5 ns about as much as none.
+PULSE_CAPTURE_S = 1.0 / 16e6
+
+
+@dataclass
+class Scenario:
+    """One simulated run and what the module and the navigation are told about it."""
+
+    name: str
+    traj: GroundTrajectory
+    mount: Mount
+    profile: RotationProfile
+    samples: ImuSamples  #: measured (with the IMU's errors)
+    pulses: IndexPulses | None  #: index-sensor events, None for a fixed IMU
+    seed: int
+    sample_rate_hz: float
+    stall_timeout: float  #: s
+    start_angle: float | None  #: the module's angle at the first sample (a wheel: from gravity)
+    nav: NavConfig  #: the navigation's start and settings
+    spec: ImuSpec  #: the IMU model the samples were corrupted with
+    rotation_hz: float | None  #: a platform's rate setpoint, rev/s (None: wheel or fixed)
+
+    @property
+    def stationary(self) -> bool:
+        return self.nav.stationary
+
+
+def turntable(mount: str, duration: float, seed: int, rotation_hz: float = STATIC_HZ,
+              ripple: float = 1e-4, jitter: float = 1e-4) -> tuple[Mount, RotationProfile]:
+    """The laboratory turntable of the static test: mount ``none|vertical|horizontal`` and motor.
+
+    A laboratory turntable: 0.01 % once-per-revolution rate ripple and 0.01 % rate
+    jitter by default.
+    """
+    if mount not in STATIC_MOUNTS:
+        raise ValueError(f"static mounts: {sorted(STATIC_MOUNTS)}, not {mount!r}")
+    if mount == "none":
+        return fixed_mount(), FixedProfile()
+    return platform_mount(STATIC_MOUNTS[mount]), constant_rate(
+        rotation_hz, duration, ripple=ripple, jitter=jitter, seed=seed + 1000)
+
+
+def _mount_and_profile(kind: str, mount: str, traj: GroundTrajectory, seed: int, duration: float
+                       ) -> tuple[Mount, RotationProfile]:
+    if kind == "static":
+        return turntable(mount, duration, seed)
+    if mount == "chassis":
+        return Mount(kind="chassis"), FixedProfile()
+    if mount == "wheel":
+        m = wheel_mount("right")
+        return m, WheelProfile(traj, m, WHEEL_RADIUS)
+    return platform_mount(mount), constant_rate(PLATFORM_HZ, duration, ripple=1e-3, jitter=1e-3, seed=seed)
+
+
+def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps: int = 1,
+          duration: float = 300.0, closure: bool = True, wheel_range: bool = True) -> Scenario:
+    """The ``static`` (``none|vertical|horizontal``) or ``field`` (``chassis|vertical|
+    longitudinal|wheel``) scenario, seeded; ``duration`` (s) is the static record's length;
+    ``wheel_range=False`` keeps the preset's own gyro range on the wheel.
+
+    Raises ``ValueError`` for an unknown kind, mount or preset, or a length out of range.
+    """
+    try:
+        spec = preset(preset_name)
+    except KeyError as e:
+        raise ValueError(e.args[0]) from None
+    if kind == "static":
+        if not 20.0 <= duration <= MAX_DURATION_S:
+            raise ValueError(f"--duration must be 20 to {MAX_DURATION_S:.0f} s, not {duration:g}")
+        traj = static(duration + 12.0)
+        t = sample_times(duration + 10.0, spec.rate_hz)
+    elif kind == "field":
+        if mount not in FIELD_MOUNTS:
+            raise ValueError(f"field mounts: {list(FIELD_MOUNTS)}, not {mount!r}")
+        if not 1 <= laps <= 50:
+            raise ValueError(f"--laps must be 1 to 50, not {laps}")
+        traj = field_route(laps)
+        if mount == "wheel" and wheel_range:
+            spec = dataclasses.replace(spec, gyro=dataclasses.replace(spec.gyro, range=WHEEL_GYRO_RANGE))
+        t = sample_times(traj.duration - 0.5, spec.rate_hz)
+    else:
+        raise ValueError(f"scenario must be 'static' or 'field', not {kind!r}")
+    m, prof = _mount_and_profile(kind, mount, traj, seed, traj.duration)
+    exact = simulate_imu(traj, m, prof, t)
+    dth, dv, sat = corrupt(ImuErrorState.draw(spec, seed), exact.dt, exact.dtheta, exact.dv)
+    samples = ImuSamples(t, dth, dv, sat)
+    pulses = index_pulses(prof, t[-1]) if m.rotating else None
+    if pulses is not None:  # the module's timer captures them (the wire carries microseconds)
+        pulses.t = np.round(pulses.t / PULSE_CAPTURE_S) * PULSE_CAPTURE_S
+    g = float(earth.gravity(traj.lat0, traj.alt0))
+    start_angle = start_angle_from_gravity(samples, m.c_bm, g, ALIGN_S) if m.is_wheel else None
+    first = t[0] if (start_angle is not None or not m.rotating) else float(pulses.t[pulses.t > t[0]][0])
+    truth0 = axis_point_truth(traj, m, [first])
+    heading = float(euler_from_attitude(truth0.c_nb[0])[2])
+    nav = NavConfig(mount=m.kind, lat=float(truth0.lat[0]), lon=float(truth0.lon[0]),
+                    alt=float(truth0.alt[0]), heading=heading, align_s=ALIGN_S, closure=closure,
+                    stationary=kind == "static")
+    rate = None if not m.rotating or m.is_wheel else (STATIC_HZ if kind == "static" else PLATFORM_HZ)
+    return Scenario(f"{kind}-{mount}", traj, m, prof, samples, pulses, seed, spec.rate_hz,
+                    STALL_S if m.rotating else FIXED_STEP_S, start_angle, nav, spec, rate)
+
+
+def truth(sc: Scenario, rate_hz: float = 10.0) -> PointTruth:
+    """The axis point's truth over the scenario at ``rate_hz``."""
+    t = np.arange(sc.samples.t[0], sc.samples.t[-1], 1.0 / rate_hz)
+    return axis_point_truth(sc.traj, sc.mount, t)
+
+
+def gnss(sc: Scenario, rate_hz: float = 5.0) -> dict[str, NDArray]:
+    """Simulated GNSS fixes of the scenario (0.5 m horizontal noise), seeded like it."""
+    return simulate_gnss(sc.traj, rate_hz, seed=sc.seed)
+
+
+TRACK_COLUMNS = ("t_s", "lat_deg", "lon_deg", "h_m")
+
+
+def write_track_csv(path: str | Path, t: NDArray, lat: NDArray, lon: NDArray, alt: NDArray,
+                    velocity_n: NDArray | None = None, euler: NDArray | None = None) -> Path:
+    """A track as CSV: ``t_s,lat_deg,lon_deg,h_m`` (then NED velocity and roll/pitch/yaw in deg)."""
+    path = Path(path)
+    cols = list(TRACK_COLUMNS)
+    if velocity_n is not None:
+        cols += ["vn_mps", "ve_mps", "vd_mps"]
+    if euler is not None:
+        cols += ["roll_deg", "pitch_deg", "yaw_deg"]
+    with open(path, "w") as f:
+        f.write(",".join(cols) + "\n")
+        for i in range(len(t)):
+            row = [f"{t[i]:.3f}", f"{np.rad2deg(lat[i]):.9f}", f"{np.rad2deg(lon[i]):.9f}", f"{alt[i]:.3f}"]
+            if velocity_n is not None:
+                row += [f"{x:.4f}" for x in velocity_n[i]]
+            if euler is not None:
+                row += [f"{x:.4f}" for x in np.rad2deg(euler[i])]
+            f.write(",".join(row) + "\n")
+    return path
+
+
+def read_track_csv(path: str | Path) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """``(t, lat, lon, alt)`` (s, rad, rad, m) from a track CSV; ``ValueError`` names file and line."""
+    path = Path(path)
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        missing = [c for c in TRACK_COLUMNS if c not in (reader.fieldnames or [])]
+        if missing:
+            raise ValueError(f"{path}:1: missing column(s) {', '.join(missing)}")
+        rows = []
+        for lineno, r in enumerate(reader, start=2):
+            try:
+                rows.append([float(r[c]) for c in TRACK_COLUMNS])
+            except (TypeError, ValueError):
+                raise ValueError(f"{path}:{lineno}: unreadable row") from None
+    if not rows:
+        raise ValueError(f"{path}: no rows")
+    a = np.array(rows)
+    return a[:, 0], np.deg2rad(a[:, 1]), np.deg2rad(a[:, 2]), a[:, 3]
+
+
+def write_reference_files(sc: Scenario, out_dir: str | Path) -> dict[str, Path]:
+    """``truth.csv`` (the axis point at 10 Hz) and ``gnss.csv`` (5 Hz) of the scenario."""
+    out = Path(out_dir)
+    tr = truth(sc)
+    g = gnss(sc)
+    return {"truth": write_track_csv(out / "truth.csv", tr.t, tr.lat, tr.lon, tr.alt, tr.velocity_n,
+                                     euler_from_attitude(tr.c_nb)),
+            "gnss": write_track_csv(out / "gnss.csv", g["t"], g["lat"], g["lon"], g["alt"])}
+
+
+SCENARIO_KEYS = ("name", "seed", "frames", "host", "truth")
+
+
+def write_scenario_file(sc: Scenario, path: str | Path, frames: int, truth_file: str = "truth.csv") -> Path:
+    """``scenario.json``: what the host must know (``host``: the :class:`NavConfig`), and the truth file."""
+    path = Path(path)
+    meta = {"name": sc.name, "seed": sc.seed, "frames": frames, "host": dataclasses.asdict(sc.nav),
+            "truth": truth_file}
+    path.write_text(json.dumps(meta, indent=1))
+    return path
+
+
+def read_nav_config(path: str | Path) -> tuple[NavConfig, Path | None]:
+    """The :class:`NavConfig` in a ``scenario.json`` and its truth file (None when absent).
+
+    ``ValueError`` names the file and what is wrong with it.
+    """
+    path = Path(path)
+    try:
+        meta = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError) as e:
+        raise ValueError(f"{path}: cannot read ({getattr(e, 'strerror', None) or e})") from None
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path}:{e.lineno}: not JSON ({e.msg})") from None
+    if not isinstance(meta, dict) or not isinstance(meta.get("host"), dict):
+        raise ValueError(f"{path}: no 'host' object (the navigation's configuration)")
+    unknown = sorted(set(meta) - set(SCENARIO_KEYS))
+    names = {f.name for f in dataclasses.fields(NavConfig)}
+    unknown += sorted(f"host.{k}" for k in set(meta["host"]) - names)
+    if unknown:
+        raise ValueError(f"{path}: unknown key(s) {', '.join(unknown)}")
+    try:
+        cfg = NavConfig(**meta["host"])
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{path}: bad 'host' ({e})") from None
+    truth_file = path.parent / str(meta.get("truth", "truth.csv"))
+    return cfg, truth_file if truth_file.exists() else None

@@ -1,0 +1,182 @@
+"""The data types every stage shares: samples, pulses, increments, navigation states.
+
+Holds :class:`ImuSamples` (per-sample increments as an IMU reports them),
+:class:`IndexPulses` (index-sensor events), :class:`Increment` (one demodulated
+increment between two cuts: what the module computes, sends on CAN and the host
+navigates) with its array form :class:`Increments`, and :class:`NavState` /
+:class:`NavTrack` (a navigation solution at one instant, over time).
+
+Defined once here, in a module that imports nothing of the project, so that the
+simulator, the firmware's algorithm, the CAN codec, the host and the navigation
+speak the same types (the way pyins keeps ``Imu``, ``Increments`` and
+``Trajectory`` in its package root).
+
+Units: s, rad, m/s. Frames: s sensor, m mount (z = rotation axis), n NED, b body FRD.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+TWO_PI = 2.0 * np.pi
+
+
+@dataclass
+class ImuSamples:
+    """Per-sample increments in the sensor frame at the start of each interval.
+
+    Sample ``k`` covers ``[t[k], t[k+1]]`` and is available at ``t[k+1]``.
+    """
+
+    t: NDArray  #: interval boundaries, s, (n + 1,)
+    dtheta: NDArray  #: rotation increments, rad, (n, 3)
+    dv: NDArray  #: velocity increments, m/s, (n, 3)
+    saturated: NDArray  #: per-sample saturation (or corruption) flag, (n,)
+
+    @property
+    def dt(self) -> NDArray:
+        return np.diff(self.t)
+
+    def __len__(self) -> int:
+        return len(self.dtheta)
+
+
+@dataclass
+class IndexPulses:
+    """Index-pulse events.
+
+    ``t`` instants (s); ``direction`` +1/-1, the sense in which the mark was crossed;
+    ``turn`` the multiple of 2 pi crossed, so the angle there is
+    ``index_angle + 2 pi turn``.
+    """
+
+    t: NDArray
+    direction: NDArray
+    turn: NDArray
+
+
+@dataclass
+class Increment:
+    """One increment between two cuts of the sample stream.
+
+    The rotation and velocity increments are demodulated: the rotating part's motion
+    composed exactly and referred to the mount frame at ``t0``, the modulation turn
+    still in the z component (the navigation takes it off after closure). The
+    sensor-frame sums are the plain sums of the samples (the perpendicular biases'
+    estimate); a component not known is NaN (the CAN frames carry x and y only).
+    """
+
+    seq: int  #: running number
+    t0: float  #: start cut, s (module time)
+    t1: float  #: end cut, s
+    turn: float  #: modulation angle travelled, rad
+    angle1: float  #: modulation angle at t1, rad (absolute, unwrapped)
+    dtheta_m: NDArray  #: rad, mount frame at t0; z holds the turn
+    dv_m: NDArray  #: m/s, mount frame at t0
+    sum_dtheta_s: NDArray = field(default_factory=lambda: np.full(3, np.nan))  #: rad
+    sum_dv_s: NDArray = field(default_factory=lambda: np.full(3, np.nan))  #: m/s
+    n_samples: int = 0  #: samples (or parts of samples) composed
+    full: bool = False  #: index pulse to index pulse
+    end_pulse: bool = False  #: ends at an index pulse
+    saturated: bool = False  #: a sample in it saturated or was corrupt
+    stopped: bool = False  #: the module held the angle (no rotation within it)
+    merged: int = 1  #: increments it stands for (more than 1 after a loss on the bus)
+
+    @property
+    def duration(self) -> float:
+        return self.t1 - self.t0
+
+    @property
+    def turns(self) -> int:
+        """Whole turns made: +-1 for a full revolution, 0 for a partial or a reversal."""
+        return round(self.turn / TWO_PI) if self.full else 0
+
+
+INCREMENT_FIELDS = tuple(f.name for f in dataclasses.fields(Increment))
+
+
+@dataclass
+class Increments:
+    """The array form of :class:`Increment`: the same fields, one row per increment."""
+
+    seq: NDArray
+    t0: NDArray
+    t1: NDArray
+    turn: NDArray
+    angle1: NDArray
+    dtheta_m: NDArray
+    dv_m: NDArray
+    sum_dtheta_s: NDArray
+    sum_dv_s: NDArray
+    n_samples: NDArray
+    full: NDArray
+    end_pulse: NDArray
+    saturated: NDArray
+    stopped: NDArray
+    merged: NDArray
+
+    def __len__(self) -> int:
+        return len(self.t0)
+
+    @property
+    def duration(self) -> NDArray:
+        return self.t1 - self.t0
+
+    def row(self, j: int) -> Increment:
+        """Increment ``j`` as an :class:`Increment`."""
+        def scalar(name: str) -> object:
+            v = getattr(self, name)[j]
+            return v.copy() if isinstance(v, np.ndarray) else v.item()
+
+        return Increment(**{name: scalar(name) for name in INCREMENT_FIELDS})
+
+    def __iter__(self):
+        return (self.row(j) for j in range(len(self)))
+
+    @classmethod
+    def from_rows(cls, rows: list[Increment]) -> Increments:
+        """Stack increments into the array form."""
+        return cls(**{name: np.array([getattr(r, name) for r in rows]) for name in INCREMENT_FIELDS})
+
+
+@dataclass
+class NavState:
+    """Navigation solution: time (s), lat, lon (rad), alt (m), NED velocity (m/s), ``C_nb``."""
+
+    t: float
+    lat: float
+    lon: float
+    alt: float
+    velocity_n: NDArray
+    c_nb: Rotation
+
+    def copy(self) -> NavState:
+        return replace(self, velocity_n=np.array(self.velocity_n, dtype=float))
+
+
+@dataclass
+class NavTrack:
+    """A navigation solution over time (arrays); ``c_nb`` holds one rotation per instant."""
+
+    t: NDArray
+    lat: NDArray
+    lon: NDArray
+    alt: NDArray
+    velocity_n: NDArray
+    c_nb: Rotation
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    @classmethod
+    def from_states(cls, states: list[NavState]) -> NavTrack:
+        """Stack navigation states into a track."""
+        return cls(np.array([s.t for s in states]), np.array([s.lat for s in states]),
+                   np.array([s.lon for s in states]), np.array([s.alt for s in states]),
+                   np.array([s.velocity_n for s in states]),
+                   Rotation.from_quat([s.c_nb.as_quat() for s in states]))
