@@ -101,7 +101,7 @@ def test_streaming_form_equals_batch_form(wheel_record):
     for j in (5, 300, 700):
         one = single_increment(s, cuts.t[j], cuts.t[j + 1], cuts.angle[j], cuts.angle[j + 1])
         assert np.allclose(one.dtheta_m, batch.dtheta_m[j], atol=1e-12)
-        assert np.allclose(one.dv_m[0], batch.dv_m[j], atol=1e-12)
+        assert np.allclose(one.dv_m, batch.dv_m[j], atol=1e-12)
 
 
 def test_composition_in_mount_frame_telescopes(wheel_record):
