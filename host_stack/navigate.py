@@ -11,14 +11,25 @@ say), and tags each state with the increment it came from.
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
 from rotmod.nav.config import NavConfig
 from rotmod.nav.navigator import LevelledNavigator
-from rotmod.types import Increment, NavState
+from rotmod.types import Increment, NavState, PositionFix
 
 QUALITY = {"aligning": 1, "navigating": 2, "degraded": 3}
+AIDING = {"none": 0, "constraints": 1, "odometry": 2, "gnss": 3}  #: the DBC's HOST_NAV_ACCURACY.Aiding
+
+
+def aiding_level(cfg: NavConfig, t: float, fixes_used: bool) -> str:
+    """What aids the solution at module time ``t``: the strongest update still in use."""
+    ups = cfg.policy.updates
+    if "gnss" in ups and fixes_used and t <= cfg.gnss_until:
+        return "gnss"
+    if "odometry" in ups:
+        return "odometry"
+    return "constraints" if ups & {"zupt", "nhc"} else "none"
 
 @dataclass
 class NavRecord:
@@ -29,23 +40,32 @@ class NavRecord:
     quality: str
     merged: int
     seq: int
+    aiding: str = "none"  #: an :data:`AIDING` name
 
 
 class HostNavigator:
     """Levelling, then per-increment navigation; yields :class:`NavRecord` as it goes."""
 
-    def __init__(self, cfg: NavConfig) -> None:
+    def __init__(self, cfg: NavConfig, fixes: Iterable[PositionFix] = ()) -> None:
         self.cfg = cfg
         self.nav = LevelledNavigator(cfg)
         self._pending: deque[Increment] = deque()
+        self._fixes = deque(sorted(fixes, key=lambda f: f.t)) if "gnss" in cfg.updates else deque()
+        self._fixes_used = False
 
     def _records(self, states: list[NavState]) -> Iterator[NavRecord]:
         for st in states:
             inc = self._pending.popleft()
-            yield NavRecord(inc.t1, st, "degraded" if inc.merged > 1 else "navigating", inc.merged, inc.seq)
+            yield NavRecord(inc.t1, st, "degraded" if inc.merged > 1 else "navigating", inc.merged, inc.seq,
+                            aiding_level(self.cfg, inc.t1, self._fixes_used))
 
     def add(self, inc: Increment) -> Iterator[NavRecord]:
         """Take one increment; yields the navigation records it produces."""
+        while self._fixes and self._fixes[0].t <= inc.t1:
+            fix = self._fixes.popleft()
+            if fix.t <= self.cfg.gnss_until:
+                self.nav.add_fix(fix)
+                self._fixes_used = True
         self._pending.append(inc)
         yield from self._records(self.nav.add(inc))
 

@@ -1,7 +1,8 @@
 """Outputs of the host, each written so that a crash leaves it valid to the last record.
 
 Holds :class:`NavCsvWriter` (time, lat, lon, h, vN, vE, vD, roll, pitch, yaw,
-quality; flushed per row), :class:`GpxWriter` (the closing tags rewritten after
+quality, merged, the horizontal accuracy estimate and the aiding; flushed per row),
+:class:`GpxWriter` (the closing tags rewritten after
 every point, so the file is well-formed XML at all times), :func:`write_json`
 (atomic replace) and :func:`plot_track` (map and error growth against a reference).
 Units in the files: degrees, metres, m/s, seconds of module time.
@@ -18,7 +19,8 @@ import numpy as np
 from host_stack.navigate import NavRecord
 from rotmod.frames import euler_from_attitude
 
-CSV_HEADER = "t_s,lat_deg,lon_deg,h_m,vn_mps,ve_mps,vd_mps,roll_deg,pitch_deg,yaw_deg,quality,merged\n"
+CSV_HEADER = ("t_s,lat_deg,lon_deg,h_m,vn_mps,ve_mps,vd_mps,roll_deg,pitch_deg,yaw_deg,quality,merged,"
+              "sigma_h_m,aiding\n")
 
 
 class NavCsvWriter:
@@ -34,7 +36,7 @@ class NavCsvWriter:
         v = s.velocity_n
         self.f.write(f"{r.t:.6f},{np.rad2deg(s.lat):.9f},{np.rad2deg(s.lon):.9f},{s.alt:.3f},"
                      f"{v[0]:.4f},{v[1]:.4f},{v[2]:.4f},{roll:.4f},{pitch:.4f},{yaw % 360:.4f},"
-                     f"{r.quality},{r.merged}\n")
+                     f"{r.quality},{r.merged},{s.sigma_h:.3f},{r.aiding}\n")
 
     def close(self) -> None:
         self.f.close()

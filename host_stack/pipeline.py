@@ -27,6 +27,7 @@ from rotmod import earth
 from rotmod.nav.config import NavConfig
 from rotmod.protocols.metrics import autonomy_time, path_length
 from rotmod.sim.scenario import read_track_csv
+from rotmod.types import PositionFix
 
 MODULE_FRAMES = tuple(m.name for m in dbc.database().messages if "ROTMOD" in m.senders)
 
@@ -125,11 +126,16 @@ def score(records: list[NavRecord], reference: Reference) -> dict:
 
 def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: str | Path | None = None,
              reference: Reference | None = None, publisher: NavPublisher | None = None,
-             report_every: int = 200, on_record: Callable[[NavRecord], None] | None = None) -> HostRun:
-    """Decode, check, assemble and navigate ``items``; write the outputs as it goes."""
+             report_every: int = 200, on_record: Callable[[NavRecord], None] | None = None,
+             fixes: Iterable[PositionFix] = ()) -> HostRun:
+    """Decode, check, assemble and navigate ``items``; write the outputs as it goes.
+
+    ``fixes`` are GNSS positions (module time), used while ``cfg`` says (``gnss`` among
+    its updates, up to ``gnss_until``).
+    """
     decoder = FrameDecoder(list(MODULE_FRAMES))
     assembler = IncrementAssembler()
-    navigator = HostNavigator(cfg)
+    navigator = HostNavigator(cfg, fixes)
     run = HostRun(decoder, assembler)
     out = Path(out_dir) if out_dir is not None else None
     csvw = gpx = None

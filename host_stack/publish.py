@@ -1,7 +1,8 @@
 """The navigation solution on the bus, for the vehicle's other ECUs.
 
-Holds :class:`NavPublisher`: the five ``HOST_NAV_*`` frames of the DBC (position at
-1e-7 deg, velocity at 0.01 m/s, attitude at 0.01 deg, status) with E2E protection.
+Holds :class:`NavPublisher`: the six ``HOST_NAV_*`` frames of the DBC (position at
+1e-7 deg, velocity at 0.01 m/s, attitude at 0.01 deg, status, the horizontal accuracy
+estimate at 0.01 m) with E2E protection.
 """
 
 from __future__ import annotations
@@ -10,8 +11,19 @@ import can
 import numpy as np
 
 import dbc
-from host_stack.navigate import QUALITY, NavRecord
+from host_stack.navigate import AIDING, QUALITY, NavRecord
 from rotmod.frames import euler_from_attitude
+
+SIGMA_NONE = dbc.database().get_message_by_name("HOST_NAV_ACCURACY") \
+    .get_signal_by_name("SigmaHorizontal").maximum  #: m, "not estimated"
+
+
+def _sigmas(p: np.ndarray | None) -> dict[str, float]:
+    """1-sigma horizontal, north and east (m) from the position covariance; the maximum if none."""
+    if p is None or not np.all(np.isfinite(p)):
+        return {"SigmaHorizontal": SIGMA_NONE, "SigmaNorth": SIGMA_NONE, "SigmaEast": SIGMA_NONE}
+    return {"SigmaHorizontal": float(np.sqrt(np.trace(p))), "SigmaNorth": float(np.sqrt(p[0, 0])),
+            "SigmaEast": float(np.sqrt(p[1, 1]))}
 
 
 class NavPublisher:
@@ -33,6 +45,7 @@ class NavPublisher:
             "HOST_NAV_ATT": {"Quality": q, "Roll": roll, "Pitch": pitch, "Yaw": yaw % 360.0},
             "HOST_NAV_STATUS": {"Mode": q, "Revolutions": revolutions % 65536,
                                 "Rejected": min(rejected, 65535), "Gaps": min(gaps, 65535)},
+            "HOST_NAV_ACCURACY": {"Aiding": AIDING[r.aiding], **_sigmas(s.p_horizontal)},
         }
         out = []
         for name, v in vals.items():

@@ -73,6 +73,11 @@ class Mount:
         return self.kind.startswith("wheel")
 
     @property
+    def rolling_sign(self) -> float:
+        """Forward distance per rad of modulation turn per m of radius: -1 right wheel, +1 left."""
+        return -1.0 if self.kind == "wheel-right" else 1.0
+
+    @property
     def rotating(self) -> bool:
         """False for an IMU fixed to the body (``none``, ``chassis``)."""
         return self.kind not in FIXED_KINDS

@@ -1,7 +1,8 @@
 """The data types every stage shares: samples, pulses, increments, navigation states.
 
 Holds :class:`ImuSamples` (per-sample increments as an IMU reports them),
-:class:`IndexPulses` (index-sensor events), :class:`Increment` (one demodulated
+:class:`IndexPulses` (index-sensor events), :class:`PositionFix` (a GNSS
+position), :class:`Increment` (one demodulated
 increment between two cuts: what the module computes, sends on CAN and the host
 navigates) with its array form :class:`Increments`, and :class:`NavState` /
 :class:`NavTrack` (a navigation solution at one instant, over time).
@@ -144,6 +145,18 @@ class Increments:
         return cls(**{name: np.array([getattr(r, name) for r in rows]) for name in INCREMENT_FIELDS})
 
 
+@dataclass(frozen=True)
+class PositionFix:
+    """A position from GNSS: module time (s), lat, lon (rad), height (m), 1-sigma errors (m)."""
+
+    t: float
+    lat: float
+    lon: float
+    alt: float
+    sigma_h: float = 0.5
+    sigma_v: float = 1.0
+
+
 @dataclass
 class NavState:
     """Navigation solution: time (s), lat, lon (rad), alt (m), NED velocity (m/s), ``C_nb``."""
@@ -154,6 +167,13 @@ class NavState:
     alt: float
     velocity_n: NDArray
     c_nb: Rotation
+    #: covariance of the north and east position error, m^2 (2 x 2), when a filter estimates it
+    p_horizontal: NDArray | None = None
+
+    @property
+    def sigma_h(self) -> float:
+        """Horizontal accuracy estimate, m: the root of the trace of :attr:`p_horizontal` (NaN if none)."""
+        return float("nan") if self.p_horizontal is None else float(np.sqrt(np.trace(self.p_horizontal)))
 
     def copy(self) -> NavState:
         return replace(self, velocity_n=np.array(self.velocity_n, dtype=float))
@@ -169,6 +189,7 @@ class NavTrack:
     alt: NDArray
     velocity_n: NDArray
     c_nb: Rotation
+    p_horizontal: NDArray | None = None  #: (n, 2, 2) north/east position covariance, m^2 (NaN: none)
 
     def __len__(self) -> int:
         return len(self.t)
@@ -176,7 +197,9 @@ class NavTrack:
     @classmethod
     def from_states(cls, states: list[NavState]) -> NavTrack:
         """Stack navigation states into a track."""
+        nan = np.full((2, 2), np.nan)
+        p = np.array([nan if s.p_horizontal is None else s.p_horizontal for s in states])
         return cls(np.array([s.t for s in states]), np.array([s.lat for s in states]),
                    np.array([s.lon for s in states]), np.array([s.alt for s in states]),
                    np.array([s.velocity_n for s in states]),
-                   Rotation.from_quat([s.c_nb.as_quat() for s in states]))
+                   Rotation.from_quat([s.c_nb.as_quat() for s in states]), p)

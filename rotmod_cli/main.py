@@ -38,8 +38,11 @@ def _cmd_static_test(args: argparse.Namespace) -> int:
 def _cmd_field_test(args: argparse.Namespace) -> int:
     from rotmod.protocols import field_test
 
-    result = field_test.run_field_test(laps=args.laps, preset=args.preset, seed=args.seed,
-                                       progress=None if args.quiet else _progress)
+    progress = None if args.quiet else _progress
+    result = field_test.run_field_test(seeds=args.seeds, laps=args.laps, preset=args.preset,
+                                       progress=progress)
+    if args.budget:
+        result["error_budget"] = field_test.error_budget(args.budget, preset=args.preset, progress=progress)
     print(field_test.format_table(result))
     for p in field_test.write_outputs(result, Path(args.out)):
         print(f"wrote {p}")
@@ -95,20 +98,46 @@ def _print_report(rep: dict) -> None:
 
 def _host_config(args: argparse.Namespace, log: Path | None):
     """The navigation's configuration and the scenario's truth file (or None)."""
-    from rotmod.nav.config import NavConfig
-    from rotmod.sim.scenario import read_nav_config
+    import dataclasses
 
-    if args.scenario_file:
-        return read_nav_config(args.scenario_file)
-    beside = log.parent / "scenario.json" if log else None
-    if beside is not None and beside.exists():
-        return read_nav_config(beside)
-    if args.lat is None or args.lon is None:
-        raise SystemExit("rotmod: give --scenario-file, or --mount, --lat, --lon, --alt and --heading")
     import numpy as np
 
-    return NavConfig(mount=args.mount, lat=np.deg2rad(args.lat), lon=np.deg2rad(args.lon),
-                     alt=args.alt, heading=np.deg2rad(args.heading)), None
+    from rotmod.nav.config import NavConfig
+    from rotmod.nav.policy import AIDING_MODES
+    from rotmod.sim.scenario import read_nav_config
+
+    beside = log.parent / "scenario.json" if log else None
+    if args.scenario_file:
+        cfg, truth = read_nav_config(args.scenario_file)
+    elif beside is not None and beside.exists():
+        cfg, truth = read_nav_config(beside)
+    elif args.lat is None or args.lon is None:
+        raise SystemExit("rotmod: give --scenario-file, or --mount, --lat, --lon, --alt and --heading")
+    else:
+        cfg, truth = NavConfig(mount=args.mount, lat=np.deg2rad(args.lat), lon=np.deg2rad(args.lon),
+                               alt=args.alt, heading=np.deg2rad(args.heading)), None
+    changes: dict = {}
+    if args.aiding is not None:
+        changes["updates"] = AIDING_MODES[args.aiding]
+    if args.gnss_until is not None:
+        changes["gnss_until"] = args.gnss_until
+    if args.wheel_radius is not None:
+        changes["wheel_radius"] = args.wheel_radius
+    return dataclasses.replace(cfg, **changes), truth
+
+
+def _fixes(args: argparse.Namespace, cfg) -> list:
+    """GNSS fixes from ``--gnss`` (none without it); a note when the configuration wants GNSS."""
+    if not args.gnss:
+        if "gnss" in cfg.updates:
+            _progress("note: the aiding uses GNSS but no --gnss file was given")
+        return []
+    from host_stack.gnss_input import read_fixes
+
+    fixes, counts = read_fixes(args.gnss, args.gnss_time_offset)
+    _progress(f"gnss: {counts['fixes']} fixes from {args.gnss} ({counts['invalid']} without a position, "
+              f"{counts['unreadable']} unreadable lines); used up to module time {cfg.gnss_until:g} s")
+    return fixes
 
 
 def _reference(args: argparse.Namespace, truth: Path | None):
@@ -129,7 +158,7 @@ def _cmd_navigate(args: argparse.Namespace) -> int:
         return 1
     cfg, truth = _host_config(args, log)
     ref = _reference(args, truth)
-    run = run_host(read_log(log), cfg, args.out, ref)
+    run = run_host(read_log(log), cfg, args.out, ref, fixes=_fixes(args, cfg))
     rep = run.report(ref)
     _print_report(rep)
     for name in ("nav.csv", "track.gpx", "report.json", "nav.png"):
@@ -185,7 +214,8 @@ def _cmd_host(args: argparse.Namespace) -> int:
     ids = module_frame_ids()
     with _bus(args) as bus:
         pub = NavPublisher(bus) if args.publish else None
-        run = run_host(from_bus(bus, ids, idle_stop=args.idle_stop), cfg, args.out, ref, pub)
+        run = run_host(from_bus(bus, ids, idle_stop=args.idle_stop), cfg, args.out, ref, pub,
+                       fixes=_fixes(args, cfg))
     _print_report(run.report(ref))
     return 0 if run.navigated else 1
 
@@ -323,6 +353,14 @@ def _add_host_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--lon", type=float, help="start longitude, deg")
     p.add_argument("--alt", type=float, default=0.0, help="start height, m")
     p.add_argument("--heading", type=float, default=0.0, help="start heading, deg")
+    p.add_argument("--aiding", choices=["none", "unaided", "constrained", "aided"], default=None,
+                   help="the aiding filter: none (the paper's SINS), unaided (stops only), constrained "
+                        "(+ non-holonomic constraint), aided (+ odometry and GNSS); default: the scenario's")
+    p.add_argument("--gnss", help="GNSS positions: a CSV (t_s,lat_deg,lon_deg,h_m) or an NMEA 0183 file")
+    p.add_argument("--gnss-until", type=float, default=None, help="use GNSS up to this module time, s")
+    p.add_argument("--gnss-time-offset", type=float, default=0.0,
+                   help="module time minus GNSS time, s (NMEA: from its first fix)")
+    p.add_argument("--wheel-radius", type=float, default=None, help="nominal rolling radius, m")
 
 
 def _add_bus_args(p: argparse.ArgumentParser, default_interface: str = "virtual") -> None:
@@ -348,7 +386,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--laps", type=int, default=1, help="laps of the ~2 km route")
     p.add_argument("--out", default="out/field-test", help="output folder")
     p.add_argument("--preset", default="mti1", choices=sorted(PRESETS), help="IMU preset")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seeds", type=int, default=10, help="seeded runs; figures are medians over them")
+    p.add_argument("--budget", type=int, default=0, metavar="SEEDS",
+                   help="also break the wheel's unaided error down by source, over this many seeds")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=_cmd_field_test)
     p = sub.add_parser("simulate", help="a scenario's module traffic as a candump log, with truth and GNSS")

@@ -1,24 +1,36 @@
 import json
 
 import numpy as np
+import pytest
 
 from rotmod.protocols import field_test
 from rotmod.sim import imu_errors, scenario
 from rotmod_cli.main import main
 
 
-def test_error_free_sensors_navigate_every_mount_to_centimetres():
+@pytest.fixture(scope="module")
+def perfect():
     imu_errors.PRESETS.setdefault("perfect-test", imu_errors.preset("mti1").perfect())
+    return "perfect-test"
+
+
+@pytest.mark.parametrize("mode", ["paper", "aided"])
+def test_error_free_sensors_navigate_every_mount_to_centimetres(perfect, mode):
+    """Zero-error sensors. Aided, the filter can only add what the 0.5 m GNSS noise and the wheel
+    radius, 1 % off, teach it wrongly: half a percent of the distance at most."""
     for name in scenario.FIELD_MOUNTS:
-        r = field_test.run_mount(name, 1, "perfect-test", 0, closure=False)
-        assert r.figures["final_horizontal_m"] < 0.5, name
+        r = field_test.run_mount(name, mode, preset_name=perfect, closure=False)
+        if mode == "paper":
+            assert r.figures["final_m"] < 0.5, name
+        else:
+            assert r.figures["max_pct"] < 0.5, name
 
 
 def test_rotation_and_closure_beat_the_chassis_imu():
-    chassis = field_test.run_mount("chassis", 1, "mti1", 0).figures["final_horizontal_m"]
+    chassis = field_test.run_mount("chassis").figures["final_m"]
     for name in ("vertical", "longitudinal", "wheel"):
-        plain = field_test.run_mount(name, 1, "mti1", 0, closure=False).figures["final_horizontal_m"]
-        closed = field_test.run_mount(name, 1, "mti1", 0, closure=True).figures["final_horizontal_m"]
+        plain = field_test.run_mount(name, closure=False).figures["final_m"]
+        closed = field_test.run_mount(name, closure=True).figures["final_m"]
         assert closed * 5 < chassis, name
         if name in ("longitudinal", "wheel"):  # the axis gyro's scale factor dominates without closure
             assert closed * 10 < plain, name
@@ -27,19 +39,36 @@ def test_rotation_and_closure_beat_the_chassis_imu():
 
 
 def test_the_mti1_range_saturates_on_a_wheel_at_50_kmh():
-    r = field_test.run_mount("wheel", 1, "mti1", 0, wheel_range=False)
+    r = field_test.run_mount("wheel", wheel_range=False)
     assert r.figures["saturated_samples"] > 1000
-    ok = field_test.run_mount("wheel", 1, "mti1", 0)
+    ok = field_test.run_mount("wheel")
     assert ok.figures["saturated_samples"] == 0
 
 
+def test_the_wheel_aided_and_unaided_against_the_issue_targets():
+    """Three seeds (the README's figures are medians over ten): aided end under 0.5 %, maximum
+    under 1 %; unaided (the module's own data: stops only) under 40 %, where the paper's SINS
+    is over it."""
+    rows = {m: [field_test.run_mount("wheel", m, seed=s).figures for s in range(3)]
+            for m in ("paper", "unaided", "aided")}
+    med = {m: {k: float(np.median([r[k] for r in v])) for k in ("final_pct", "max_pct")} for m, v in rows.items()}
+    assert med["aided"]["final_pct"] < 0.5 and med["aided"]["max_pct"] < 1.0
+    assert med["unaided"]["max_pct"] < 40.0 and med["unaided"]["final_pct"] < 10.0
+    assert med["paper"]["final_pct"] > 10 * med["unaided"]["final_pct"]
+
+
 def test_field_test_cli_outputs(tmp_path, capsys):
-    assert main(["field-test", "--out", str(tmp_path), "--quiet"]) == 0
+    assert main(["field-test", "--seeds", "1", "--out", str(tmp_path), "--quiet"]) == 0
     data = json.loads((tmp_path / "field_test.json").read_text())
-    assert set(data["mounts"]) >= {"chassis", "wheel", "wheel+closure"}
-    auto = data["mounts"]["chassis"]["autonomy_s"]
-    assert auto["10m"] is not None and auto["10m"] < auto["50m"]
-    assert np.isfinite(data["mounts"]["wheel"]["final_share_pct"])
+    assert set(data["medians"]) == {"chassis", "vertical", "longitudinal", "wheel"}
+    for mount in data["medians"].values():
+        assert {"unaided", "aided"} <= set(mount)
+        for f in mount.values():
+            assert set(f) == set(field_test.FIGURE_KEYS)
+    chassis = data["medians"]["chassis"]["paper"]
+    assert chassis["autonomy_10m_s"] is not None and chassis["autonomy_10m_s"] < chassis["autonomy_50m_s"]
+    assert len(data["per_seed"]["wheel"]["aided"]) == 1
     for name in ("field_map.png", "field_error.png"):
         assert (tmp_path / name).stat().st_size > 10000
-    assert "autonomy" not in capsys.readouterr().err
+    out = capsys.readouterr().out
+    assert "wheel" in out and "aided" in out

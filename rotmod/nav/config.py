@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from scipy.spatial.transform import Rotation
 
 from rotmod.mount import Mount
-from rotmod.nav.policy import MountPolicy
+from rotmod.nav.policy import UPDATES, MountPolicy
 
 
 @dataclass(frozen=True)
@@ -28,9 +28,22 @@ class NavConfig:
     closure: bool = True  #: revolution closure (where the mount allows it)
     vertical: str = "hold"  #: the vertical channel: "hold" (a level road) or "free"
     stationary: bool = False  #: the vehicle never moves (a turntable test)
+    #: the aiding filter's updates, a subset of :data:`rotmod.nav.policy.UPDATES` (none: the paper's
+    #: unaided SINS, no filter)
+    updates: tuple[str, ...] = ()
+    wheel_radius: float = 0.3  #: nominal rolling radius, m (the filter learns its scale)
+    gnss_until: float = float("inf")  #: GNSS fixes are used up to this module time, s
+    gnss_lever_b: tuple[float, float, float] = (0.0, 0.0, 0.0)  #: antenna from the navigated point, body, m
 
     def __post_init__(self) -> None:
         Mount(kind=self.mount)  # an unknown mount kind raises here
+        unknown = set(self.updates) - set(UPDATES)
+        if unknown:
+            raise ValueError(f"unknown update(s) {sorted(unknown)}; choose from {list(UPDATES)}")
+        object.__setattr__(self, "updates", tuple(self.updates))
+        object.__setattr__(self, "gnss_lever_b", tuple(float(x) for x in self.gnss_lever_b))
+        if not 0.05 <= self.wheel_radius <= 2.0:
+            raise ValueError(f"wheel radius must be 0.05 to 2 m, not {self.wheel_radius}")
 
     @property
     def c_bm(self) -> Rotation:
@@ -38,4 +51,4 @@ class NavConfig:
 
     @property
     def policy(self) -> MountPolicy:
-        return MountPolicy.for_mount(Mount(kind=self.mount), self.closure, self.stationary)
+        return MountPolicy.for_mount(Mount(kind=self.mount), self.closure, self.stationary, self.updates)

@@ -23,25 +23,64 @@ Units: s, rad, m/s. Frames: m mount, b body FRD, n NED.
 
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
+from rotmod import earth
 from rotmod.frames import cross3, rotvec_matrix
+from rotmod.mount import Mount
+from rotmod.nav import aiding
 from rotmod.nav.alignment import align
 from rotmod.nav.closure import ClosureCalibrator
 from rotmod.nav.config import NavConfig
+from rotmod.nav.ekf import ATT, BA, BG, POS, RADIUS, SCALE, VEL, ErrorStateFilter, FilterSettings, bias_map
 from rotmod.nav.policy import MountPolicy
 from rotmod.nav.strapdown import Strapdown
-from rotmod.types import Increment, Increments, NavState, NavTrack
+from rotmod.types import Increment, Increments, NavState, NavTrack, PositionFix
+
+DEFAULT_SETTINGS = FilterSettings()
+ODOMETRY_CHAIN_S = 2.0  #: longest pulse-to-pulse chain used for odometry, s
+
+
+class Aiding:
+    """What the filter needs beyond the policy: the wheel, the GNSS antenna, the settings."""
+
+    def __init__(self, settings: FilterSettings = DEFAULT_SETTINGS, wheel_radius: float = 0.3,
+                 rolling_sign: float = -1.0, gnss_lever_b: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                 gnss_until: float = float("inf")) -> None:
+        self.settings = settings
+        self.wheel_radius = wheel_radius
+        self.rolling_sign = rolling_sign
+        self.gnss_lever_b = np.asarray(gnss_lever_b, dtype=float)
+        self.gnss_until = gnss_until
+
+    @classmethod
+    def from_config(cls, cfg: NavConfig, settings: FilterSettings = DEFAULT_SETTINGS) -> Aiding:
+        return cls(settings, cfg.wheel_radius, Mount(kind=cfg.mount).rolling_sign, cfg.gnss_lever_b,
+                   cfg.gnss_until)
 
 
 class RevolutionNavigator:
     """Per-increment compensation, closure calibration and NED strapdown."""
 
     def __init__(self, state: NavState, c_bm: Rotation, policy: MountPolicy,
-                 vertical: str = "free", closure: ClosureCalibrator | None = None) -> None:
+                 vertical: str = "free", closure: ClosureCalibrator | None = None,
+                 aiding_setup: Aiding | None = None) -> None:
         self.sins = Strapdown(state, vertical)
+        self.aiding = aiding_setup or Aiding()
+        #: the aiding filter (None: the plain SINS of the paper)
+        self.filter = ErrorStateFilter(self.aiding.settings, vertical == "hold") if policy.filtering else None
+        self.gyro_bias = np.zeros(3)  #: rad/s, sensor frame (x, y across the axis, z the axis)
+        self.accel_bias = np.zeros(3)  #: m/s^2, sensor frame
+        self.axis_scale = 0.0  #: what closure left of the axis gyro's scale factor
+        self.radius_scale = 0.0  #: the wheel's rolling radius is nominal times (1 + this)
+        self.fixes: deque[PositionFix] = deque()  #: GNSS fixes not yet used
+        self.updates: dict[str, int] = {}  #: updates made, by kind
+        self._odo = {"turn": 0.0, "time": 0.0, "nav": 0.0, "ok": True, "started": False}
+        self._pulse_seen = False
         self.c_bm = c_bm
         self._c_mb = c_bm.inv().as_matrix()
         self._c_bm = c_bm.as_matrix()
@@ -92,6 +131,13 @@ class RevolutionNavigator:
         """
         duration, turn = inc.duration, inc.turn
         dtheta = np.array(inc.dtheta_m, dtype=float)
+        dv = np.array(inc.dv_m, dtype=float)
+        kf = self.filter
+        held = self.policy.holds(inc)
+        if kf is not None:
+            bias_h = np.eye(3)
+            bias_h[:2, :2] = bias_map(inc.angle1 - turn, turn)
+            dv -= bias_h @ self.accel_bias * duration
         if self.closure is not None:
             raw = dtheta[2]
             dtheta[2] = self.closure.correct(raw, duration)
@@ -102,15 +148,35 @@ class RevolutionNavigator:
             self._chain += np.array([raw, turn, duration,
                                      self.expected_axis_rotation(duration, dtheta, turn)])
             self._chain_ok &= self.policy.may_calibrate(inc)
+        if kf is not None:
+            dtheta -= bias_h @ self.gyro_bias * duration
+            dtheta[2] -= self.axis_scale * turn
+            cross_residual = dtheta[:2] - self.frame_rotation_m()[:2] * duration
         dtheta[2] -= turn
-        if self.policy.holds(inc):
+        if held:
             # the module reports the wheel stopped: a stopped wheel is a stopped car, so
             # the axes across the axle turn with the Earth only (a zero angular rate
             # update): their unmodulated biases would otherwise act at every stop. The
             # axle component is kept (closure-corrected): it carries any error in the
             # module's held angle, which the next index pulse takes back exactly.
             dtheta[:2] = self.frame_rotation_m()[:2] * duration
-        self.sins.step(duration, self._c_bm @ dtheta, self._c_bm @ np.asarray(inc.dv_m, dtype=float))
+        c_nm = self.sins.C @ self._c_bm
+        v0 = self.sins.v.copy()
+        self.sins.step(duration, self._c_bm @ dtheta, self._c_bm @ dv)
+        if kf is not None:
+            if inc.end_pulse and not self._pulse_seen:
+                self._pulse_seen = True
+                if self.policy.standstill_hold:
+                    # the first pulse replaces the wheel's start angle (from gravity, off by the
+                    # accelerometer bias over g): a step about the axle the filter must allow for
+                    axle_n = c_nm[:, 2]
+                    sigma = self.aiding.settings.accel_bias / 9.81
+                    kf.P[ATT, ATT] += np.outer(axle_n, axle_n) * sigma**2
+            gyro_h = bias_h.copy()
+            if held:
+                gyro_h[:2] = 0.0  # the cross-axis attitude was held, not integrated
+            kf.predict(duration, c_nm @ dv, c_nm, gyro_h, bias_h, turn, self.policy.standstill_hold)
+            self._aid(inc, bias_h, cross_residual, v0)
         if self.closure is not None and inc.end_pulse:
             raw_c, turn_c, dur_c, r_c = self._chain
             # a chain that made no net turn (a reversal through the mark) measures nothing
@@ -120,7 +186,72 @@ class RevolutionNavigator:
             self._chain[:] = 0.0
             self._chain_ok = True
             self._chain_started = True
-        return self.sins.state
+        state = self.sins.state
+        if kf is not None:
+            state.p_horizontal = kf.P[:2, :2].copy()
+        return state
+
+    def add_fix(self, fix: PositionFix) -> None:
+        """A GNSS position, used at the end of the increment that holds its time."""
+        if fix.t <= self.aiding.gnss_until:
+            self.fixes.append(fix)
+
+    def _update(self, kind: str, residual: NDArray, H: NDArray, R: NDArray) -> None:
+        assert self.filter is not None
+        self._apply(self.filter.update(residual, H, R))
+        self.updates[kind] = self.updates.get(kind, 0) + 1
+
+    def _aid(self, inc: Increment, bias_h: NDArray, cross_residual: NDArray, v0: NDArray) -> None:
+        """The updates the policy allows at the end of ``inc``."""
+        s, sd, pol = self.aiding.settings, self.sins, self.policy
+        if pol.zero_velocity(inc):
+            self._update("zupt", *aiding.zupt(sd.v, s))
+            self._update("zaru", *aiding.zaru(cross_residual, bias_h, inc.duration, s))
+        elif pol.constrained(inc):
+            self._update("nhc", *aiding.nhc(sd.C, sd.v, s))
+        if pol.rolled(inc):
+            self._odometry(inc, v0)
+        while "gnss" in pol.updates and self.fixes and self.fixes[0].t <= sd.t + 1e-9:
+            fix = self.fixes.popleft()
+            lever_n = sd.C @ self.aiding.gnss_lever_b
+            at_fix = earth.lla_difference_ned(sd.lat, sd.lon, sd.alt, fix.lat, fix.lon, fix.alt)
+            predicted_minus_fix = at_fix + lever_n - sd.v * (sd.t - fix.t)
+            self._update("gnss", *aiding.position_fix(predicted_minus_fix, sd.C, self.aiding.gnss_lever_b,
+                                                      fix.sigma_h, fix.sigma_v))
+
+    def _odometry(self, inc: Increment, v0: NDArray) -> None:
+        """Odometry over the chain of increments from one index pulse to the next.
+
+        A pulse-to-pulse turn is exact, whatever the module's angle estimates between
+        pulses (at pulling away it holds the angle while the wheel creeps, and the next
+        pulse gives all of it back at once): so the distance rolled is compared over the
+        chain, as the mean speed against the navigation's mean forward speed. A chain
+        with a stop in it, or longer than :data:`ODOMETRY_CHAIN_S`, is not used: its
+        velocity error is not the present one.
+        """
+        ch = self._odo
+        forward = (self.sins.C.T @ (0.5 * (v0 + self.sins.v)))[0]
+        ch["turn"] += inc.turn
+        ch["time"] += inc.duration
+        ch["nav"] += forward * inc.duration
+        ch["ok"] &= not inc.stopped and inc.merged == 1
+        if not inc.end_pulse:
+            return
+        if ch["ok"] and ch["started"] and 0.0 < ch["time"] <= ODOMETRY_CHAIN_S:
+            speed = self.aiding.rolling_sign * ch["turn"] * self.aiding.wheel_radius / ch["time"]
+            sd, s = self.sins, self.aiding.settings
+            r, H, R = aiding.odometry(sd.C, sd.v, speed, self.radius_scale, s)
+            r[0] += ch["nav"] / ch["time"] - forward  # the chain's mean forward speed, not the last one
+            self._update("odometry", r, H, R)
+        self._odo = {"turn": 0.0, "time": 0.0, "nav": 0.0, "ok": True, "started": True}
+
+    def _apply(self, dx: NDArray) -> None:
+        """Take an error estimate off the solution and the sensor-error estimates (closed loop)."""
+        self.sins.correct(dx[POS], dx[VEL], dx[ATT])
+        self.gyro_bias -= dx[BG]
+        self.accel_bias -= dx[BA]
+        self.axis_scale -= dx[SCALE]
+        self.radius_scale -= dx[RADIUS]
 
     def _retro_correct(self) -> None:
         """Take back what the earlier revolutions were under- or over-corrected by.
@@ -160,6 +291,14 @@ class LevelledNavigator:
         self.c_bm = cfg.c_bm
         self.buffer: list[Increment] = []
         self.nav: RevolutionNavigator | None = None
+        self._fixes: list[PositionFix] = []
+
+    def add_fix(self, fix: PositionFix) -> None:
+        """A GNSS position (module time); held until the navigation starts."""
+        if self.nav is not None:
+            self.nav.add_fix(fix)
+        else:
+            self._fixes.append(fix)
 
     def _begin(self) -> list[NavState]:
         cfg = self.cfg
@@ -169,7 +308,11 @@ class LevelledNavigator:
         dv = np.array([s.dv_m for s in self.buffer[:n]])
         c_nb = align(self.c_bm.apply(th), self.c_bm.apply(dv), cfg.heading)
         st = NavState(self.buffer[0].t0, cfg.lat, cfg.lon, cfg.alt, np.zeros(3), c_nb)
-        self.nav = RevolutionNavigator(st, self.c_bm, cfg.policy, cfg.vertical)
+        self.nav = RevolutionNavigator(st, self.c_bm, cfg.policy, cfg.vertical,
+                                       aiding_setup=Aiding.from_config(cfg))
+        for fix in self._fixes:
+            self.nav.add_fix(fix)
+        self._fixes.clear()
         out = [self.nav.feed(s) for s in self.buffer]
         self.buffer.clear()
         return out

@@ -14,7 +14,12 @@ and static protocols) asks it; nothing else restates these rules.
 - An increment merged across a loss on the bus, or holding a saturated sample,
   never calibrates.
 - A stopped wheel is a stopped car: its increments hold the axes across the axle
-  (their unmodulated biases would otherwise act at every stop).
+  (their unmodulated biases would otherwise act at every stop), and with the filter
+  they are zero-velocity and zero-rate updates.
+- The filter's updates (:data:`UPDATES`) apply where the mount allows: odometry and
+  zero-velocity updates only on a wheel (only a wheel tells the host it stopped and
+  how far it rolled), the non-holonomic constraint on any vehicle mount while it
+  moves, GNSS on any; none on a turntable.
 """
 
 from __future__ import annotations
@@ -23,6 +28,13 @@ from dataclasses import dataclass
 
 from rotmod.mount import Mount
 from rotmod.types import Increment
+
+UPDATES = ("zupt", "nhc", "odometry", "gnss")  #: the aiding filter's updates
+#: named sets of updates: ``none`` the paper's SINS (no filter); ``unaided`` the module's own
+#: data only (bias estimation, zero-velocity and zero-rate updates at stops); ``constrained`` with
+#: the non-holonomic constraint; ``aided`` with odometry and GNSS too
+AIDING_MODES = {"none": (), "unaided": ("zupt",), "constrained": ("zupt", "nhc"),
+                "aided": ("zupt", "nhc", "odometry", "gnss")}
 
 
 @dataclass(frozen=True)
@@ -33,12 +45,24 @@ class MountPolicy:
     standstill_hold: bool  #: hold the cross-axis attitude on stopped increments
     calibrate_at_rest_only: bool  #: the vehicle's rotation about the axis is known only at rest
     stationary: bool = False  #: the vehicle never moves (a turntable test)
+    updates: frozenset[str] = frozenset()  #: the filter's updates this mount can take
 
     @classmethod
-    def for_mount(cls, mount: Mount, closure: bool = True, stationary: bool = False) -> MountPolicy:
-        """The policy the mount implies; ``closure=False`` switches closure off."""
+    def for_mount(cls, mount: Mount, closure: bool = True, stationary: bool = False,
+                  updates: tuple[str, ...] = ()) -> MountPolicy:
+        """The policy the mount implies; ``closure=False`` switches closure off; ``updates``
+        are the filter updates asked for (those the mount cannot take are dropped)."""
+        allowed = set() if stationary else set(updates)
+        if not mount.is_wheel:
+            allowed -= {"odometry", "zupt"}
         return cls(closure=closure and mount.rotating, standstill_hold=mount.is_wheel,
-                   calibrate_at_rest_only=mount.kind == "vertical", stationary=stationary)
+                   calibrate_at_rest_only=mount.kind == "vertical", stationary=stationary,
+                   updates=frozenset(allowed))
+
+    @property
+    def filtering(self) -> bool:
+        """The aiding filter runs (it estimates the biases even with GNSS alone)."""
+        return bool(self.updates)
 
     def may_calibrate(self, inc: Increment) -> bool:
         """True when ``inc`` may update the closure estimate."""
@@ -49,3 +73,15 @@ class MountPolicy:
     def holds(self, inc: Increment) -> bool:
         """True when the cross-axis attitude is held over ``inc`` (a stopped wheel)."""
         return self.standstill_hold and inc.stopped
+
+    def zero_velocity(self, inc: Increment) -> bool:
+        """True when ``inc`` is a zero-velocity and zero-rate update (a stopped wheel)."""
+        return "zupt" in self.updates and inc.stopped
+
+    def constrained(self, inc: Increment) -> bool:
+        """True when the non-holonomic constraint applies at the end of ``inc`` (moving)."""
+        return "nhc" in self.updates and not inc.stopped
+
+    def rolled(self, inc: Increment) -> bool:
+        """True when ``inc``'s turn measures the distance rolled (a wheel, not saturated)."""
+        return "odometry" in self.updates and not inc.saturated

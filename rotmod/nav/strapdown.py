@@ -82,6 +82,22 @@ class Strapdown:
         w_en = np.array([v[1] / re, -v[0] / rn, -v[1] * math.tan(lat) / re])
         return w_ie, w_en, np.array([0.0, 0.0, g]), rn, re
 
+    def correct(self, d_ned: NDArray, dv_n: NDArray, phi: NDArray) -> None:
+        """Take estimated errors off the solution: position (NED m), velocity (m/s), attitude.
+
+        All "estimated minus true"; ``phi`` (rad) as ``C_nb_est = (I - [phi x]) C_nb_true``.
+        """
+        rn, re, _ = earth.radii_and_gravity_scalar(self.lat, self.alt)
+        self.lat -= d_ned[0] / rn
+        self.lon -= d_ned[1] / (re * math.cos(self.lat))
+        self.v = self.v - dv_n
+        if self.vertical == "hold":
+            self.v[2] = 0.0
+        else:
+            self.alt += d_ned[2]
+        self.C = rotvec_matrix(np.asarray(phi, dtype=float)) @ self.C
+        self._accel_prev = None  # a corrected velocity is no acceleration
+
     def step(self, dt: float, dtheta_b: ArrayLike, dv_b: ArrayLike) -> None:
         """Advance by ``dt`` s with increments over that step (rad, m/s, body frame).
 

@@ -1,16 +1,22 @@
-"""The field protocol (DESIGN §6): the ~2 km route with four mounts, SINS unaided.
+"""The field protocol (DESIGN §6): the ~2 km route with four mounts, unaided and aided.
 
 Holds :func:`core_navigation` (a scenario through the module's algorithm and the
 host's navigator, without CAN: the batch cut schedule and demodulation, then
-:class:`rotmod.nav.navigator.LevelledNavigator`), :func:`run_mount` (one mount
-simulated, navigated and scored), :func:`run_field_test`, :func:`format_table`
-and :func:`write_outputs` (JSON, map and error-growth plots).
+:class:`rotmod.nav.navigator.LevelledNavigator`), :func:`score`, :func:`run_mount`
+(one mount in one mode, simulated, navigated and scored), :func:`run_field_test`
+(every mount and mode over seeds, medians), :func:`error_budget` (the error by
+source), :func:`format_table` and :func:`write_outputs` (JSON, map and error-growth
+plots).
 
 Each mount carries the same IMU realisation (seeded); the scenarios are those of
 :func:`rotmod.sim.scenario.build`. The car stands for 10 s before it moves: the
 navigation is levelled from that period with the heading given (a MEMS gyro cannot
-find north), the velocity is zero; from then on the SINS runs unaided, as in the
-paper. Closure and the standstill hold follow the mount's policy
+find north), the velocity is zero. Then, by mode (:data:`MODES`): the paper's
+unaided SINS; ``unaided``, the module's own data only (the filter estimates the
+biases where modulation does not cancel them, with zero-velocity and zero-rate
+updates when a wheel stops); ``aided``, every update the mount can take (NHC on any
+vehicle mount; odometry and stops on the wheel) with GNSS for the first 30 s.
+Closure and the standstill hold follow the mount's policy
 (:class:`rotmod.nav.policy.MountPolicy`), exactly as in the host: on the vertical
 platform closure learns only when the module reports the rotation stopped, which a
 powered platform never does, so there it is in effect off.
@@ -21,6 +27,7 @@ distance travelled, and the autonomy times to 10, 50 and 100 m.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -31,11 +38,14 @@ from numpy.typing import NDArray
 
 from rotmod import earth
 from rotmod.nav.navigator import LevelledNavigator
+from rotmod.nav.policy import AIDING_MODES
 from rotmod.protocols.metrics import autonomy_time, navigation_errors, path_length
 from rotmod.revolution.cuts import make_cuts
 from rotmod.revolution.demodulation import revolution_increments
+from rotmod.sim.imu_errors import PRESETS
+from rotmod.sim.imu_errors import preset as imu_preset
 from rotmod.sim.imu_sim import axis_point_truth
-from rotmod.sim.scenario import FIELD_MOUNTS, Scenario, build
+from rotmod.sim.scenario import FIELD_MOUNTS, Scenario, build, gnss_fixes
 from rotmod.sim.trajectory import field_route
 from rotmod.types import NavTrack
 
@@ -63,71 +73,145 @@ def core_navigation(sc: Scenario, angle_quantum: float = 0.0) -> NavTrack:
                      angle_quantum=angle_quantum, rotating=sc.mount.rotating)
     inc = revolution_increments(sc.samples, cuts)
     nav = LevelledNavigator(sc.nav)
+    if "gnss" in sc.nav.updates:
+        for fix in gnss_fixes(sc):
+            nav.add_fix(fix)
     states = [s for x in inc for s in nav.add(x)] + nav.finish()
     track = NavTrack.from_states([states[0], *states])
     track.t = np.concatenate([inc.t0[:1], inc.t1])
     return track
 
 
-def run_mount(name: str, laps: int = 1, preset_name: str = "mti1", seed: int = 0, closure: bool = True,
-              wheel_range: bool = True) -> MountResult:
-    """Simulate, process and navigate one field mount; score it against truth."""
-    sc = build("field", name, seed, preset_name, laps, closure=closure, wheel_range=wheel_range)
-    nav = core_navigation(sc)
+MODES = ("paper", "unaided", "aided")
+#: the navigation of each mode: the paper's SINS (no filter), the module's own data (bias
+#: estimation, zero-velocity and zero-rate updates at stops), and every update the mount can
+#: take with GNSS for the first :data:`GNSS_S` seconds
+MODE_UPDATES = {"paper": AIDING_MODES["none"], "unaided": AIDING_MODES["unaided"],
+                "aided": AIDING_MODES["aided"]}
+GNSS_S = 30.0  #: s of GNSS in the aided mode (10 s at rest, 20 s of driving)
+FIGURE_KEYS = ("final_pct", "max_pct", "autonomy_10m_s", "autonomy_50m_s", "autonomy_100m_s")
+
+
+def score(sc: Scenario, nav: NavTrack) -> tuple[dict, NDArray]:
+    """Figures of one navigation against the scenario's truth, and the horizontal error (m)."""
     truth = axis_point_truth(sc.traj, sc.mount, nav.t)
     err = navigation_errors(nav, truth)
     dist = path_length(truth.lat, truth.lon, truth.alt)
     hz = err["horizontal_m"]
     auto = autonomy_time(nav.t, hz)
-    figures = {
-        "final_horizontal_m": float(hz[-1]),
-        "max_horizontal_m": float(hz.max()),
-        "distance_m": float(dist[-1]),
-        "final_share_pct": float(100 * hz[-1] / dist[-1]),
-        "autonomy_s": {f"{int(k)}m": v for k, v in auto.items()},
-        "final_attitude_deg": np.rad2deg(err["attitude_rad"][-1]).tolist(),
-        "steps": len(nav.t) - 1,
-        "saturated_samples": int(sc.samples.saturated.sum()),
-    }
+    return {"final_pct": float(100 * hz[-1] / dist[-1]), "max_pct": float(100 * hz.max() / dist[-1]),
+            "final_m": float(hz[-1]), "max_m": float(hz.max()), "distance_m": float(dist[-1]),
+            **{f"autonomy_{int(k)}m_s": v for k, v in auto.items()},
+            "final_attitude_deg": np.rad2deg(err["attitude_rad"][-1]).tolist(),
+            "saturated_samples": int(sc.samples.saturated.sum())}, hz
+
+
+def run_mount(name: str, mode: str = "paper", laps: int = 1, preset_name: str = "mti1", seed: int = 0,
+              closure: bool = True, wheel_range: bool = True, scenario: Scenario | None = None
+              ) -> MountResult:
+    """One field mount in one mode: simulate (or take ``scenario``), navigate, score against truth."""
+    sc = scenario or build("field", name, seed, preset_name, laps, closure=closure, wheel_range=wheel_range)
+    nav_cfg = dataclasses.replace(sc.nav, updates=MODE_UPDATES[mode], gnss_until=GNSS_S)
+    sc = dataclasses.replace(sc, nav=nav_cfg)
+    nav = core_navigation(sc)
+    figures, hz = score(sc, nav)
     return MountResult(name, nav, hz, figures)
 
 
-def run_field_test(laps: int = 1, preset: str = "mti1", seed: int = 0,
+def _median(values: list) -> float | None:
+    """Median of figures, ``None`` (never reached) counting as beyond every number."""
+    v = np.array([np.inf if x is None else x for x in values], dtype=float)
+    m = float(np.median(v))
+    return None if not np.isfinite(m) else m
+
+
+def run_field_test(seeds: int = 1, laps: int = 1, preset: str = "mti1",
                    progress: Callable[[str], None] | None = None) -> dict:
-    """All mounts, with and without closure; returns a JSON-able dict and keeps the tracks."""
-    results: dict[str, dict] = {}
+    """Every mount in every mode over ``seeds`` seeds; a JSON-able dict (tracks of seed 0 kept apart)."""
+    per_seed: dict[str, dict[str, list[dict]]] = {m: {k: [] for k in MODES} for m in FIELD_MOUNTS}
     tracks: dict[str, MountResult] = {}
-    for name in FIELD_MOUNTS:
-        for cl in ((False,) if name == "chassis" else (False, True)):
-            key = name + ("+closure" if cl else "")
+    errors: dict[str, list[NDArray]] = {}
+    for seed in range(seeds):
+        for name in FIELD_MOUNTS:
             if progress:
-                progress(f"field test: {key}")
-            r = run_mount(name, laps, preset, seed, closure=cl)
-            results[key] = r.figures
-            tracks[key] = r
+                progress(f"field test: seed {seed + 1}/{seeds}, {name}")
+            sc = build("field", name, seed, preset, laps)
+            for mode in MODES:
+                r = run_mount(name, mode, scenario=sc)
+                per_seed[name][mode].append({"seed": seed, **r.figures})
+                grid = np.arange(0.0, float(r.nav.t[-1]), ERROR_STEP_S)
+                errors.setdefault(f"{name} {mode}", []).append(np.interp(grid, r.nav.t, r.horizontal_m))
+                if seed == 0:
+                    tracks[f"{name} {mode}"] = r
+    medians = {m: {k: {f: _median([r[f] for r in per_seed[m][k]]) for f in FIGURE_KEYS} for k in MODES}
+               for m in FIELD_MOUNTS}
     traj = field_route(laps)
     truth = traj.state(np.arange(0.0, traj.duration, 0.5))
-    return {"laps": laps, "preset": preset, "seed": seed, "duration_s": traj.duration,
-            "route_length_m": traj.path_length, "mounts": results,
-            "_tracks": tracks, "_truth": truth}
+    return {"laps": laps, "preset": preset, "seeds": seeds, "gnss_s": GNSS_S, "duration_s": traj.duration,
+            "route_length_m": traj.path_length, "medians": medians, "per_seed": per_seed,
+            "_tracks": tracks, "_truth": truth,
+            "_errors": {k: np.median([e[:min(map(len, v))] for e in v], axis=0) for k, v in errors.items()}}
+
+
+ERROR_STEP_S = 0.5  #: s, the grid on which the median error growth is drawn
+COLOURS = {"chassis": "tab:red", "vertical": "tab:blue", "longitudinal": "tab:green", "wheel": "tab:purple"}
+STYLES = {"paper": ":", "unaided": "--", "aided": "-"}
+
+
+def error_budget(seeds: int = 5, mode: str = "unaided", mount: str = "wheel", preset: str = "mti1",
+                 progress: Callable[[str], None] | None = None) -> dict[str, dict[str, float]]:
+    """The remaining error broken down by source: each error source of the preset alone.
+
+    Returns, per source (and ``all`` and ``none``), the median over seeds of the final
+    and maximum horizontal error as % of distance.
+    """
+    base = imu_preset(preset)
+    perfect = base.perfect()
+    sources = {"all": base, "none": perfect}
+    for triad in ("gyro", "accel"):
+        for field in ("bias_repeatability", "bias_instability", "noise_density", "random_walk",
+                      "scale_factor", "misalignment"):
+            if getattr(getattr(base, triad), field) > 0.0:
+                value = getattr(getattr(base, triad), field)
+                one = dataclasses.replace(getattr(perfect, triad), **{field: value})
+                sources[f"{triad} {field.replace('_', ' ')}"] = dataclasses.replace(perfect, **{triad: one})
+    out: dict[str, dict[str, float]] = {}
+    for key, spec in sources.items():
+        PRESETS[BUDGET_PRESET] = spec
+        rows = []
+        for seed in range(seeds):
+            if progress:
+                progress(f"error budget: {key}, seed {seed + 1}/{seeds}")
+            rows.append(run_mount(mount, mode, seed=seed, preset_name=BUDGET_PRESET).figures)
+        out[key] = {f: _median([r[f] for r in rows]) for f in ("final_pct", "max_pct")}
+    PRESETS.pop(BUDGET_PRESET, None)
+    return out
+
+
+BUDGET_PRESET = "_error-budget"
 
 
 def format_table(result: dict) -> str:
-    """The field test's figures per mount, as text."""
+    """The paper's field table: every mount and mode, medians over seeds, as text."""
     lines = [f"Field test: {result['laps']} lap(s) of the route, {result['route_length_m'] / 1000:.2f} km "
-             f"per lap, {result['duration_s']:.0f} s, {result['preset']}, SINS unaided",
+             f"per lap, {result['duration_s']:.0f} s, {result['preset']}; medians over {result['seeds']} "
+             f"seed(s); aided: GNSS for the first {result['gnss_s']:.0f} s",
              "",
-             f"{'mount':24s}{'final m':>10s}{'max m':>10s}{'% dist':>9s}"
-             f"{'t>10m s':>10s}{'t>50m s':>10s}{'t>100m s':>10s}   final roll/pitch/yaw error, deg"]
-    for key, f in result["mounts"].items():
-        a = f["autonomy_s"]
+             f"{'mount':14s}{'mode':10s}{'final %':>9s}{'max %':>9s}{'t>10m s':>10s}{'t>50m s':>10s}"
+             f"{'t>100m s':>10s}"]
 
-        def fmt(v: float | None) -> str:
-            return f"{v:10.1f}" if v is not None else f"{'never':>10s}"
+    def fmt(v: float | None) -> str:
+        return f"{v:10.1f}" if v is not None else f"{'never':>10s}"
 
-        att = "/".join(f"{x:.2f}" for x in f["final_attitude_deg"])
-        lines.append(f"{key:24s}{f['final_horizontal_m']:10.1f}{f['max_horizontal_m']:10.1f}"
-                     f"{f['final_share_pct']:9.2f}{fmt(a['10m'])}{fmt(a['50m'])}{fmt(a['100m'])}   {att}")
+    for mount, modes in result["medians"].items():
+        for mode, f in modes.items():
+            lines.append(f"{mount:14s}{mode:10s}{f['final_pct']:9.2f}{f['max_pct']:9.2f}"
+                         f"{fmt(f['autonomy_10m_s'])}{fmt(f['autonomy_50m_s'])}{fmt(f['autonomy_100m_s'])}")
+    if "error_budget" in result:
+        lines += ["", "Error budget, wheel, unaided: each error source alone "
+                      "(median % of distance, final / max)"]
+        for key, f in result["error_budget"].items():
+            lines.append(f"  {key:32s}{f['final_pct']:9.2f}{f['max_pct']:9.2f}")
     return "\n".join(lines)
 
 
@@ -155,26 +239,32 @@ def write_outputs(result: dict, out_dir: Path) -> list[Path]:
     ax.plot(ref[:, 1], ref[:, 0], "k-", lw=2, label="reference (truth)")
     for key, r in result["_tracks"].items():
         p = ne(r.nav.lat, r.nav.lon)
-        ax.plot(p[:, 1], p[:, 0], lw=1, label=key)
+        mount, mode = key.split()
+        ax.plot(p[:, 1], p[:, 0], STYLES[mode], color=COLOURS[mount], lw=1, label=key)
     ax.set_xlabel("east (m)")
     ax.set_ylabel("north (m)")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.legend(fontsize=8)
-    ax.set_title("Field test: unaided SINS tracks by mount")
+    span = np.ptp(ref, axis=0).max()
+    ax.set_xlim(ref[:, 1].min() - 0.3 * span, ref[:, 1].max() + 0.3 * span)  # the route, not the km drifts
+    ax.set_ylim(ref[:, 0].min() - 0.3 * span, ref[:, 0].max() + 0.3 * span)
+    ax.set_aspect("equal", adjustable="box")
+    ax.legend(fontsize=7, ncol=2)
+    ax.set_title("Field test: tracks by mount and mode (seed 0)")
     fig.tight_layout()
     m = out_dir / "field_map.png"
     fig.savefig(m, dpi=100)
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(10, 5))
-    for key, r in result["_tracks"].items():
-        ax.semilogy(r.nav.t, np.maximum(r.horizontal_m, 1e-3), lw=1, label=key)
+    for key, e in result["_errors"].items():
+        mount, mode = key.split()
+        ax.semilogy(np.arange(len(e)) * ERROR_STEP_S, np.maximum(e, 1e-3), STYLES[mode], color=COLOURS[mount],
+                    lw=1, label=key)
     for thr in (10, 50, 100):
         ax.axhline(thr, color="grey", lw=0.5, ls="--")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("horizontal error (m)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    ax.set_title("Field test: horizontal error growth")
+    ax.set_title(f"Field test: horizontal error growth, median over {result['seeds']} seed(s)")
     fig.tight_layout()
     e = out_dir / "field_error.png"
     fig.savefig(e, dpi=100)

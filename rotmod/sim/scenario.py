@@ -39,12 +39,14 @@ from rotmod.sim.imu_errors import ImuErrorState, ImuSpec, corrupt, preset
 from rotmod.sim.imu_sim import PointTruth, axis_point_truth, sample_times, simulate_imu
 from rotmod.sim.rotation import FixedProfile, RotationProfile, WheelProfile, constant_rate, index_pulses
 from rotmod.sim.trajectory import GroundTrajectory, field_route, simulate_gnss, static
-from rotmod.types import ImuSamples, IndexPulses
+from rotmod.types import ImuSamples, IndexPulses, PositionFix
 
 FIELD_MOUNTS = ("chassis", "vertical", "longitudinal", "wheel")
+GNSS_SIGMA_H, GNSS_SIGMA_V = 0.5, 1.0  #: simulated GNSS noise, m (1 sigma)
 STATIC_MOUNTS = {"none": "none", "vertical": "vertical", "horizontal": "longitudinal"}
 WHEEL_GYRO_RANGE = np.deg2rad(4000.0)  #: rad/s; 50 km/h on a 0.3 m wheel is 2650 deg/s
-WHEEL_RADIUS = 0.3  #: m
+WHEEL_RADIUS = 0.3  #: nominal radius, m: what the host is told
+WHEEL_RADIUS_TRUE = 1.01 * WHEEL_RADIUS  #: the effective rolling radius, 1 % off: the filter must learn it
 PLATFORM_HZ = 4.0  #: rev/s, as the paper's powered platform
 STATIC_HZ = 0.5  #: rev/s, the paper's turntable
 ALIGN_S = 9.0  #: levelling period within the initial 10 s stop, s
@@ -103,15 +105,17 @@ def _mount_and_profile(kind: str, mount: str, traj: GroundTrajectory, seed: int,
         return Mount(kind="chassis"), FixedProfile()
     if mount == "wheel":
         m = wheel_mount("right")
-        return m, WheelProfile(traj, m, WHEEL_RADIUS)
+        return m, WheelProfile(traj, m, WHEEL_RADIUS_TRUE)
     return platform_mount(mount), constant_rate(PLATFORM_HZ, duration, ripple=1e-3, jitter=1e-3, seed=seed)
 
 
 def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps: int = 1,
-          duration: float = 300.0, closure: bool = True, wheel_range: bool = True) -> Scenario:
+          duration: float = 300.0, closure: bool = True, wheel_range: bool = True,
+          updates: tuple[str, ...] = (), gnss_until: float = float("inf")) -> Scenario:
     """The ``static`` (``none|vertical|horizontal``) or ``field`` (``chassis|vertical|
     longitudinal|wheel``) scenario, seeded; ``duration`` (s) is the static record's length;
-    ``wheel_range=False`` keeps the preset's own gyro range on the wheel.
+    ``wheel_range=False`` keeps the preset's own gyro range on the wheel; ``updates`` and
+    ``gnss_until`` configure the navigation's aiding filter (:class:`NavConfig`).
 
     Raises ``ValueError`` for an unknown kind, mount or preset, or a length out of range.
     """
@@ -149,7 +153,8 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
     heading = float(euler_from_attitude(truth0.c_nb[0])[2])
     nav = NavConfig(mount=m.kind, lat=float(truth0.lat[0]), lon=float(truth0.lon[0]),
                     alt=float(truth0.alt[0]), heading=heading, align_s=ALIGN_S, closure=closure,
-                    stationary=kind == "static")
+                    stationary=kind == "static", updates=updates, wheel_radius=WHEEL_RADIUS,
+                    gnss_until=gnss_until, gnss_lever_b=tuple(-np.asarray(m.axis_position_b)))
     rate = None if not m.rotating or m.is_wheel else (STATIC_HZ if kind == "static" else PLATFORM_HZ)
     return Scenario(f"{kind}-{mount}", traj, m, prof, samples, pulses, seed, spec.rate_hz,
                     STALL_S if m.rotating else FIXED_STEP_S, start_angle, nav, spec, rate)
@@ -162,8 +167,15 @@ def truth(sc: Scenario, rate_hz: float = 10.0) -> PointTruth:
 
 
 def gnss(sc: Scenario, rate_hz: float = 5.0) -> dict[str, NDArray]:
-    """Simulated GNSS fixes of the scenario (0.5 m horizontal noise), seeded like it."""
+    """Simulated GNSS fixes of the vehicle's reference point (0.5 m horizontal noise), seeded like it."""
     return simulate_gnss(sc.traj, rate_hz, seed=sc.seed)
+
+
+def gnss_fixes(sc: Scenario, rate_hz: float = 5.0) -> list[PositionFix]:
+    """:func:`gnss` as position fixes, with their noise as the fixes' uncertainty."""
+    g = gnss(sc, rate_hz)
+    return [PositionFix(float(t), float(a), float(o), float(h), GNSS_SIGMA_H, GNSS_SIGMA_V)
+            for t, a, o, h in zip(g["t"], g["lat"], g["lon"], g["alt"])]
 
 
 TRACK_COLUMNS = ("t_s", "lat_deg", "lon_deg", "h_m")

@@ -1,0 +1,79 @@
+"""Measurement models of the aiding filter: what each update says about the error state.
+
+Each function returns ``(residual, H, R)`` for :meth:`rotmod.nav.ekf.ErrorStateFilter.update`,
+with ``residual = predicted - measured = H dx + noise`` and ``dx`` "estimated minus
+true" (see :mod:`rotmod.nav.ekf`). Velocities are those of the navigated point (the
+wheel hub, the platform centre); body frame FRD; NED; SI units.
+
+- :func:`nhc` the non-holonomic constraint: a wheel centre (and a car's rear axle)
+  moves neither sideways nor up;
+- :func:`odometry` the distance the wheel rolled over the increment, ``turn r (1 + k)``;
+- :func:`zupt`, :func:`zaru` zero velocity and zero angular rate at a stop;
+- :func:`position_fix` a GNSS position, the antenna's lever arm included.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rotmod.nav.ekf import ATT, BG, POS, RADIUS, VEL, FilterSettings, N, skew
+
+
+def _body_velocity_rows(c_nb: NDArray, v_n: NDArray) -> NDArray:
+    """``d v_b / d dx`` (3 x N): ``v_b = C_bn v_n`` with velocity and attitude errors."""
+    H = np.zeros((3, N))
+    c_bn = c_nb.T
+    H[:, VEL] = c_bn
+    H[:, ATT] = -c_bn @ skew(v_n)
+    return H
+
+
+def nhc(c_nb: NDArray, v_n: NDArray, s: FilterSettings) -> tuple[NDArray, NDArray, NDArray]:
+    """Sideways and vertical body velocity are zero."""
+    v_b = c_nb.T @ v_n
+    return v_b[1:], _body_velocity_rows(c_nb, v_n)[1:], np.eye(2) * s.nhc**2
+
+
+def odometry(c_nb: NDArray, v_n: NDArray, rolled_speed: float, radius_scale: float, s: FilterSettings
+             ) -> tuple[NDArray, NDArray, NDArray]:
+    """Forward body velocity equals the wheel's rolling speed ``rolled_speed (1 + k)``.
+
+    ``rolled_speed`` (m/s, forward positive) is the nominal radius times the turn over
+    the increment's duration; ``v_n`` the navigation's mean velocity over it.
+    """
+    H = _body_velocity_rows(c_nb, v_n)[:1]
+    H[0, RADIUS] = -rolled_speed
+    predicted = (c_nb.T @ v_n)[0]
+    sigma = s.odometry + s.odometry_share * abs(rolled_speed)
+    return np.array([predicted - rolled_speed * (1.0 + radius_scale)]), H, np.array([[sigma**2]])
+
+
+def zupt(v_n: NDArray, s: FilterSettings) -> tuple[NDArray, NDArray, NDArray]:
+    """The vehicle stands still: NED velocity zero."""
+    H = np.zeros((3, N))
+    H[:, VEL] = np.eye(3)
+    return np.array(v_n, dtype=float), H, np.eye(3) * s.zupt**2
+
+
+def zaru(cross_axis_residual: NDArray, bias_h: NDArray, duration: float, s: FilterSettings
+         ) -> tuple[NDArray, NDArray, NDArray]:
+    """The vehicle does not turn: the cross-axis rotation left after the Earth's is bias.
+
+    ``cross_axis_residual`` (rad, mount x and y) is the bias-corrected increment less
+    the Earth and transport rotation; ``bias_h`` the sensor-to-mount bias map.
+    """
+    H = np.zeros((2, N))
+    H[:, BG] = -bias_h[:2] * duration
+    sigma = s.zaru * duration + s.gyro_noise * np.sqrt(duration)
+    return np.asarray(cross_axis_residual, dtype=float), H, np.eye(2) * sigma**2
+
+
+def position_fix(predicted_minus_fix_ned: NDArray, c_nb: NDArray, lever_b: NDArray, sigma_h: float,
+                 sigma_v: float) -> tuple[NDArray, NDArray, NDArray]:
+    """A GNSS position: ``predicted_minus_fix_ned`` (m) is the antenna's predicted position
+    (navigated point plus ``C_nb lever_b``) less the fix, in NED."""
+    H = np.zeros((3, N))
+    H[:, POS] = np.eye(3)
+    H[:, ATT] = skew(c_nb @ np.asarray(lever_b, dtype=float))
+    return np.asarray(predicted_minus_fix_ned, dtype=float), H, np.diag([sigma_h**2, sigma_h**2, sigma_v**2])

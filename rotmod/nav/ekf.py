@@ -1,0 +1,175 @@
+"""The error-state Kalman filter of the navigation, at increment rate.
+
+Holds :class:`FilterSettings` (initial uncertainties and noise, named once) and
+:class:`ErrorStateFilter`: the covariance of the navigation's errors and the
+prediction and update steps. The navigator (:mod:`rotmod.nav.navigator`) owns the
+whole-state solution and applies each correction to it (closed loop: the error
+state is zero after every update); the measurement models are
+:mod:`rotmod.nav.aiding`'s.
+
+Error state (17), every entry "estimated minus true":
+
+    0-2   position, NED metres             3-5   velocity, NED m/s
+    6-8   attitude phi, rad, with C_nb_est = (I - [phi x]) C_nb_true
+    9-11  gyro bias, sensor frame (x, y across the axis; z the axis), rad/s
+    12-14 accelerometer bias, sensor frame, m/s^2
+    15    axis-gyro scale-factor error (what closure left), 1
+    16    wheel-radius scale, 1 (distance per turn is 2 pi r (1 + k))
+
+A sensor-frame bias reaches a mount-frame increment through the mean rotation of
+the sensor over it, ``M = mean Rz(phi)`` across the axis (:func:`bias_map`): the
+identity for a fixed IMU, ``Rz(phi)`` for a wheel held still, about zero over a
+full revolution (that is the modulation). So the filter learns the biases where
+modulation does not cancel them (stops, slow and uneven turns) and applies them
+there.
+
+Dynamics per increment of duration ``T`` (``dv_n`` the velocity increment in NED,
+``C_nm`` mount to NED, ``H = blockdiag(M, 1)``)::
+
+    dr  += dv T
+    dv  += [dv_n x] phi - C_nm H db_a T
+    phi += C_nm (H db_g T + e_z turn ds)
+
+References: P. D. Groves, *Principles of GNSS, Inertial and Multisensor Integrated
+Navigation Systems*, 2nd ed., ch. 14 (the error-state filter), ch. 16.3 (NHC, ZUPT);
+Wheel-INS (Niu et al., 2021) for the wheel's states.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+N = 17
+POS, VEL, ATT, BG, BA = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), slice(12, 15)
+SCALE, RADIUS = 15, 16
+DEG = np.pi / 180.0
+
+
+@dataclass(frozen=True)
+class FilterSettings:
+    """Initial standard deviations and noise densities (SI units, rad).
+
+    The defaults cover a consumer MEMS IMU of the MTi-1 and Xsens DOT class (gyro
+    turn-on biases to a few deg/s) on a car wheel.
+    """
+
+    position: float = 1.0  #: m
+    velocity: float = 0.05  #: m/s (at rest)
+    tilt: float = 0.5 * DEG  #: roll and pitch after levelling
+    heading: float = 1.0 * DEG  #: the given heading
+    gyro_bias: float = 2.0 * DEG  #: across the axis, rad/s
+    axis_gyro_bias: float = 0.05 * DEG  #: along the axis, after closure, rad/s
+    accel_bias: float = 0.1  #: m/s^2
+    axis_scale: float = 2e-5  #: closure takes the scale factor to about this
+    radius_scale: float = 0.03
+    # The noise densities stand for more than the sensors' white noise (0.007 deg/s/sqrt(Hz) and
+    # 120 ug/sqrt(Hz) for the MTi-1): they carry what the model leaves out (scale factors and
+    # misalignments across the axis, the mean sensor rotation of an uneven turn, vibration),
+    # sized so that the position NEES sits near its 2 degrees of freedom on simulated drives.
+    gyro_noise: float = 0.2 * DEG  #: angle random walk, rad/sqrt(s)
+    accel_noise: float = 0.03  #: velocity random walk, m/s/sqrt(s)
+    gyro_bias_walk: float = 0.01 * DEG  #: rad/s/sqrt(s)
+    accel_bias_walk: float = 1e-3  #: m/s^2/sqrt(s)
+    axis_scale_walk: float = 1e-8  #: 1/sqrt(s)
+    radius_walk: float = 1e-6  #: 1/sqrt(s)
+    nhc: float = 0.15  #: m/s, sideways and vertical velocity of the wheel centre
+    odometry: float = 0.1  #: m/s, plus ``odometry_share`` of the speed
+    odometry_share: float = 0.003
+    zupt: float = 0.01  #: m/s
+    zaru: float = 0.05 * DEG  #: rad/s, cross-axis rotation at a stop
+
+
+def bias_map(angle0: float, turn: float) -> NDArray:
+    """``M``: the mean of ``Rz(phi)`` (2 x 2) as the angle runs from ``angle0`` by ``turn`` (rad).
+
+    Uniform rotation within the increment is assumed; ``Rz(angle0)`` when it did not turn.
+    """
+    a1 = angle0 + turn
+    if abs(turn) < 1e-9:
+        c, s = np.cos(angle0), np.sin(angle0)
+        return np.array([[c, -s], [s, c]])
+    ds, dc = np.sin(a1) - np.sin(angle0), np.cos(a1) - np.cos(angle0)
+    return np.array([[ds, dc], [-dc, ds]]) / turn
+
+
+def skew(v: NDArray) -> NDArray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+class ErrorStateFilter:
+    """Covariance of the navigation errors; ``hold`` pins the vertical channel (a level road)."""
+
+    def __init__(self, settings: FilterSettings = FilterSettings(), hold: bool = True) -> None:
+        s = settings
+        self.settings = s
+        self.hold = hold
+        sig = np.concatenate([[s.position] * 3, [s.velocity] * 3, [s.tilt, s.tilt, s.heading],
+                              [s.gyro_bias, s.gyro_bias, s.axis_gyro_bias], [s.accel_bias] * 3,
+                              [s.axis_scale, s.radius_scale]])
+        self.P = np.diag(sig**2)
+        self._pin()
+
+    def _pin(self) -> None:
+        if self.hold:  # height and vertical velocity are not estimated
+            for i in (2, 5):
+                self.P[i, :] = 0.0
+                self.P[:, i] = 0.0
+
+    def set_heading_sigma(self, sigma: float, c_nb: NDArray) -> None:
+        """Open (or close) the heading's uncertainty: a heading known only roughly so far."""
+        self.P[ATT, :] = 0.0
+        self.P[:, ATT] = 0.0
+        tilt = self.settings.tilt
+        self.P[ATT, ATT] = np.diag([tilt**2, tilt**2, sigma**2])
+
+    def predict(self, duration: float, dv_n: NDArray, c_nm: NDArray, gyro_h: NDArray, accel_h: NDArray,
+                turn: float, on_wheel: bool) -> None:
+        """Propagate over one increment.
+
+        ``dv_n`` the increment's velocity change from specific force, NED (m/s);
+        ``c_nm`` mount to NED; ``gyro_h``, ``accel_h`` the 3 x 3 maps of sensor-frame
+        biases to the mount-frame increment per second (``blockdiag(M, 1)``; the gyro's
+        cross-axis rows zero where the attitude was held); ``turn`` (rad);
+        ``on_wheel`` keeps the radius state (it only drifts otherwise).
+        """
+        T, s = duration, self.settings
+        F = np.eye(N)
+        F[POS, VEL] = np.eye(3) * T
+        F[VEL, ATT] = skew(dv_n)
+        F[VEL, BA] = -c_nm @ accel_h * T
+        F[ATT, BG] = c_nm @ gyro_h * T
+        F[ATT, SCALE] = c_nm[:, 2] * turn
+        Q = np.zeros(N)
+        Q[VEL] = s.accel_noise**2 * T
+        Q[ATT] = s.gyro_noise**2 * T
+        Q[BG] = s.gyro_bias_walk**2 * T
+        Q[BA] = s.accel_bias_walk**2 * T
+        Q[SCALE] = s.axis_scale_walk**2 * T
+        Q[RADIUS] = s.radius_walk**2 * T if on_wheel else 0.0
+        self.P = F @ self.P @ F.T + np.diag(Q)
+        self._pin()
+
+    def update(self, residual: NDArray, H: NDArray, R: NDArray) -> NDArray:
+        """One measurement: ``residual = h(x_est) - z`` is ``H dx + noise`` (covariance ``R``).
+
+        Returns the error estimate ``dx`` (estimated minus true, to be taken off the
+        solution); Joseph form, so ``P`` stays symmetric and positive.
+        """
+        H = np.atleast_2d(H)
+        S = H @ self.P @ H.T + np.atleast_2d(R)
+        K = np.linalg.solve(S, H @ self.P).T
+        dx = K @ np.atleast_1d(residual)
+        A = np.eye(N) - K @ H
+        self.P = A @ self.P @ A.T + K @ np.atleast_2d(R) @ K.T
+        self._pin()
+        return dx
+
+    def nis(self, residual: NDArray, H: NDArray, R: NDArray) -> float:
+        """The normalised innovation squared of a measurement (before its update)."""
+        H = np.atleast_2d(H)
+        S = H @ self.P @ H.T + np.atleast_2d(R)
+        r = np.atleast_1d(residual)
+        return float(r @ np.linalg.solve(S, r))
