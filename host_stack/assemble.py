@@ -80,7 +80,9 @@ class IncrementAssembler:
     def _complete(self, seq: int, slot: dict[str, Decoded]) -> list[Increment]:
         new = self.codec.read(seq, {name: f.raw for name, f in slot.items()})
         last = self._last
-        restart = seq == 0 and last is not None and (seq - last.totals.seq) % SEQ_MODULO != 1  # not 255 -> 0
+        # the module opens with increment 0 carrying zero totals: that, not a sequence number that
+        # happens to be 0 after a loss at the wrap, is a restart
+        restart = seq == 0 and last is not None and not any(new.totals)
         if restart or last is None:
             if last is not None:
                 self.counts["restarts"] += 1

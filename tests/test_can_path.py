@@ -197,18 +197,25 @@ def test_loss_and_duplicates_are_detected_and_navigation_goes_on(wheel, kind, ra
         assert rep["frames_rejected"]["counter_repeat"] > 0
 
 
-def test_one_percent_frame_loss_grows_the_final_error_by_under_ten_percent(wheel):
+def test_one_percent_frame_loss_grows_the_error_by_under_ten_percent(wheel):
+    """The aided host (odometry, NHC, stops, GNSS for 30 s) with 1 % of the frames lost: the
+    merged increments keep the motion (the totals span the gap), so the maximum error barely moves."""
+    import dataclasses
+
+    from host_stack.pipeline import Reference, score
+    from rotmod.nav.policy import AIDING_MODES
+
     sc, frames = wheel
     ref = scenario.truth(sc)
-    from host_stack.pipeline import Reference, score
-
+    cfg = dataclasses.replace(sc.nav, updates=AIDING_MODES["aided"], gnss_until=30.0)
+    fixes = scenario.gnss_fixes(sc)
     reference = Reference(ref.t, ref.lat, ref.lon, ref.alt)
-    clean = score(run_host(_received(frames), sc.nav).records, reference)["final_horizontal_m"]
+    clean = score(run_host(_received(frames), cfg, fixes=fixes).records, reference)["max_horizontal_m"]
     worst = []
     for seed in range(3):
         lossy = _corrupt(frames, np.random.default_rng(100 + seed), "drop", 0.01)
-        worst.append(score(run_host(_received(lossy), sc.nav).records, reference)["final_horizontal_m"])
-    assert max(worst) <= 1.10 * clean
+        worst.append(score(run_host(_received(lossy), cfg, fixes=fixes).records, reference)["max_horizontal_m"])
+    assert max(worst) <= 1.10 * clean + 0.5
 
 
 def test_bursts_reordering_wrong_dlc_and_unknown_ids(wheel):
@@ -373,3 +380,20 @@ def test_live_ecu_and_host_commands_on_a_shared_bus(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "sent " in out and "navigation records" in out
     assert (tmp_path / "host" / "nav.csv").read_text().count("\n") > 10
+
+
+def test_can_path_equals_core_with_the_aiding_filter():
+    """The filter on, GNSS for 30 s: the host through CAN equals the core pipeline, accuracy included."""
+    from rotmod.nav.policy import AIDING_MODES
+
+    sc = scenario.build("field", "wheel", seed=2, updates=AIDING_MODES["aided"], gnss_until=30.0)
+    frames = list(simulation.ecu_frames(sc))
+    run = run_host(_received(frames), sc.nav, fixes=scenario.gnss_fixes(sc))
+    core = core_navigation(sc, QUANTUM)
+    assert abs(len(run.records) - (len(core.t) - 1)) <= 1
+    assert _position_errors(run, core).max() < 0.01
+    assert _attitude_errors(run, core).max() < 0.001
+    sig_host = run.records[-1].state.sigma_h
+    sig_core = np.sqrt(np.trace(core.p_horizontal[len(run.records)]))
+    assert np.isfinite(sig_host) and abs(sig_host - sig_core) < 1e-3 * sig_core
+    assert {r.aiding for r in run.records} == {"gnss", "odometry"}

@@ -51,7 +51,8 @@ def test_the_wheel_aided_and_unaided_against_the_issue_targets():
     is over it."""
     rows = {m: [field_test.run_mount("wheel", m, seed=s).figures for s in range(3)]
             for m in ("paper", "unaided", "aided")}
-    med = {m: {k: float(np.median([r[k] for r in v])) for k in ("final_pct", "max_pct")} for m, v in rows.items()}
+    med = {m: {k: float(np.median([r[k] for r in v])) for k in ("final_pct", "max_pct")}
+           for m, v in rows.items()}
     assert med["aided"]["final_pct"] < 0.5 and med["aided"]["max_pct"] < 1.0
     assert med["unaided"]["max_pct"] < 40.0 and med["unaided"]["final_pct"] < 10.0
     assert med["paper"]["final_pct"] > 10 * med["unaided"]["final_pct"]
@@ -72,3 +73,22 @@ def test_field_test_cli_outputs(tmp_path, capsys):
         assert (tmp_path / name).stat().st_size > 10000
     out = capsys.readouterr().out
     assert "wheel" in out and "aided" in out
+
+
+def test_the_filter_covariance_is_consistent_with_its_errors():
+    """Position NEES (2 degrees of freedom) over two simulated aided drives, after the GNSS."""
+    from rotmod import earth
+    from rotmod.mount import wheel_mount
+    from rotmod.sim.imu_sim import axis_point_truth
+
+    nees = []
+    for seed in (0, 1):
+        r = field_test.run_mount("wheel", "aided", seed=seed)
+        nav = r.nav
+        tr = axis_point_truth(scenario.build("field", "wheel", seed).traj, wheel_mount("right"), nav.t)
+        d = earth.lla_difference_ned(nav.lat, nav.lon, 0.0, tr.lat, tr.lon, 0.0)[:, :2]
+        late = np.nonzero((nav.t > field_test.GNSS_S) & np.isfinite(nav.p_horizontal[:, 0, 0]))[0]
+        nees += [d[i] @ np.linalg.solve(nav.p_horizontal[i], d[i]) for i in late]
+    nees = np.array(nees)
+    assert 0.2 < nees.mean() < 6.0  # 2 for a consistent filter; a factor three either way
+    assert np.mean(nees > 9.21) < 0.15  # beyond the 99 % bound: 1 % expected, some correlated excess

@@ -45,6 +45,7 @@ from numpy.typing import NDArray
 N = 17
 POS, VEL, ATT, BG, BA = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), slice(12, 15)
 SCALE, RADIUS = 15, 16
+PINNED = [2, 5]  #: height and vertical velocity, held on a level road
 DEG = np.pi / 180.0
 
 
@@ -110,20 +111,22 @@ class ErrorStateFilter:
                               [s.gyro_bias, s.gyro_bias, s.axis_gyro_bias], [s.accel_bias] * 3,
                               [s.axis_scale, s.radius_scale]])
         self.P = np.diag(sig**2)
+        self._F = np.eye(N)
+        self._eye3 = np.eye(3)
+        self._diag = np.diag_indices(N)
+        q = np.zeros(N)
+        q[VEL], q[ATT] = s.accel_noise**2, s.gyro_noise**2
+        q[BG], q[BA] = s.gyro_bias_walk**2, s.accel_bias_walk**2
+        q[SCALE], q[RADIUS] = s.axis_scale_walk**2, s.radius_walk**2
+        self._q_rate = q  #: process noise per second of every state
+        self._q_rate_fixed = q.copy()
+        self._q_rate_fixed[RADIUS] = 0.0
         self._pin()
 
     def _pin(self) -> None:
         if self.hold:  # height and vertical velocity are not estimated
-            for i in (2, 5):
-                self.P[i, :] = 0.0
-                self.P[:, i] = 0.0
-
-    def set_heading_sigma(self, sigma: float, c_nb: NDArray) -> None:
-        """Open (or close) the heading's uncertainty: a heading known only roughly so far."""
-        self.P[ATT, :] = 0.0
-        self.P[:, ATT] = 0.0
-        tilt = self.settings.tilt
-        self.P[ATT, ATT] = np.diag([tilt**2, tilt**2, sigma**2])
+            self.P[PINNED, :] = 0.0
+            self.P[:, PINNED] = 0.0
 
     def predict(self, duration: float, dv_n: NDArray, c_nm: NDArray, gyro_h: NDArray, accel_h: NDArray,
                 turn: float, on_wheel: bool) -> None:
@@ -135,41 +138,31 @@ class ErrorStateFilter:
         cross-axis rows zero where the attitude was held); ``turn`` (rad);
         ``on_wheel`` keeps the radius state (it only drifts otherwise).
         """
-        T, s = duration, self.settings
-        F = np.eye(N)
-        F[POS, VEL] = np.eye(3) * T
+        T = duration
+        F = self._F
+        F[POS, VEL] = self._eye3 * T
         F[VEL, ATT] = skew(dv_n)
-        F[VEL, BA] = -c_nm @ accel_h * T
-        F[ATT, BG] = c_nm @ gyro_h * T
+        F[VEL, BA] = -(c_nm @ accel_h) * T
+        F[ATT, BG] = (c_nm @ gyro_h) * T
         F[ATT, SCALE] = c_nm[:, 2] * turn
-        Q = np.zeros(N)
-        Q[VEL] = s.accel_noise**2 * T
-        Q[ATT] = s.gyro_noise**2 * T
-        Q[BG] = s.gyro_bias_walk**2 * T
-        Q[BA] = s.accel_bias_walk**2 * T
-        Q[SCALE] = s.axis_scale_walk**2 * T
-        Q[RADIUS] = s.radius_walk**2 * T if on_wheel else 0.0
-        self.P = F @ self.P @ F.T + np.diag(Q)
+        P = F @ self.P @ F.T
+        P[self._diag] += self._q_rate * T if on_wheel else self._q_rate_fixed * T
+        self.P = P
         self._pin()
 
     def update(self, residual: NDArray, H: NDArray, R: NDArray) -> NDArray:
-        """One measurement: ``residual = h(x_est) - z`` is ``H dx + noise`` (covariance ``R``).
+        """One measurement (or several stacked): ``residual = h(x_est) - z`` is ``H dx + noise``
+        (covariance ``R``).
 
         Returns the error estimate ``dx`` (estimated minus true, to be taken off the
-        solution); Joseph form, so ``P`` stays symmetric and positive.
+        solution). ``P - K H P``, symmetrised: the cheap form, exact for the optimal gain.
         """
         H = np.atleast_2d(H)
-        S = H @ self.P @ H.T + np.atleast_2d(R)
-        K = np.linalg.solve(S, H @ self.P).T
+        PHt = self.P @ H.T
+        S = H @ PHt + np.atleast_2d(R)
+        K = np.linalg.solve(S, PHt.T).T
         dx = K @ np.atleast_1d(residual)
-        A = np.eye(N) - K @ H
-        self.P = A @ self.P @ A.T + K @ np.atleast_2d(R) @ K.T
+        P = self.P - K @ PHt.T
+        self.P = 0.5 * (P + P.T)
         self._pin()
         return dx
-
-    def nis(self, residual: NDArray, H: NDArray, R: NDArray) -> float:
-        """The normalised innovation squared of a measurement (before its update)."""
-        H = np.atleast_2d(H)
-        S = H @ self.P @ H.T + np.atleast_2d(R)
-        r = np.atleast_1d(residual)
-        return float(r @ np.linalg.solve(S, r))

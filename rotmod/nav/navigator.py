@@ -81,6 +81,7 @@ class RevolutionNavigator:
         self.updates: dict[str, int] = {}  #: updates made, by kind
         self._odo = {"turn": 0.0, "time": 0.0, "nav": 0.0, "ok": True, "started": False}
         self._pulse_seen = False
+        self._queued: list[tuple[NDArray, NDArray, NDArray]] = []
         self.c_bm = c_bm
         self._c_mb = c_bm.inv().as_matrix()
         self._c_bm = c_bm.as_matrix()
@@ -197,9 +198,24 @@ class RevolutionNavigator:
             self.fixes.append(fix)
 
     def _update(self, kind: str, residual: NDArray, H: NDArray, R: NDArray) -> None:
-        assert self.filter is not None
-        self._apply(self.filter.update(residual, H, R))
+        """Queue a measurement; :meth:`_flush` makes the increment's updates in one (they are linear)."""
+        self._queued.append((residual, H, R))
         self.updates[kind] = self.updates.get(kind, 0) + 1
+
+    def _flush(self) -> None:
+        if not self._queued:
+            return
+        assert self.filter is not None
+        r = np.concatenate([np.atleast_1d(q[0]) for q in self._queued])
+        H = np.vstack([np.atleast_2d(q[1]) for q in self._queued])
+        R = np.zeros((len(r), len(r)))
+        k = 0
+        for q in self._queued:
+            m = len(np.atleast_1d(q[0]))
+            R[k:k + m, k:k + m] = q[2]
+            k += m
+        self._queued.clear()
+        self._apply(self.filter.update(r, H, R))
 
     def _aid(self, inc: Increment, bias_h: NDArray, cross_residual: NDArray, v0: NDArray) -> None:
         """The updates the policy allows at the end of ``inc``."""
@@ -218,6 +234,7 @@ class RevolutionNavigator:
             predicted_minus_fix = at_fix + lever_n - sd.v * (sd.t - fix.t)
             self._update("gnss", *aiding.position_fix(predicted_minus_fix, sd.C, self.aiding.gnss_lever_b,
                                                       fix.sigma_h, fix.sigma_v))
+        self._flush()
 
     def _odometry(self, inc: Increment, v0: NDArray) -> None:
         """Odometry over the chain of increments from one index pulse to the next.
