@@ -214,7 +214,8 @@ def test_one_percent_frame_loss_grows_the_error_by_under_ten_percent(wheel):
     worst = []
     for seed in range(3):
         lossy = _corrupt(frames, np.random.default_rng(100 + seed), "drop", 0.01)
-        worst.append(score(run_host(_received(lossy), cfg, fixes=fixes).records, reference)["max_horizontal_m"])
+        run = run_host(_received(lossy), cfg, fixes=fixes)
+        worst.append(score(run.records, reference)["max_horizontal_m"])
     assert max(worst) <= 1.10 * clean + 0.5
 
 
