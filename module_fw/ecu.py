@@ -158,6 +158,10 @@ class ModuleEcu:
                     end_pulse=first.is_pulse), ev.t1)
                 self._opened = True
             for inc in new:
+                if self.indexer is not None and inc.stopped:
+                    # the wheel stood still: what the axis gyro integrated meanwhile is its bias,
+                    # not rotation, and must not bring the next index event forward
+                    self.indexer.g -= float(inc.dtheta_m[2])
                 if not inc.end_pulse:
                     self.stalls += 1
                 self.last = inc

@@ -218,3 +218,23 @@ def platform_source(sc: Scenario, rev_s: float | None = None) -> PlatformSource:
 def replay_source(sc: Scenario) -> ReplaySource:
     """The scenario's precomputed samples and pulses, served as module time passes."""
     return ReplaySource(simulated(sc.samples, sc.pulses), float(sc.samples.t[-1]))
+
+
+def wheel_distance(rec: WidRecord, radius: float) -> NDArray:
+    """Distance rolled (m, cumulative) from the axle gyro of a wheel record at ``radius`` (m)."""
+    dt = np.diff(rec.t, prepend=rec.t[0])
+    w = np.where(rec.corrupt, 0.0, np.abs(rec.gyro[:, 2]))
+    return np.cumsum(w * dt) * radius
+
+
+def rest_period(rec: WidRecord, rate: float = np.deg2rad(20.0)) -> float:
+    """Seconds from the record's start until the axle first turns faster than ``rate`` (rad/s)."""
+    moving = np.nonzero((np.abs(rec.gyro[:, 2]) > rate) & ~rec.corrupt)[0]
+    return float(rec.t[moving[0]] - rec.t[0]) if len(moving) else float(rec.t[-1] - rec.t[0])
+
+
+def wheel_side(rec: WidRecord) -> str:
+    """The mount kind of a wheel record, from the data: over a drive forward the right wheel
+    turns negatively about its outward axle (sensor z), the left one positively."""
+    turned = float(np.sum(np.where(rec.corrupt, 0.0, rec.gyro[:, 2]) * np.diff(rec.t, prepend=rec.t[0])))
+    return "wheel-right" if turned < 0 else "wheel-left"

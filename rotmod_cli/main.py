@@ -330,6 +330,41 @@ def _cmd_config(args: argparse.Namespace) -> int:
         bus.shutdown()
 
 
+def _cmd_wid(args: argparse.Namespace) -> int:
+    """A WID trial's wheel IMU through the encoder-less module and the host, against its GNSS-RTK."""
+    from dbc import candump
+    from host_stack.outputs import write_json
+    from host_stack.pipeline import run_host
+    from host_stack.receive import read_log
+    from host_stack.wid_reference import WidReference
+    from module_fw.recording import wid_traffic
+    from module_fw.sources import read_wid, rest_period, wheel_distance, wheel_side
+    from rotmod.mount import Mount
+
+    trial, out = Path(args.trial), Path(args.out)
+    rec = read_wid(trial / f"{args.wheel}.csv")
+    rolled = wheel_distance(rec, args.wheel_radius)
+    ref = WidReference.load(trial / "GNSS.csv", rec.t, rolled, args.gnss_sigma)
+    side = wheel_side(rec)
+    frames, _ = wid_traffic(rec, Mount(kind=side), ref.lat, ref.alt)
+    out.mkdir(parents=True, exist_ok=True)
+    n = candump.write_log(frames, out / "module.log")
+    cfg = ref.nav_config(side, rest_period(rec), args.wheel_radius, args.aiding, args.gnss_sigma)
+    run = run_host(read_log(out / "module.log"), cfg, out / "host", fixes=ref.fixes)
+    if not run.navigated:
+        print(f"rotmod wid: {trial}: nothing navigated", file=sys.stderr)
+        return 1
+    figures, hz = ref.score(run.records)
+    write_json(out / "report.json", {"trial": trial.name, "wheel": args.wheel, "mount": side, "frames": n,
+                                     "aiding": args.aiding, **figures})
+    ref.write_map(out / "map.png", run.records, hz)
+    print(f"{trial.name} {args.wheel} ({side}): {figures['distance_m']:.0f} m driven; horizontal error at "
+          f"the end {hz[-1]:.1f} m ({figures['error_end_pct_of_distance']:.1f} %), max {hz.max():.1f} m; "
+          f"GNSS until {cfg.gnss_until:.1f} s (motion from {ref.motion_s:.1f} s)")
+    print(f"wrote {out / 'report.json'}, {out / 'map.png'}, {out / 'module.log'}")
+    return 0
+
+
 def _add_scenario_args(p: argparse.ArgumentParser, positional: bool = True) -> None:
     from rotmod.sim.imu_errors import PRESETS
 
@@ -425,6 +460,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=5.0, help="watch: seconds")
     _add_bus_args(p)
     p.set_defaults(func=_cmd_config)
+    p = sub.add_parser("wid", help="a WID trial's wheel IMU through the module and the host, against GNSS")
+    p.add_argument("trial", help="the trial's folder (IMUk.csv, GNSS.csv), e.g. ../shared/data/wid/trial06")
+    p.add_argument("--wheel", default="IMU1", help="the wheel IMU file's name (IMU1..IMU4)")
+    p.add_argument("--aiding", choices=["none", "unaided", "constrained", "aided"], default="aided")
+    p.add_argument("--wheel-radius", type=float, default=0.3, help="nominal rolling radius, m")
+    p.add_argument("--gnss-sigma", type=float, default=0.05, help="GNSS-RTK horizontal sigma, m")
+    p.add_argument("--out", default="out/wid")
+    p.set_defaults(func=_cmd_wid)
     p = sub.add_parser("demo", help="ECU and host together on a bus (virtual by default)")
     _add_scenario_args(p, positional=False)
     _add_bus_args(p)

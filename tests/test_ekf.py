@@ -9,7 +9,7 @@ from scipy.spatial.transform import Rotation
 from rotmod import earth
 from rotmod.frames import rotation_z
 from rotmod.nav import aiding
-from rotmod.nav.ekf import ATT, BG, RADIUS, VEL, ErrorStateFilter, FilterSettings, bias_map, skew
+from rotmod.nav.ekf import ATT, BG, RADIUS, VEL, ErrorStateFilter, FilterSettings, N, bias_map, skew
 from rotmod.nav.strapdown import Strapdown
 from rotmod.types import NavState
 
@@ -39,7 +39,7 @@ def test_body_velocity_jacobians_by_finite_differences():
     for _ in range(5):
         dv, phi = rng.normal(0, 1e-4, 3), rng.normal(0, 1e-5, 3)  # small: second order below 1e-8
         c_est, v_est = _perturbed(c, v, dv, phi)
-        dx = np.zeros(17)
+        dx = np.zeros(N)
         dx[VEL], dx[ATT] = dv, phi
         r_true, _, _ = aiding.nhc(c, v, S)
         r_est, H, _ = aiding.nhc(c_est, v_est, S)
@@ -57,7 +57,7 @@ def test_gnss_lever_arm_jacobian():
     c_est = Rotation.from_rotvec(-phi).as_matrix() @ c
     predicted_minus_true = c_est @ lever - c @ lever  # no position error, only the attitude's
     r, H, _ = aiding.position_fix(predicted_minus_true, c_est, lever, 0.5, 1.0)
-    dx = np.zeros(17)
+    dx = np.zeros(N)
     dx[ATT] = phi
     assert np.allclose(r, H @ dx, rtol=1e-3, atol=1e-10)
 

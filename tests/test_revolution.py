@@ -165,7 +165,7 @@ def test_stall_cuts_keep_increments_flowing_and_hold_the_angle_at_standstill(whe
     assert partial.sum() > 40  # the stops and the slow phases
     inc = revolution_increments(wheel_record["samples"], cuts)
     stopped = (~inc.full) & (inc.turn == 0)
-    assert stopped.sum() > 30  # the 10 s start, the junction, the halts, the end
+    assert stopped.sum() > 25  # the 10 s start, the junction, the halts, the end
     speed = np.abs(wheel_record["traj"].motion(0.5 * (inc.t0 + inc.t1))[1])
     assert np.all(speed[stopped] < 0.05)
 

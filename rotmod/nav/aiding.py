@@ -9,6 +9,8 @@ wheel hub, the platform centre); body frame FRD; NED; SI units.
   moves neither sideways nor up;
 - :func:`odometry` the distance the wheel rolled over the increment, ``turn r (1 + k)``;
 - :func:`zupt`, :func:`zaru` zero velocity and zero angular rate at a stop;
+- :func:`sensor_sums` a revolution's sensor-frame gyro sums: the cross-axis biases and
+  the spin axis's tilt, where modulation cancels both from the increments;
 - :func:`position_fix` a GNSS position, the antenna's lever arm included.
 """
 
@@ -17,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from rotmod.nav.ekf import ATT, BG, POS, RADIUS, VEL, FilterSettings, N, skew
+from rotmod.nav.ekf import ATT, BG, POS, RADIUS, SPIN, VEL, FilterSettings, N, skew
 
 
 def _body_velocity_rows(c_nb: NDArray, v_n: NDArray) -> NDArray:
@@ -67,6 +69,27 @@ def zaru(cross_axis_residual: NDArray, bias_h: NDArray, duration: float, s: Filt
     H[:, BG] = -bias_h[:2] * duration
     sigma = s.zaru * duration + s.gyro_noise * np.sqrt(duration)
     return np.asarray(cross_axis_residual, dtype=float), H, np.eye(2) * sigma**2
+
+
+def sensor_sums(sums: NDArray, vehicle_m: NDArray, bias: NDArray, tilt: NDArray, bias_xy_map: NDArray,
+                duration: float, turn: float, s: FilterSettings) -> tuple[NDArray, NDArray, NDArray]:
+    """An increment's cross-axis sensor-frame gyro sums: ``b T + m turn + M^T w``.
+
+    ``sums`` (rad, x and y) as the module sent them; ``vehicle_m`` (rad, mount x and y)
+    the vehicle's rotation over the increment with the estimated biases taken off;
+    ``bias``, ``tilt`` the estimates (rad/s, rad); ``bias_xy_map`` the 2 x 2 mean sensor
+    rotation ``M``. Over a full revolution ``M`` is zero and the sums are the bias and the
+    spin axis's tilt alone; held still, the increment itself carries the same bias (no
+    information); in between, the part ``I - M^T M`` of it.
+    """
+    M = bias_xy_map
+    predicted = bias * duration + tilt * turn + M.T @ vehicle_m
+    H = np.zeros((2, N))
+    share = np.eye(2) - M.T @ M
+    H[:, BG.start:BG.start + 2] = share * duration
+    H[:, SPIN] = share * turn
+    sigma = s.sensor_sums + 0.1 * float(np.linalg.norm(vehicle_m))  # the mean-rotation model's error
+    return predicted - np.asarray(sums, dtype=float), H, np.eye(2) * sigma**2
 
 
 def position_fix(predicted_minus_fix_ned: NDArray, c_nb: NDArray, lever_b: NDArray, sigma_h: float,

@@ -34,6 +34,10 @@ class NavConfig:
     wheel_radius: float = 0.3  #: nominal rolling radius, m (the filter learns its scale)
     gnss_until: float = float("inf")  #: GNSS fixes are used up to this module time, s
     gnss_lever_b: tuple[float, float, float] = (0.0, 0.0, 0.0)  #: antenna from the navigated point, body, m
+    #: the module cuts revolutions at an index sensor; False: at its integrated axis gyro (encoder-less),
+    #: so closure cannot calibrate that gyro and the filter must estimate its scale factor itself
+    index_sensor: bool = True
+    gnss_sigma_h: float | None = None  #: m, overrides the fixes' own horizontal sigma when given
 
     def __post_init__(self) -> None:
         Mount(kind=self.mount)  # an unknown mount kind raises here
@@ -51,4 +55,5 @@ class NavConfig:
 
     @property
     def policy(self) -> MountPolicy:
-        return MountPolicy.for_mount(Mount(kind=self.mount), self.closure, self.stationary, self.updates)
+        closure = self.closure and self.index_sensor
+        return MountPolicy.for_mount(Mount(kind=self.mount), closure, self.stationary, self.updates)

@@ -7,7 +7,7 @@ whole-state solution and applies each correction to it (closed loop: the error
 state is zero after every update); the measurement models are
 :mod:`rotmod.nav.aiding`'s.
 
-Error state (17), every entry "estimated minus true":
+Error state (19), every entry "estimated minus true":
 
     0-2   position, NED metres             3-5   velocity, NED m/s
     6-8   attitude phi, rad, with C_nb_est = (I - [phi x]) C_nb_true
@@ -15,6 +15,8 @@ Error state (17), every entry "estimated minus true":
     12-14 accelerometer bias, sensor frame, m/s^2
     15    axis-gyro scale-factor error (what closure left), 1
     16    wheel-radius scale, 1 (distance per turn is 2 pi r (1 + k))
+    17-18 tilt of the spin axis in the sensor frame, rad: the sensor's z is off the axle
+          (the WID DOTs by 1 to 2 deg), so the spin shows on the cross axes as ``m turn``
 
 A sensor-frame bias reaches a mount-frame increment through the mean rotation of
 the sensor over it, ``M = mean Rz(phi)`` across the axis (:func:`bias_map`): the
@@ -28,7 +30,7 @@ Dynamics per increment of duration ``T`` (``dv_n`` the velocity increment in NED
 
     dr  += dv T
     dv  += [dv_n x] phi - C_nm H db_a T
-    phi += C_nm (H db_g T + e_z turn ds)
+    phi += C_nm (H db_g T + e_z turn ds + [M dm turn, 0])
 
 References: P. D. Groves, *Principles of GNSS, Inertial and Multisensor Integrated
 Navigation Systems*, 2nd ed., ch. 14 (the error-state filter), ch. 16.3 (NHC, ZUPT);
@@ -42,9 +44,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-N = 17
+N = 19
 POS, VEL, ATT, BG, BA = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), slice(12, 15)
 SCALE, RADIUS = 15, 16
+SPIN = slice(17, 19)  #: the spin axis's tilt in the sensor frame (x, y), rad
 PINNED = [2, 5]  #: height and vertical velocity, held on a level road
 DEG = np.pi / 180.0
 
@@ -65,6 +68,8 @@ class FilterSettings:
     axis_gyro_bias: float = 0.05 * DEG  #: along the axis, after closure, rad/s
     accel_bias: float = 0.1  #: m/s^2
     axis_scale: float = 2e-5  #: closure takes the scale factor to about this
+    spin_tilt: float = 2.0 * DEG  #: the spin axis off the sensor's z
+    sensor_sums: float = 3e-3  #: rad, a revolution's cross-axis sensor-frame sum beyond bias and tilt
     radius_scale: float = 0.03
     # The noise densities stand for more than the sensors' white noise (0.007 deg/s/sqrt(Hz) and
     # 120 ug/sqrt(Hz) for the MTi-1): they carry what the model leaves out (scale factors and
@@ -109,7 +114,7 @@ class ErrorStateFilter:
         self.hold = hold
         sig = np.concatenate([[s.position] * 3, [s.velocity] * 3, [s.tilt, s.tilt, s.heading],
                               [s.gyro_bias, s.gyro_bias, s.axis_gyro_bias], [s.accel_bias] * 3,
-                              [s.axis_scale, s.radius_scale]])
+                              [s.axis_scale, s.radius_scale, s.spin_tilt, s.spin_tilt]])
         self.P = np.diag(sig**2)
         self._F = np.eye(N)
         self._eye3 = np.eye(3)
@@ -145,6 +150,7 @@ class ErrorStateFilter:
         F[VEL, BA] = -(c_nm @ accel_h) * T
         F[ATT, BG] = (c_nm @ gyro_h) * T
         F[ATT, SCALE] = c_nm[:, 2] * turn
+        F[ATT, SPIN] = (c_nm @ gyro_h)[:, :2] * turn
         P = F @ self.P @ F.T
         P[self._diag] += self._q_rate * T if on_wheel else self._q_rate_fixed * T
         self.P = P

@@ -23,6 +23,7 @@ Units: s, rad, m/s. Frames: m mount, b body FRD, n NED.
 
 from __future__ import annotations
 
+import dataclasses
 from collections import deque
 
 import numpy as np
@@ -36,12 +37,25 @@ from rotmod.nav import aiding
 from rotmod.nav.alignment import align
 from rotmod.nav.closure import ClosureCalibrator
 from rotmod.nav.config import NavConfig
-from rotmod.nav.ekf import ATT, BA, BG, POS, RADIUS, SCALE, VEL, ErrorStateFilter, FilterSettings, bias_map
+from rotmod.nav.ekf import (
+    ATT,
+    BA,
+    BG,
+    POS,
+    RADIUS,
+    SCALE,
+    SPIN,
+    VEL,
+    ErrorStateFilter,
+    FilterSettings,
+    bias_map,
+)
 from rotmod.nav.policy import MountPolicy
 from rotmod.nav.strapdown import Strapdown
 from rotmod.types import Increment, Increments, NavState, NavTrack, PositionFix
 
 DEFAULT_SETTINGS = FilterSettings()
+ENCODERLESS_SCALE_SIGMA = 0.02  #: the axis gyro's scale uncertainty without an index sensor (MEMS: 1 to 2 %)
 ODOMETRY_CHAIN_S = 2.0  #: longest pulse-to-pulse chain used for odometry, s
 
 
@@ -50,17 +64,21 @@ class Aiding:
 
     def __init__(self, settings: FilterSettings = DEFAULT_SETTINGS, wheel_radius: float = 0.3,
                  rolling_sign: float = -1.0, gnss_lever_b: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                 gnss_until: float = float("inf")) -> None:
+                 gnss_until: float = float("inf"), gnss_sigma_h: float | None = None) -> None:
         self.settings = settings
         self.wheel_radius = wheel_radius
         self.rolling_sign = rolling_sign
         self.gnss_lever_b = np.asarray(gnss_lever_b, dtype=float)
         self.gnss_until = gnss_until
+        self.gnss_sigma_h = gnss_sigma_h
 
     @classmethod
     def from_config(cls, cfg: NavConfig, settings: FilterSettings = DEFAULT_SETTINGS) -> Aiding:
+        if not cfg.index_sensor:  # no closure: the axis gyro's scale factor is the filter's to find
+            settings = dataclasses.replace(settings, axis_scale=ENCODERLESS_SCALE_SIGMA,
+                                           axis_gyro_bias=settings.gyro_bias)
         return cls(settings, cfg.wheel_radius, Mount(kind=cfg.mount).rolling_sign, cfg.gnss_lever_b,
-                   cfg.gnss_until)
+                   cfg.gnss_until, cfg.gnss_sigma_h)
 
 
 class RevolutionNavigator:
@@ -77,6 +95,7 @@ class RevolutionNavigator:
         self.accel_bias = np.zeros(3)  #: m/s^2, sensor frame
         self.axis_scale = 0.0  #: what closure left of the axis gyro's scale factor
         self.radius_scale = 0.0  #: the wheel's rolling radius is nominal times (1 + this)
+        self.spin_tilt = np.zeros(2)  #: rad, the spin axis in the sensor frame is (x, y, 1)
         self.fixes: deque[PositionFix] = deque()  #: GNSS fixes not yet used
         self.updates: dict[str, int] = {}  #: updates made, by kind
         self._odo = {"turn": 0.0, "time": 0.0, "nav": 0.0, "ok": True, "started": False}
@@ -151,8 +170,10 @@ class RevolutionNavigator:
             self._chain_ok &= self.policy.may_calibrate(inc)
         if kf is not None:
             dtheta -= bias_h @ self.gyro_bias * duration
+            dtheta[:2] -= bias_h[:2, :2] @ self.spin_tilt * turn
             dtheta[2] -= self.axis_scale * turn
-            cross_residual = dtheta[:2] - self.frame_rotation_m()[:2] * duration
+            vehicle_xy = dtheta[:2].copy()  # the vehicle's cross-axis rotation, biases taken off
+            cross_residual = vehicle_xy - self.frame_rotation_m()[:2] * duration
         dtheta[2] -= turn
         if held:
             # the module reports the wheel stopped: a stopped wheel is a stopped car, so
@@ -177,7 +198,7 @@ class RevolutionNavigator:
             if held:
                 gyro_h[:2] = 0.0  # the cross-axis attitude was held, not integrated
             kf.predict(duration, c_nm @ dv, c_nm, gyro_h, bias_h, turn, self.policy.standstill_hold)
-            self._aid(inc, bias_h, cross_residual, v0)
+            self._aid(inc, bias_h, cross_residual, v0, vehicle_xy)
         if self.closure is not None and inc.end_pulse:
             raw_c, turn_c, dur_c, r_c = self._chain
             # a chain that made no net turn (a reversal through the mark) measures nothing
@@ -217,7 +238,8 @@ class RevolutionNavigator:
         self._queued.clear()
         self._apply(self.filter.update(r, H, R))
 
-    def _aid(self, inc: Increment, bias_h: NDArray, cross_residual: NDArray, v0: NDArray) -> None:
+    def _aid(self, inc: Increment, bias_h: NDArray, cross_residual: NDArray, v0: NDArray,
+             vehicle_xy: NDArray) -> None:
         """The updates the policy allows at the end of ``inc``."""
         s, sd, pol = self.aiding.settings, self.sins, self.policy
         if pol.zero_velocity(inc):
@@ -227,13 +249,18 @@ class RevolutionNavigator:
             self._update("nhc", *aiding.nhc(sd.C, sd.v, s))
         if pol.rolled(inc):
             self._odometry(inc, v0)
+        sums = inc.sum_dtheta_s[:2]
+        if not inc.stopped and inc.merged == 1 and not inc.saturated and np.all(np.isfinite(sums)):
+            self._update("sums", *aiding.sensor_sums(sums, vehicle_xy, self.gyro_bias[:2], self.spin_tilt,
+                                                     bias_h[:2, :2], inc.duration, inc.turn, s))
         while "gnss" in pol.updates and self.fixes and self.fixes[0].t <= sd.t + 1e-9:
             fix = self.fixes.popleft()
             lever_n = sd.C @ self.aiding.gnss_lever_b
             at_fix = earth.lla_difference_ned(sd.lat, sd.lon, sd.alt, fix.lat, fix.lon, fix.alt)
             predicted_minus_fix = at_fix + lever_n - sd.v * (sd.t - fix.t)
+            sigma_h = self.aiding.gnss_sigma_h or fix.sigma_h
             self._update("gnss", *aiding.position_fix(predicted_minus_fix, sd.C, self.aiding.gnss_lever_b,
-                                                      fix.sigma_h, fix.sigma_v))
+                                                      sigma_h, max(fix.sigma_v, sigma_h)))
         self._flush()
 
     def _odometry(self, inc: Increment, v0: NDArray) -> None:
@@ -269,6 +296,7 @@ class RevolutionNavigator:
         self.accel_bias -= dx[BA]
         self.axis_scale -= dx[SCALE]
         self.radius_scale -= dx[RADIUS]
+        self.spin_tilt -= dx[SPIN]
 
     def _retro_correct(self) -> None:
         """Take back what the earlier revolutions were under- or over-corrected by.

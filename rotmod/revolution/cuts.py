@@ -28,12 +28,33 @@ from numpy.typing import NDArray
 
 from rotmod.types import TWO_PI, ImuSamples, IndexPulses
 
-STANDSTILL_RATE = np.deg2rad(0.3)  #: rad/s, default below which a stall interval is standstill
+STANDSTILL_RATE = np.deg2rad(0.3)  #: rad/s, below which a stall interval is standstill (gyro alone)
+#: with the accelerometers' evidence the gyro may read this much at standstill (its bias: the
+#: WID's Xsens DOTs read 0.3 to 1.2 deg/s on the axle at rest)
+STANDSTILL_RATE_WITH_FORCE = np.deg2rad(3.0)
+FORCE_STEADY_RAD = 0.02  #: rad, how far the cross-axis specific force may turn at standstill
+FORCE_MIN = 3.0  #: m/s^2, the cross-axis force needed for its direction to tell (a horizontal axle)
 
 
-def is_standstill(turned: float, duration: float, standstill_rate: float) -> bool:
-    """True when ``turned`` rad in ``duration`` s is no rotation at ``standstill_rate`` rad/s."""
-    return abs(turned) <= standstill_rate * duration
+def is_standstill(turned: float, duration: float, standstill_rate: float,
+                  force_turn: float | None = None, axis_bias: float | None = None) -> bool:
+    """The one rule for "the rotating part did not turn" over a stall interval.
+
+    ``turned`` (rad) is the axis gyro's integral over ``duration`` s, ``axis_bias``
+    (rad/s) that gyro's bias as learnt at earlier stops (None: not yet). ``force_turn``
+    (rad), where known, is how far the direction of the cross-axis specific force
+    turned: on a horizontal axle gravity turns with the wheel, so a steady direction
+    says standstill whatever the gyro's bias. Before the bias is known the force alone
+    decides (with the gyro under :data:`STANDSTILL_RATE_WITH_FORCE`); once it is, the
+    bias-compensated gyro must also be under ``standstill_rate``, so that a creeping
+    wheel (a fraction of a degree a second, below the force's noise) still counts as
+    turning. Without the force the gyro alone decides.
+    """
+    rate = turned / duration - (axis_bias or 0.0)
+    if force_turn is None:
+        return abs(rate) <= standstill_rate
+    limit = standstill_rate if axis_bias is not None else max(standstill_rate, STANDSTILL_RATE_WITH_FORCE)
+    return force_turn <= FORCE_STEADY_RAD and abs(rate) <= limit
 
 
 @dataclass
@@ -90,6 +111,7 @@ class CutSchedule:
         self.min_gap = 2.0 * sample_dt
         self.t: list[float] = []  #: sample boundaries held (since about the last cut)
         self._gyro: list[float] = []  # cumulative axis gyro at those boundaries
+        self._force: list[complex] = []  # cross-axis specific force of each sample (x + iy), m/s
         self._pulses: deque[tuple[float, int]] = deque()
         self._start = None if start is None else (float(start[0]), self._quantise(float(start[1])))
         self.last: Cut | None = None  #: the last cut made
@@ -97,6 +119,7 @@ class CutSchedule:
         self._mark: float | None = None  # angle of the last mark crossed
         self._side = 0  # +1: crossed upwards (above it), -1: below
         self._norm = 1.0  # gyro normaliser from the last full revolution
+        self.axis_bias: float | None = None  #: rad/s, the axis gyro's bias as learnt at standstill
 
     def _quantise(self, angle: float) -> float:
         q = self.angle_quantum
@@ -106,8 +129,10 @@ class CutSchedule:
         """An index pulse at ``t`` (s) crossing the mark in ``direction`` (+1/-1)."""
         self._pulses.append((float(t), int(direction)))
 
-    def add_sample(self, t0: float, t1: float, gyro_z: float) -> list[Cut]:
-        """One sample over ``[t0, t1]`` with axis rotation ``gyro_z`` (rad); returns new cuts."""
+    def add_sample(self, t0: float, t1: float, gyro_z: float, dv_xy: tuple[float, float] | None = None
+                   ) -> list[Cut]:
+        """One sample over ``[t0, t1]`` with axis rotation ``gyro_z`` (rad) and cross-axis velocity
+        increment ``dv_xy`` (m/s, for the standstill rule); returns new cuts."""
         if not self.t:
             self.t.append(float(t0))
             self._gyro.append(0.0)
@@ -115,6 +140,7 @@ class CutSchedule:
                 self.last = self.first = Cut(self._start[0], self._start[1], False)
         self.t.append(float(t1))
         self._gyro.append(self._gyro[-1] + float(gyro_z))
+        self._force.append(complex(*dv_xy) / (t1 - t0) if dv_xy is not None else complex("nan"))
         return self._process(self.t[-1] - self.min_gap)
 
     def finish(self) -> list[Cut]:
@@ -132,11 +158,26 @@ class CutSchedule:
             k = int(np.searchsorted(self.t, self.last.t, side="right")) - 2
         if k <= 0:
             return 0
-        del self.t[:k], self._gyro[:k]
+        del self.t[:k], self._gyro[:k], self._force[:k]
         return k
 
     def _gyro_at(self, tq: float) -> float:
         return float(np.interp(tq, self.t, self._gyro))
+
+    def _force_turn(self, t0: float, t1: float) -> float | None:
+        """How far the cross-axis force's direction turned over ``[t0, t1]`` (rad): the mean of
+        its second half against the mean of its first (a car at idle shakes the direction of
+        single samples by several hundredths of a radian). None where it cannot tell (no
+        accelerometer data, or too little force across the axis)."""
+        i0 = max(int(np.searchsorted(self.t, t0, side="right")) - 1, 0)
+        i1 = int(np.searchsorted(self.t, t1, side="left"))
+        f = np.array(self._force[i0:i1])
+        if len(f) < 4 or not np.all(np.isfinite(f)):
+            return None
+        a, b = f[: len(f) // 2].mean(), f[len(f) // 2:].mean()
+        if min(abs(a), abs(b)) < FORCE_MIN:
+            return None
+        return float(abs(np.angle(b / a)))
 
     def _pulse_angle(self, direction: int) -> float:
         """Absolute angle of the mark crossed now, counted from the marks crossed before.
@@ -189,7 +230,12 @@ class CutSchedule:
             if not np.isfinite(tc) or tc + self.min_gap > self.t[-1]:
                 break
             turned = self._norm * (self._gyro_at(tc) - self._gyro_at(last.t))
-            hold = is_standstill(turned, self.stall_timeout, self.standstill_rate)
+            force_turn = self._force_turn(last.t, tc) if self.rotating else None
+            raw = self._gyro_at(tc) - self._gyro_at(last.t)
+            hold = is_standstill(raw, self.stall_timeout, self.standstill_rate, force_turn, self.axis_bias)
+            if hold and force_turn is not None:
+                rate = raw / self.stall_timeout  # learn the bias where the force says the wheel is still
+                self.axis_bias = rate if self.axis_bias is None else 0.8 * self.axis_bias + 0.2 * rate
             self.last = Cut(tc, self._quantise(last.angle + (0.0 if hold else turned)), False)
             out.append(self.last)
         return out
@@ -224,7 +270,7 @@ def make_cuts(samples: ImuSamples, pulses: IndexPulses | None, index_angle: floa
         while j < len(pt) and pt[j] < t[k + 1]:
             sched.add_pulse(pt[j], pd[j])
             j += 1
-        cuts += sched.add_sample(t[k], t[k + 1], gz[k])
+        cuts += sched.add_sample(t[k], t[k + 1], gz[k], (samples.dv[k, 0], samples.dv[k, 1]))
         sched.trim()
     cuts += sched.finish()
     assert sched.first is not None

@@ -233,7 +233,7 @@ def start_angle_from_gravity(samples: ImuSamples, c_bm: Rotation, gravity: float
     biases across it (``b / g`` rad).
     """
     t = samples.t
-    n0 = max(int(np.searchsorted(t, t[0] + period)), 1)
+    n0 = min(max(int(np.searchsorted(t, t[0] + period)), 1), len(samples))
     f_s = samples.dv[:n0].sum(axis=0) / (t[n0] - t[0])
     f_m = c_bm.inv().apply(np.array([0.0, 0.0, -gravity]))
     return angle_from_gravity(f_s, f_m)

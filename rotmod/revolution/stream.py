@@ -60,7 +60,7 @@ class RevolutionStream:
         self._sat.append(bool(saturated))
         last = self.schedule.last
         out = []
-        for cut in self.schedule.add_sample(t0, t1, float(dtheta[2])):
+        for cut in self.schedule.add_sample(t0, t1, float(dtheta[2]), (float(dv[0]), float(dv[1]))):
             assert last is not None
             out.append(self._increment(last, cut))
             last = cut

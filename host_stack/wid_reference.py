@@ -1,0 +1,107 @@
+"""A WID trial's GNSS-RTK as the host's reference: alignment, start, GNSS window, scoring.
+
+Holds :class:`WidReference`: from the trial's ``GNSS.csv`` and the wheel's rolled
+distance on its own clock, the clock offset (both at the first 0.3 m of motion,
+:func:`rotmod.motion.time_offset`), the start position (the mean at rest), the heading
+(the GNSS track's first metres of motion), the GNSS window (up to one second after the
+car first exceeds 2 m/s: the initialisation a wheel-odometry-plus-chassis-gyro dead
+reckoning gets on the same data), the navigation configuration and the error figures.
+Nothing in it is tuned per trial.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.ndimage import uniform_filter1d
+
+from host_stack.gnss_input import WID_ROW_S, read_wid_gnss
+from host_stack.navigate import NavRecord
+from host_stack.outputs import plot_track
+from rotmod import earth
+from rotmod.motion import first_distance_time, time_offset
+from rotmod.nav.alignment import heading_from_track
+from rotmod.nav.config import NavConfig
+from rotmod.nav.policy import AIDING_MODES
+from rotmod.types import PositionFix
+
+HEADING_DISTANCE_M = 5.0  #: the heading comes from the GNSS track's first metres of motion
+GNSS_UNTIL_SPEED = 2.0  #: m/s: GNSS is used until one second after the car first exceeds this
+SPEED_WINDOW = 50  #: GNSS rows (0.5 s) the speed is smoothed over
+
+
+@dataclass
+class WidReference:
+    """The GNSS-RTK of a trial on the wheel IMU's (module's) clock."""
+
+    fixes: list[PositionFix]
+    offset_s: float  #: add to the IMU clock to read the GNSS clock
+    motion_s: float  #: module time of the first 0.3 m of motion
+    gnss_until_s: float
+    lat: float  #: start, rad
+    lon: float
+    alt: float
+    heading: float  #: rad
+
+    @classmethod
+    def load(cls, gnss_csv: str | Path, imu_t: NDArray, imu_distance: NDArray, sigma_h: float
+             ) -> WidReference:
+        """Align ``gnss_csv`` with a wheel whose rolled distance is ``imu_distance`` (m) at ``imu_t`` (s)."""
+        _, tg, dg = read_wid_gnss(gnss_csv)
+        offset = time_offset(imu_t, imu_distance, tg, dg)
+        fixes, tg, dg = read_wid_gnss(gnss_csv, -offset, sigma_h)
+        t_move = first_distance_time(tg, dg)
+        rest = [f for f in fixes if f.t < t_move - 1.0] or fixes[:1]
+        lat0, lon0 = float(np.mean([f.lat for f in rest])), float(np.mean([f.lon for f in rest]))
+        alt0 = float(np.mean([f.alt for f in rest]))
+        moving = [f for f in fixes if f.t >= t_move - 0.5]
+        heading = heading_from_track([lat0] + [f.lat for f in moving], [lon0] + [f.lon for f in moving],
+                                     HEADING_DISTANCE_M)
+        ft = np.array([f.t for f in fixes])
+        flat, flon = np.array([f.lat for f in fixes]), np.array([f.lon for f in fixes])
+        step = earth.lla_difference_ned(flat[1:], flon[1:], 0.0, flat[:-1], flon[:-1], 0.0)
+        path = np.concatenate([[0.0], np.cumsum(np.hypot(step[:, 0], step[:, 1]))])
+        grid = np.arange(ft[0], ft[-1], WID_ROW_S)
+        speed = uniform_filter1d(np.gradient(np.interp(grid, ft, path), grid), SPEED_WINDOW)  # along the path
+        fast = np.nonzero(speed > GNSS_UNTIL_SPEED)[0]
+        t_fast = float(grid[fast[0]]) if len(fast) else float(ft[-1])
+        return cls(fixes, offset, t_move, t_fast + 1.0, lat0, lon0, alt0, heading)
+
+    def nav_config(self, mount: str, rest_s: float, wheel_radius: float, aiding: str, sigma_h: float
+                   ) -> NavConfig:
+        """The host's configuration: encoder-less wheel, levelled on the rest before the drive."""
+        return NavConfig(mount=mount, lat=self.lat, lon=self.lon, alt=self.alt, heading=self.heading,
+                         align_s=max(min(rest_s - 0.5, 9.0), 0.5), updates=AIDING_MODES[aiding],
+                         gnss_until=self.gnss_until_s, index_sensor=False, wheel_radius=wheel_radius,
+                         gnss_sigma_h=sigma_h)
+
+    def score(self, records: list[NavRecord]) -> tuple[dict, NDArray]:
+        """Error figures against the GNSS track (interpolated at the records' times), and the error (m)."""
+        ft = np.array([f.t for f in self.fixes])
+        flat, flon = np.array([f.lat for f in self.fixes]), np.array([f.lon for f in self.fixes])
+        t = np.array([r.t for r in records])
+        lat, lon = np.array([r.state.lat for r in records]), np.array([r.state.lon for r in records])
+        d = earth.lla_difference_ned(lat, lon, 0.0, np.interp(t, ft, flat), np.interp(t, ft, flon), 0.0)
+        hz = np.hypot(d[:, 0], d[:, 1])
+        step = earth.lla_difference_ned(flat[1:], flon[1:], 0.0, flat[:-1], flon[:-1], 0.0)
+        distance = float(np.hypot(step[:, 0], step[:, 1])[ft[1:] > self.motion_s].sum())
+        return {"distance_m": distance, "horizontal_error_end_m": float(hz[-1]),
+                "horizontal_error_max_m": float(hz.max()),
+                "horizontal_error_rms_m": float(np.sqrt(np.mean(hz**2))),
+                "error_end_pct_of_distance": float(100 * hz[-1] / distance),
+                "imu_to_gnss_offset_s": self.offset_s, "motion_start_s": self.motion_s,
+                "gnss_until_s": self.gnss_until_s, "heading_deg": float(np.rad2deg(self.heading))}, hz
+
+    def write_map(self, path: Path, records: list[NavRecord], error: NDArray) -> None:
+        """The navigated track over the GNSS track, and the error growth, as a plot."""
+        ft = np.array([f.t for f in self.fixes])
+        t = np.array([r.t for r in records])
+        lat = np.interp(t, ft, [f.lat for f in self.fixes])
+        lon = np.interp(t, ft, [f.lon for f in self.fixes])
+        ref = earth.lla_difference_ned(lat, lon, 0.0, self.lat, self.lon, 0.0)
+        nlat, nlon = np.array([r.state.lat for r in records]), np.array([r.state.lon for r in records])
+        nav = earth.lla_difference_ned(nlat, nlon, 0.0, self.lat, self.lon, 0.0)
+        plot_track(path, nav, ref, error, t)
