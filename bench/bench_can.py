@@ -2,7 +2,8 @@
 
 Prints:
 - offline navigation of a one-hour drive log (candump ``-L``, wheel mount) as a
-  multiple of real time (target: 1000x or more);
+  multiple of real time (target: 1000x or more), the plain SINS and with the aiding
+  filter, and the ratio of the two measured in the same run;
 - decode throughput, frames/s: this host's reader and checked decoder against
   python-can's ``LogReader`` plus cantools ``decode_message`` per frame, measured in
   the same run on the same log;
@@ -15,6 +16,7 @@ Prints:
 
 from __future__ import annotations
 
+import dataclasses
 import tempfile
 import threading
 import time
@@ -29,6 +31,7 @@ from host_stack.pipeline import module_frame_ids, run_host
 from host_stack.receive import from_bus, read_log
 from module_fw import simulation
 from module_fw.ecu import send_on_bus
+from rotmod.nav.policy import AIDING_MODES
 from rotmod.sim import rotation, scenario
 
 FRAME_BITS = 135  # 8 data bytes, 11-bit identifier, worst-case stuffing (DESIGN §8)
@@ -65,6 +68,11 @@ def main() -> None:
     to = best_of(lambda: run_host(read_log(log), sc.nav, tmp / "out"), 1)
     print(f"offline navigation of the log: {tn:.2f} s = {span / tn:.0f}x real time "
           f"({span / to:.0f}x writing nav.csv, track.gpx, report.json, plot); target 1000x")
+    aided = dataclasses.replace(sc.nav, updates=AIDING_MODES["aided"], gnss_until=30.0)
+    fixes = scenario.gnss_fixes(sc)
+    tf = best_of(lambda: run_host(read_log(log), aided, fixes=fixes), 2)
+    print(f"offline navigation with the aiding filter (NHC, odometry, stops, GNSS for 30 s): {tf:.2f} s = "
+          f"{span / tf:.0f}x real time, {tf / tn:.2f} times the plain SINS's time; target 1000x")
 
     from host_stack.decode import FrameDecoder
 

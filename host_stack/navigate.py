@@ -22,9 +22,8 @@ QUALITY = {"aligning": 1, "navigating": 2, "degraded": 3}
 AIDING = {"none": 0, "constraints": 1, "odometry": 2, "gnss": 3}  #: the DBC's HOST_NAV_ACCURACY.Aiding
 
 
-def aiding_level(cfg: NavConfig, t: float, fixes_used: bool) -> str:
-    """What aids the solution at module time ``t``: the strongest update still in use."""
-    ups = cfg.policy.updates
+def aiding_level(cfg: NavConfig, ups: frozenset[str], t: float, fixes_used: bool) -> str:
+    """What aids the solution at module time ``t``: the strongest of the updates ``ups`` still in use."""
     if "gnss" in ups and fixes_used and t <= cfg.gnss_until:
         return "gnss"
     if "odometry" in ups:
@@ -52,12 +51,13 @@ class HostNavigator:
         self._pending: deque[Increment] = deque()
         self._fixes = deque(sorted(fixes, key=lambda f: f.t)) if "gnss" in cfg.updates else deque()
         self._fixes_used = False
+        self._updates = cfg.policy.updates
 
     def _records(self, states: list[NavState]) -> Iterator[NavRecord]:
         for st in states:
             inc = self._pending.popleft()
             yield NavRecord(inc.t1, st, "degraded" if inc.merged > 1 else "navigating", inc.merged, inc.seq,
-                            aiding_level(self.cfg, inc.t1, self._fixes_used))
+                            aiding_level(self.cfg, self._updates, inc.t1, self._fixes_used))
 
     def add(self, inc: Increment) -> Iterator[NavRecord]:
         """Take one increment; yields the navigation records it produces."""
