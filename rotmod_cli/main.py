@@ -234,6 +234,15 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     t0 = time.monotonic()
     args.scenario, args.mount = args.scenario or "field", args.mount or "wheel"
     sc = _scenario(args)
+    if args.aiding != "none":  # the product: the aiding filter, GNSS for the first 30 s
+        import dataclasses
+
+        from rotmod.nav.policy import AIDING_MODES
+        from rotmod.sim.scenario import gnss_fixes
+
+        nav = dataclasses.replace(sc.nav, updates=AIDING_MODES[args.aiding], gnss_until=DEMO_GNSS_S)
+        sc = dataclasses.replace(sc, nav=nav)
+    fixes = gnss_fixes(sc) if "gnss" in sc.nav.updates else []
     _progress(f"demo: {sc.name} on {args.interface}:{args.channel} "
               f"({'real time' if args.realtime else 'as fast as the bus takes it'})")
     frames = list(simulation.ecu_frames(sc))
@@ -256,7 +265,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     sender.start()
     try:
         run = run_host(from_bus(host_bus, ids, timeout=0.2, idle_stop=2.0), sc.nav, out / "host", ref,
-                       NavPublisher(host_bus), on_record=tick)
+                       NavPublisher(host_bus), on_record=tick, fixes=fixes)
     finally:
         sender.join()
         host_bus.shutdown()
@@ -363,6 +372,9 @@ def _cmd_wid(args: argparse.Namespace) -> int:
           f"GNSS until {cfg.gnss_until:.1f} s (motion from {ref.motion_s:.1f} s)")
     print(f"wrote {out / 'report.json'}, {out / 'map.png'}, {out / 'module.log'}")
     return 0
+
+
+DEMO_GNSS_S = 30.0  #: s of GNSS the demo's host gets
 
 
 def _add_scenario_args(p: argparse.ArgumentParser, positional: bool = True) -> None:
@@ -472,6 +484,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scenario_args(p, positional=False)
     _add_bus_args(p)
     p.add_argument("--realtime", action="store_true", help="pace the module in real time")
+    p.add_argument("--aiding", choices=["none", "unaided", "constrained", "aided"], default="aided",
+                   help="the host's aiding filter (aided: GNSS for the first 30 s)")
     p.add_argument("--out", default="out/demo")
     p.set_defaults(func=_cmd_demo)
     return parser
