@@ -340,7 +340,17 @@ def _cmd_config(args: argparse.Namespace) -> int:
 
 
 def _cmd_wid(args: argparse.Namespace) -> int:
-    """A WID trial's wheel IMU through the encoder-less module and the host, against its GNSS-RTK."""
+    """A WID trial's wheel IMU (or every wheel: ``--wheel all``) through the encoder-less module and
+    the host, against its GNSS-RTK."""
+    if args.wheel == "all":
+        import copy
+
+        rc = 0
+        for k in range(1, 5):
+            one = copy.copy(args)
+            one.wheel, one.out = f"IMU{k}", str(Path(args.out) / f"IMU{k}")
+            rc = max(rc, _cmd_wid(one))
+        return rc
     from dbc import candump
     from host_stack.outputs import write_json
     from host_stack.pipeline import run_host
@@ -474,7 +484,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_config)
     p = sub.add_parser("wid", help="a WID trial's wheel IMU through the module and the host, against GNSS")
     p.add_argument("trial", help="the trial's folder (IMUk.csv, GNSS.csv), e.g. ../shared/data/wid/trial06")
-    p.add_argument("--wheel", default="IMU1", help="the wheel IMU file's name (IMU1..IMU4)")
+    p.add_argument("--wheel", default="IMU1", help="the wheel IMU file's name (IMU1..IMU4), or all")
     p.add_argument("--aiding", choices=["none", "unaided", "constrained", "aided"], default="aided")
     p.add_argument("--wheel-radius", type=float, default=0.3, help="nominal rolling radius, m")
     p.add_argument("--gnss-sigma", type=float, default=0.05, help="GNSS-RTK horizontal sigma, m")
