@@ -58,17 +58,21 @@ def zupt(v_n: NDArray, s: FilterSettings) -> tuple[NDArray, NDArray, NDArray]:
     return np.array(v_n, dtype=float), H, np.eye(3) * s.zupt**2
 
 
-def zaru(cross_axis_residual: NDArray, bias_h: NDArray, duration: float, s: FilterSettings
+def zaru(residual: NDArray, bias_h: NDArray, duration: float, s: FilterSettings, axle: bool = False
          ) -> tuple[NDArray, NDArray, NDArray]:
-    """The vehicle does not turn: the cross-axis rotation left after the Earth's is bias.
+    """The vehicle does not turn: what the gyros show beyond the Earth's rotation is bias.
 
-    ``cross_axis_residual`` (rad, mount x and y) is the bias-corrected increment less
-    the Earth and transport rotation; ``bias_h`` the sensor-to-mount bias map.
+    ``residual`` (rad, mount x, y, z) is the bias-corrected increment, the modulation
+    turn off, less the Earth and transport rotation; ``bias_h`` the sensor-to-mount bias
+    map. ``axle``: the axle's component too. Only without an index sensor: with one, the
+    axle component at a stop carries the module's held-angle error, which the next pulse
+    takes back, and is no measure of the bias.
     """
-    H = np.zeros((2, N))
-    H[:, BG] = -bias_h[:2] * duration
+    k = 3 if axle else 2
+    H = np.zeros((k, N))
+    H[:, BG] = -bias_h[:k] * duration
     sigma = s.zaru * duration + s.gyro_noise * np.sqrt(duration)
-    return np.asarray(cross_axis_residual, dtype=float), H, np.eye(2) * sigma**2
+    return np.asarray(residual, dtype=float)[:k], H, np.eye(k) * sigma**2
 
 
 def sensor_sums(sums: NDArray, vehicle_m: NDArray, bias: NDArray, tilt: NDArray, bias_xy_map: NDArray,

@@ -55,5 +55,5 @@ class NavConfig:
 
     @property
     def policy(self) -> MountPolicy:
-        closure = self.closure and self.index_sensor
-        return MountPolicy.for_mount(Mount(kind=self.mount), closure, self.stationary, self.updates)
+        return MountPolicy.for_mount(Mount(kind=self.mount), self.closure, self.stationary, self.updates,
+                                     self.index_sensor)

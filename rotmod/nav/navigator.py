@@ -173,15 +173,17 @@ class RevolutionNavigator:
             dtheta[:2] -= bias_h[:2, :2] @ self.spin_tilt * turn
             dtheta[2] -= self.axis_scale * turn
             vehicle_xy = dtheta[:2].copy()  # the vehicle's cross-axis rotation, biases taken off
-            cross_residual = vehicle_xy - self.frame_rotation_m()[:2] * duration
+            still_residual = dtheta - np.array([0.0, 0.0, turn]) - self.frame_rotation_m() * duration
         dtheta[2] -= turn
         if held:
             # the module reports the wheel stopped: a stopped wheel is a stopped car, so
             # the axes across the axle turn with the Earth only (a zero angular rate
             # update): their unmodulated biases would otherwise act at every stop. The
             # axle component is kept (closure-corrected): it carries any error in the
-            # module's held angle, which the next index pulse takes back exactly.
-            dtheta[:2] = self.frame_rotation_m()[:2] * duration
+            # module's held angle, which the next index pulse takes back exactly. Without an
+            # index sensor no pulse takes anything back: the axle is held too.
+            axes = 2 if self.policy.index_sensor else 3
+            dtheta[:axes] = self.frame_rotation_m()[:axes] * duration + (0.0 if axes == 2 else turn)
         c_nm = self.sins.C @ self._c_bm
         v0 = self.sins.v.copy()
         self.sins.step(duration, self._c_bm @ dtheta, self._c_bm @ dv)
@@ -196,9 +198,9 @@ class RevolutionNavigator:
                     kf.P[ATT, ATT] += np.outer(axle_n, axle_n) * sigma**2
             gyro_h = bias_h.copy()
             if held:
-                gyro_h[:2] = 0.0  # the cross-axis attitude was held, not integrated
+                gyro_h[:2 if self.policy.index_sensor else 3] = 0.0  # the held attitude was not integrated
             kf.predict(duration, c_nm @ dv, c_nm, gyro_h, bias_h, turn, self.policy.standstill_hold)
-            self._aid(inc, bias_h, cross_residual, v0, vehicle_xy)
+            self._aid(inc, bias_h, still_residual, v0, vehicle_xy)
         if self.closure is not None and inc.end_pulse:
             raw_c, turn_c, dur_c, r_c = self._chain
             # a chain that made no net turn (a reversal through the mark) measures nothing
@@ -238,13 +240,14 @@ class RevolutionNavigator:
         self._queued.clear()
         self._apply(self.filter.update(r, H, R))
 
-    def _aid(self, inc: Increment, bias_h: NDArray, cross_residual: NDArray, v0: NDArray,
+    def _aid(self, inc: Increment, bias_h: NDArray, still_residual: NDArray, v0: NDArray,
              vehicle_xy: NDArray) -> None:
         """The updates the policy allows at the end of ``inc``."""
         s, sd, pol = self.aiding.settings, self.sins, self.policy
         if pol.zero_velocity(inc):
             self._update("zupt", *aiding.zupt(sd.v, s))
-            self._update("zaru", *aiding.zaru(cross_residual, bias_h, inc.duration, s))
+            self._update("zaru", *aiding.zaru(still_residual, bias_h, inc.duration, s,
+                                              axle=not pol.index_sensor))
         elif pol.constrained(inc):
             self._update("nhc", *aiding.nhc(sd.C, sd.v, s))
         if pol.rolled(inc):

@@ -46,18 +46,19 @@ class MountPolicy:
     calibrate_at_rest_only: bool  #: the vehicle's rotation about the axis is known only at rest
     stationary: bool = False  #: the vehicle never moves (a turntable test)
     updates: frozenset[str] = frozenset()  #: the filter's updates this mount can take
+    index_sensor: bool = True  #: revolutions end at an index sensor's pulses (False: encoder-less)
 
     @classmethod
     def for_mount(cls, mount: Mount, closure: bool = True, stationary: bool = False,
-                  updates: tuple[str, ...] = ()) -> MountPolicy:
+                  updates: tuple[str, ...] = (), index_sensor: bool = True) -> MountPolicy:
         """The policy the mount implies; ``closure=False`` switches closure off; ``updates``
         are the filter updates asked for (those the mount cannot take are dropped)."""
         allowed = set() if stationary else set(updates)
         if not mount.is_wheel:
             allowed -= {"odometry", "zupt"}
-        return cls(closure=closure and mount.rotating, standstill_hold=mount.is_wheel,
+        return cls(closure=closure and mount.rotating and index_sensor, standstill_hold=mount.is_wheel,
                    calibrate_at_rest_only=mount.kind == "vertical", stationary=stationary,
-                   updates=frozenset(allowed))
+                   updates=frozenset(allowed), index_sensor=index_sensor)
 
     @property
     def filtering(self) -> bool:
