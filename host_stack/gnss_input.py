@@ -98,11 +98,10 @@ def read_fixes(path: str | Path, time_offset: float = 0.0) -> tuple[list[Positio
 WID_ROW_S = 0.01  #: a WID GNSS.csv row is 1/100 s whatever its Timestamp column says (its README)
 
 
-def read_wid_gnss(path: str | Path, time_offset: float = 0.0, sigma_h: float = 0.05
-                  ) -> tuple[list[PositionFix], np.ndarray, np.ndarray]:
+def read_wid_gnss(path: str | Path, sigma_h: float = 0.05) -> tuple[list[PositionFix], np.ndarray, np.ndarray]:
     """A WID ``GNSS.csv`` (GNSS-RTK): the fixes where the position changes, and the track.
 
-    Returns the fixes (module time = row time + ``time_offset``) and, for aligning, every
+    Returns the fixes (time = row time, the file's own clock) and, for aligning, every
     row's time and its distance (m) from the first fix (a displacement: the receiver's
     jitter at rest does not add up as a path would). ``ValueError`` names the file and
     what is wrong.
@@ -118,9 +117,9 @@ def read_wid_gnss(path: str | Path, time_offset: float = 0.0, sigma_h: float = 0
     ok = np.isfinite(lat) & np.isfinite(lon) & np.isfinite(h)
     t = np.arange(len(lat)) * WID_ROW_S
     new = np.nonzero(ok & np.concatenate([[True], (np.diff(lat) != 0) | (np.diff(lon) != 0)]))[0]
-    fixes = [PositionFix(float(t[i] + time_offset), float(lat[i]), float(lon[i]), float(h[i]), sigma_h,
-                         2 * sigma_h) for i in new]
+    fixes = [PositionFix(float(t[i]), float(lat[i]), float(lon[i]), float(h[i]), sigma_h, 2 * sigma_h)
+             for i in new]
     i0 = new[0]
     d = earth.lla_difference_ned(lat, lon, h, lat[i0], lon[i0], h[i0])
-    return fixes, t + time_offset, np.nan_to_num(np.hypot(d[:, 0], d[:, 1]))
+    return fixes, t, np.nan_to_num(np.hypot(d[:, 0], d[:, 1]))
 

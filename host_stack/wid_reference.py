@@ -11,6 +11,7 @@ Nothing in it is tuned per trial.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -50,9 +51,10 @@ class WidReference:
     def load(cls, gnss_csv: str | Path, imu_t: NDArray, imu_distance: NDArray, sigma_h: float
              ) -> WidReference:
         """Align ``gnss_csv`` with a wheel whose rolled distance is ``imu_distance`` (m) at ``imu_t`` (s)."""
-        _, tg, dg = read_wid_gnss(gnss_csv)
+        fixes, tg, dg = read_wid_gnss(gnss_csv, sigma_h)
         offset = time_offset(imu_t, imu_distance, tg, dg)
-        fixes, tg, dg = read_wid_gnss(gnss_csv, -offset, sigma_h)
+        fixes = [dataclasses.replace(f, t=f.t - offset) for f in fixes]  # onto the module's clock
+        tg = tg - offset
         t_move = first_distance_time(tg, dg)
         rest = [f for f in fixes if f.t < t_move - 1.0] or fixes[:1]
         lat0, lon0 = float(np.mean([f.lat for f in rest])), float(np.mean([f.lon for f in rest]))
