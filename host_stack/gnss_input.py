@@ -98,7 +98,8 @@ def read_fixes(path: str | Path, time_offset: float = 0.0) -> tuple[list[Positio
 WID_ROW_S = 0.01  #: a WID GNSS.csv row is 1/100 s whatever its Timestamp column says (its README)
 
 
-def read_wid_gnss(path: str | Path, sigma_h: float = 0.05) -> tuple[list[PositionFix], np.ndarray, np.ndarray]:
+def read_wid_gnss(path: str | Path, sigma_h: float = 0.05
+                  ) -> tuple[list[PositionFix], np.ndarray, np.ndarray]:
     """A WID ``GNSS.csv`` (GNSS-RTK): the fixes where the position changes, and the track.
 
     Returns the fixes (time = row time, the file's own clock) and, for aligning, every
