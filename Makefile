@@ -34,7 +34,7 @@ static-test: setup
 	$(BIN)/rotmod static-test --seeds 20 --out out/static-test
 
 field-test: setup
-	$(BIN)/rotmod field-test --out out/field-test
+	$(BIN)/rotmod field-test --seeds 10 --budget 5 --out out/field-test
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .ruff_cache .hypothesis
