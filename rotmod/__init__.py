@@ -8,6 +8,7 @@ navigation -> evaluation:
 - :mod:`rotmod.frames`        rotations (scipy), NED/FRD helpers, cumulative products
 - :mod:`rotmod.mount`         where the rotating IMU sits on the vehicle
 - :mod:`rotmod.rate_integration`  rate samples to increments with coning and sculling terms
+- :mod:`rotmod.motion`        the start of motion, to align unsynchronised clocks
 - :mod:`rotmod.sim`           the simulator (trajectories, rotation, IMU errors, scenarios)
 - :mod:`rotmod.revolution`    the module firmware's algorithm (cut schedule, demodulation)
 - :mod:`rotmod.nav`           strapdown, levelling, closure, the navigator and its policy

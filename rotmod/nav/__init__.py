@@ -5,5 +5,7 @@
 - :mod:`rotmod.nav.closure`    revolution closure: the axis gyro's scale factor and bias
 - :mod:`rotmod.nav.config`     what the navigation must know (mount, start, levelling)
 - :mod:`rotmod.nav.policy`     what the mount implies: closure, when to calibrate, standstill hold
-- :mod:`rotmod.nav.navigator`  compensation and strapdown per increment, levelling first
+- :mod:`rotmod.nav.ekf`        the error-state Kalman filter of the aiding
+- :mod:`rotmod.nav.aiding`     its measurement models (NHC, odometry, ZUPT/ZARU, sensor sums, GNSS)
+- :mod:`rotmod.nav.navigator`  compensation, strapdown and filter per increment, levelling first
 """
