@@ -62,10 +62,7 @@ class HostNavigator:
     def add(self, inc: Increment) -> Iterator[NavRecord]:
         """Take one increment; yields the navigation records it produces."""
         while self._fixes and self._fixes[0].t <= inc.t1:
-            fix = self._fixes.popleft()
-            if fix.t <= self.cfg.gnss_until:
-                self.nav.add_fix(fix)
-                self._fixes_used = True
+            self._fixes_used |= self.nav.add_fix(self._fixes.popleft())
         self._pending.append(inc)
         yield from self._records(self.nav.add(inc))
 

@@ -22,6 +22,7 @@ from scipy.ndimage import uniform_filter1d
 from host_stack.gnss_input import WID_ROW_S, read_wid_gnss
 from host_stack.navigate import NavRecord
 from host_stack.outputs import plot_track
+from host_stack.pipeline import Reference, track_arrays
 from rotmod import earth
 from rotmod.motion import first_distance_time, time_offset
 from rotmod.nav.alignment import heading_from_track
@@ -39,6 +40,8 @@ class WidReference:
     """The GNSS-RTK of a trial on the wheel IMU's (module's) clock."""
 
     fixes: list[PositionFix]
+    track: Reference  #: the fixes as a track, for interpolating
+    path_m: NDArray  #: horizontal distance along the fixes from the first, m
     offset_s: float  #: add to the IMU clock to read the GNSS clock
     motion_s: float  #: module time of the first 0.3 m of motion
     gnss_until_s: float
@@ -62,15 +65,16 @@ class WidReference:
         moving = [f for f in fixes if f.t >= t_move - 0.5]
         heading = heading_from_track([lat0] + [f.lat for f in moving], [lon0] + [f.lon for f in moving],
                                      HEADING_DISTANCE_M)
-        ft = np.array([f.t for f in fixes])
-        flat, flon = np.array([f.lat for f in fixes]), np.array([f.lon for f in fixes])
-        step = earth.lla_difference_ned(flat[1:], flon[1:], 0.0, flat[:-1], flon[:-1], 0.0)
+        track = Reference(*(np.array([getattr(f, k) for f in fixes]) for k in ("t", "lat", "lon", "alt")))
+        lat, lon = track.lat, track.lon
+        step = earth.lla_difference_ned(lat[1:], lon[1:], 0.0, lat[:-1], lon[:-1], 0.0)
         path = np.concatenate([[0.0], np.cumsum(np.hypot(step[:, 0], step[:, 1]))])
-        grid = np.arange(ft[0], ft[-1], WID_ROW_S)
-        speed = uniform_filter1d(np.gradient(np.interp(grid, ft, path), grid), SPEED_WINDOW)  # along the path
+        grid = np.arange(track.t[0], track.t[-1], WID_ROW_S)
+        along = np.interp(grid, track.t, path)
+        speed = uniform_filter1d(np.gradient(along, grid), SPEED_WINDOW)  # along the path, not displacement
         fast = np.nonzero(speed > GNSS_UNTIL_SPEED)[0]
-        t_fast = float(grid[fast[0]]) if len(fast) else float(ft[-1])
-        return cls(fixes, offset, t_move, t_fast + 1.0, lat0, lon0, alt0, heading)
+        t_fast = float(grid[fast[0]]) if len(fast) else float(track.t[-1])
+        return cls(fixes, track, path, offset, t_move, t_fast + 1.0, lat0, lon0, alt0, heading)
 
     def nav_config(self, mount: str, rest_s: float, wheel_radius: float, aiding: str, sigma_h: float
                    ) -> NavConfig:
@@ -82,14 +86,12 @@ class WidReference:
 
     def score(self, records: list[NavRecord]) -> tuple[dict, NDArray]:
         """Error figures against the GNSS track (interpolated at the records' times), and the error (m)."""
-        ft = np.array([f.t for f in self.fixes])
-        flat, flon = np.array([f.lat for f in self.fixes]), np.array([f.lon for f in self.fixes])
-        t = np.array([r.t for r in records])
-        lat, lon = np.array([r.state.lat for r in records]), np.array([r.state.lon for r in records])
-        d = earth.lla_difference_ned(lat, lon, 0.0, np.interp(t, ft, flat), np.interp(t, ft, flon), 0.0)
+        t, lat, lon, _ = track_arrays(records)
+        rlat, rlon, _ = self.track.at(t)
+        d = earth.lla_difference_ned(lat, lon, 0.0, rlat, rlon, 0.0)
         hz = np.hypot(d[:, 0], d[:, 1])
-        step = earth.lla_difference_ned(flat[1:], flon[1:], 0.0, flat[:-1], flon[:-1], 0.0)
-        distance = float(np.hypot(step[:, 0], step[:, 1])[ft[1:] > self.motion_s].sum())
+        moving = self.track.t > self.motion_s  # the path of the fixes after the start of motion
+        distance = float(self.path_m[-1] - self.path_m[np.argmax(moving) - 1]) if moving.any() else 0.0
         return {"distance_m": distance, "horizontal_error_end_m": float(hz[-1]),
                 "horizontal_error_max_m": float(hz.max()),
                 "horizontal_error_rms_m": float(np.sqrt(np.mean(hz**2))),
@@ -99,11 +101,8 @@ class WidReference:
 
     def write_map(self, path: Path, records: list[NavRecord], error: NDArray) -> None:
         """The navigated track over the GNSS track, and the error growth, as a plot."""
-        ft = np.array([f.t for f in self.fixes])
-        t = np.array([r.t for r in records])
-        lat = np.interp(t, ft, [f.lat for f in self.fixes])
-        lon = np.interp(t, ft, [f.lon for f in self.fixes])
-        ref = earth.lla_difference_ned(lat, lon, 0.0, self.lat, self.lon, 0.0)
-        nlat, nlon = np.array([r.state.lat for r in records]), np.array([r.state.lon for r in records])
+        t, nlat, nlon, _ = track_arrays(records)
+        rlat, rlon, _ = self.track.at(t)
+        ref = earth.lla_difference_ned(rlat, rlon, 0.0, self.lat, self.lon, 0.0)
         nav = earth.lla_difference_ned(nlat, nlon, 0.0, self.lat, self.lon, 0.0)
         plot_track(path, nav, ref, error, t)

@@ -10,7 +10,7 @@ calibrate and when the attitude is held is :class:`rotmod.nav.policy.MountPolicy
 to say.
 
 Closure needs the vehicle's own rotation ``r`` about the axis during each
-revolution (see :mod:`rotmod.modulation`). The rotation of the navigation frame
+revolution (see :mod:`rotmod.nav.closure`). The rotation of the navigation frame
 (Earth rate plus transport rate, ~6e-5 rad/s) is known from the attitude and is
 always included: left out, it is learnt as a bias that changes with heading, and
 on a wheel that is a pitch error of ~1e-5 rad/s. The vehicle's rotation relative to
@@ -28,6 +28,7 @@ from collections import deque
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.linalg import block_diag
 from scipy.spatial.transform import Rotation
 
 from rotmod import earth
@@ -72,6 +73,10 @@ class Aiding:
         self.gnss_until = gnss_until
         self.gnss_sigma_h = gnss_sigma_h
 
+    def in_window(self, fix: PositionFix) -> bool:
+        """True when ``fix`` falls in the GNSS window (up to :attr:`gnss_until`)."""
+        return fix.t <= self.gnss_until
+
     @classmethod
     def from_config(cls, cfg: NavConfig, settings: FilterSettings = DEFAULT_SETTINGS) -> Aiding:
         if not cfg.index_sensor:  # no closure: the axis gyro's scale factor is the filter's to find
@@ -97,7 +102,6 @@ class RevolutionNavigator:
         self.radius_scale = 0.0  #: the wheel's rolling radius is nominal times (1 + this)
         self.spin_tilt = np.zeros(2)  #: rad, the spin axis in the sensor frame is (x, y, 1)
         self.fixes: deque[PositionFix] = deque()  #: GNSS fixes not yet used
-        self.updates: dict[str, int] = {}  #: updates made, by kind
         self._odo = {"turn": 0.0, "time": 0.0, "nav": 0.0, "ok": True, "started": False}
         self._pulse_seen = False
         self._queued: list[tuple[NDArray, NDArray, NDArray]] = []
@@ -123,7 +127,8 @@ class RevolutionNavigator:
         w_ie, w_en, _, _, _ = sd.earth_terms(sd.lat, sd.alt, sd.v)
         return self._c_mb @ (sd.C.T @ (w_ie + w_en))
 
-    def expected_axis_rotation(self, duration: float, dtheta_m: NDArray, turn: float) -> float:
+    def expected_axis_rotation(self, duration: float, dtheta_m: NDArray, turn: float,
+                               frame_rotation_m: NDArray | None = None) -> float:
         """The vehicle's rotation about the axis over one revolution, rad.
 
         The mount turns with the navigation frame, ``a = w_in T``, and relative to it
@@ -131,9 +136,10 @@ class RevolutionNavigator:
         ``rotvec(exp(a) exp(c)) = a + c + (a x c) / 2 + ...``, whose axis component is
         ``a_z + (a x c)_z / 2`` with ``c`` taken from the measurement itself. The
         cross term is ~5e-7 rad a revolution in a corner: left out, it is learnt as a
-        bias.
+        bias. ``frame_rotation_m`` is :meth:`frame_rotation_m`, where the caller has it.
         """
-        a = self.frame_rotation_m() * duration
+        w = self.frame_rotation_m() if frame_rotation_m is None else frame_rotation_m
+        a = w * duration
         c = np.array(dtheta_m, dtype=float)
         c[2] -= turn
         c -= a
@@ -154,6 +160,7 @@ class RevolutionNavigator:
         dv = np.array(inc.dv_m, dtype=float)
         kf = self.filter
         held = self.policy.holds(inc)
+        w_frame = self.frame_rotation_m()  # the navigation frame's rotation, mount axes, rad/s
         if kf is not None:
             bias_h = np.eye(3)
             bias_h[:2, :2] = bias_map(inc.angle1 - turn, turn)
@@ -166,14 +173,14 @@ class RevolutionNavigator:
             self._time_sum += axis_n * duration
             self._applied_sum += axis_n * dtheta[2]
             self._chain += np.array([raw, turn, duration,
-                                     self.expected_axis_rotation(duration, dtheta, turn)])
+                                     self.expected_axis_rotation(duration, dtheta, turn, w_frame)])
             self._chain_ok &= self.policy.may_calibrate(inc)
         if kf is not None:
             dtheta -= bias_h @ self.gyro_bias * duration
             dtheta[:2] -= bias_h[:2, :2] @ self.spin_tilt * turn
             dtheta[2] -= self.axis_scale * turn
             vehicle_xy = dtheta[:2].copy()  # the vehicle's cross-axis rotation, biases taken off
-            still_residual = dtheta - np.array([0.0, 0.0, turn]) - self.frame_rotation_m() * duration
+            still_residual = dtheta - np.array([0.0, 0.0, turn]) - w_frame * duration
         dtheta[2] -= turn
         if held:
             # the module reports the wheel stopped: a stopped wheel is a stopped car, so
@@ -183,7 +190,7 @@ class RevolutionNavigator:
             # module's held angle, which the next index pulse takes back exactly. Without an
             # index sensor no pulse takes anything back: the axle is held too.
             axes = 2 if self.policy.index_sensor else 3
-            dtheta[:axes] = self.frame_rotation_m()[:axes] * duration + (0.0 if axes == 2 else turn)
+            dtheta[:axes] = w_frame[:axes] * duration
         c_nm = self.sins.C @ self._c_bm
         v0 = self.sins.v.copy()
         self.sins.step(duration, self._c_bm @ dtheta, self._c_bm @ dv)
@@ -215,15 +222,17 @@ class RevolutionNavigator:
             state.p_horizontal = kf.P[:2, :2].copy()
         return state
 
-    def add_fix(self, fix: PositionFix) -> None:
-        """A GNSS position, used at the end of the increment that holds its time."""
-        if fix.t <= self.aiding.gnss_until:
-            self.fixes.append(fix)
+    def add_fix(self, fix: PositionFix) -> bool:
+        """A GNSS position, used at the end of the increment that holds its time; False when
+        it falls after the GNSS window (and is dropped)."""
+        if not self.aiding.in_window(fix):
+            return False
+        self.fixes.append(fix)
+        return True
 
-    def _update(self, kind: str, residual: NDArray, H: NDArray, R: NDArray) -> None:
+    def _update(self, residual: NDArray, H: NDArray, R: NDArray) -> None:
         """Queue a measurement; :meth:`_flush` makes the increment's updates in one (they are linear)."""
         self._queued.append((residual, H, R))
-        self.updates[kind] = self.updates.get(kind, 0) + 1
 
     def _flush(self) -> None:
         if not self._queued:
@@ -231,12 +240,7 @@ class RevolutionNavigator:
         assert self.filter is not None
         r = np.concatenate([np.atleast_1d(q[0]) for q in self._queued])
         H = np.vstack([np.atleast_2d(q[1]) for q in self._queued])
-        R = np.zeros((len(r), len(r)))
-        k = 0
-        for q in self._queued:
-            m = len(np.atleast_1d(q[0]))
-            R[k:k + m, k:k + m] = q[2]
-            k += m
+        R = block_diag(*[np.atleast_2d(q[2]) for q in self._queued])
         self._queued.clear()
         self._apply(self.filter.update(r, H, R))
 
@@ -245,16 +249,16 @@ class RevolutionNavigator:
         """The updates the policy allows at the end of ``inc``."""
         s, sd, pol = self.aiding.settings, self.sins, self.policy
         if pol.zero_velocity(inc):
-            self._update("zupt", *aiding.zupt(sd.v, s))
-            self._update("zaru", *aiding.zaru(still_residual, bias_h, inc.duration, s,
+            self._update(*aiding.zupt(sd.v, s))
+            self._update(*aiding.zaru(still_residual, bias_h, inc.duration, s,
                                               axle=not pol.index_sensor))
         elif pol.constrained(inc):
-            self._update("nhc", *aiding.nhc(sd.C, sd.v, s))
+            self._update(*aiding.nhc(sd.C, sd.v, s))
         if pol.rolled(inc):
             self._odometry(inc, v0)
         sums = inc.sum_dtheta_s[:2]
         if not inc.stopped and inc.merged == 1 and not inc.saturated and np.all(np.isfinite(sums)):
-            self._update("sums", *aiding.sensor_sums(sums, vehicle_xy, self.gyro_bias[:2], self.spin_tilt,
+            self._update(*aiding.sensor_sums(sums, vehicle_xy, self.gyro_bias[:2], self.spin_tilt,
                                                      bias_h[:2, :2], inc.duration, inc.turn, s))
         while "gnss" in pol.updates and self.fixes and self.fixes[0].t <= sd.t + 1e-9:
             fix = self.fixes.popleft()
@@ -262,7 +266,7 @@ class RevolutionNavigator:
             at_fix = earth.lla_difference_ned(sd.lat, sd.lon, sd.alt, fix.lat, fix.lon, fix.alt)
             predicted_minus_fix = at_fix + lever_n - sd.v * (sd.t - fix.t)
             sigma_h = self.aiding.gnss_sigma_h or fix.sigma_h
-            self._update("gnss", *aiding.position_fix(predicted_minus_fix, sd.C, self.aiding.gnss_lever_b,
+            self._update(*aiding.position_fix(predicted_minus_fix, sd.C, self.aiding.gnss_lever_b,
                                                       sigma_h, max(fix.sigma_v, sigma_h)))
         self._flush()
 
@@ -289,7 +293,7 @@ class RevolutionNavigator:
             sd, s = self.sins, self.aiding.settings
             r, H, R = aiding.odometry(sd.C, sd.v, speed, self.radius_scale, s)
             r[0] += ch["nav"] / ch["time"] - forward  # the chain's mean forward speed, not the last one
-            self._update("odometry", r, H, R)
+            self._update(r, H, R)
         self._odo = {"turn": 0.0, "time": 0.0, "nav": 0.0, "ok": True, "started": True}
 
     def _apply(self, dx: NDArray) -> None:
@@ -339,14 +343,18 @@ class LevelledNavigator:
         self.c_bm = cfg.c_bm
         self.buffer: list[Increment] = []
         self.nav: RevolutionNavigator | None = None
+        self.aiding = Aiding.from_config(cfg)
         self._fixes: list[PositionFix] = []
 
-    def add_fix(self, fix: PositionFix) -> None:
-        """A GNSS position (module time); held until the navigation starts."""
+    def add_fix(self, fix: PositionFix) -> bool:
+        """A GNSS position (module time), held until the navigation starts; False when it falls
+        after the GNSS window."""
         if self.nav is not None:
-            self.nav.add_fix(fix)
-        else:
-            self._fixes.append(fix)
+            return self.nav.add_fix(fix)
+        if not self.aiding.in_window(fix):
+            return False
+        self._fixes.append(fix)
+        return True
 
     def _begin(self) -> list[NavState]:
         cfg = self.cfg
@@ -356,8 +364,7 @@ class LevelledNavigator:
         dv = np.array([s.dv_m for s in self.buffer[:n]])
         c_nb = align(self.c_bm.apply(th), self.c_bm.apply(dv), cfg.heading)
         st = NavState(self.buffer[0].t0, cfg.lat, cfg.lon, cfg.alt, np.zeros(3), c_nb)
-        self.nav = RevolutionNavigator(st, self.c_bm, cfg.policy, cfg.vertical,
-                                       aiding_setup=Aiding.from_config(cfg))
+        self.nav = RevolutionNavigator(st, self.c_bm, cfg.policy, cfg.vertical, aiding_setup=self.aiding)
         for fix in self._fixes:
             self.nav.add_fix(fix)
         self._fixes.clear()
