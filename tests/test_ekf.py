@@ -50,6 +50,27 @@ def test_body_velocity_jacobians_by_finite_differences():
         assert np.allclose(r_odo, Ho @ dx, rtol=1e-3, atol=1e-8)
 
 
+@pytest.mark.parametrize("pitch", [0.05, 1.3, -2.9])
+def test_vehicle_frame_from_the_axle_by_finite_differences(pitch):
+    """Built from the axle and gravity, the vehicle frame ignores the body's turn about the
+    axle (an encoder-less wheel's drifting angle), and its rows of H are the derivatives."""
+    rng = np.random.default_rng(5)
+    axle = np.array([0.0, 1.0, 0.0])
+    level = Rotation.from_euler("ZX", [0.8, 0.04]).as_matrix()  # heading and roll: forward is level
+    c = level @ Rotation.from_rotvec(pitch * axle).as_matrix()  # the body turned about the axle
+    v = np.array([6.0, 5.0, 0.3])
+    v_v, _ = aiding.vehicle_velocity(c, v, axle)
+    assert np.allclose(v_v, level.T @ v, atol=1e-12)  # the pitch about the axle is gone
+    assert np.allclose(aiding.vehicle_velocity(c, v)[0], c.T @ v)  # without an axle: the body frame
+    for _ in range(5):
+        dv, phi = rng.normal(0, 1e-4, 3), rng.normal(0, 1e-5, 3)
+        c_est, v_est = _perturbed(c, v, dv, phi)
+        dx = np.zeros(N)
+        dx[VEL], dx[ATT] = dv, phi
+        est, H = aiding.vehicle_velocity(c_est, v_est, axle)
+        assert np.allclose(est - v_v, H @ dx, rtol=1e-3, atol=1e-8)
+
+
 def test_gnss_lever_arm_jacobian():
     c = Rotation.from_euler("z", 0.7).as_matrix()
     lever = np.array([0.0, -0.75, -1.2])

@@ -61,7 +61,7 @@ def test_the_wheel_aided_and_unaided_against_the_issue_targets():
 def test_field_test_cli_outputs(tmp_path, capsys):
     assert main(["field-test", "--seeds", "1", "--out", str(tmp_path), "--quiet"]) == 0
     data = json.loads((tmp_path / "field_test.json").read_text())
-    assert set(data["medians"]) == {"chassis", "vertical", "longitudinal", "wheel"}
+    assert set(data["medians"]) == {"chassis", "vertical", "longitudinal", "wheel", "wheel-encoderless"}
     for mount in data["medians"].values():
         assert {"unaided", "aided"} <= set(mount)
         for f in mount.values():
@@ -92,3 +92,14 @@ def test_the_filter_covariance_is_consistent_with_its_errors():
     nees = np.array(nees)
     assert 0.2 < nees.mean() < 6.0  # 2 for a consistent filter; a factor three either way
     assert np.mean(nees > 9.21) < 0.15  # beyond the 99 % bound: 1 % expected, some correlated excess
+
+
+def test_the_encoder_less_wheel_navigates_as_well_as_with_an_index_sensor():
+    """No index sensor: the module's angle is its own integrated axis gyro, so the mount frame
+    drifts about the axle by the gyro's bias and scale factor (tens of degrees over the drive);
+    odometry and the non-holonomic constraint in a vehicle frame built from the axle and gravity
+    keep the navigation to the aided wheel's targets (it was 6.7 % with the mount frame's)."""
+    rows = [field_test.run_mount("wheel-encoderless", "aided", seed=s).figures for s in range(3)]
+    assert np.median([r["final_pct"] for r in rows]) < 0.5
+    assert np.median([r["max_pct"] for r in rows]) < 1.0
+    assert max(abs(r["final_attitude_deg"][1]) for r in rows) > 5.0  # the mount frame's drift about the axle

@@ -19,36 +19,68 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from rotmod.frames import cross3
 from rotmod.nav.ekf import ATT, BG, POS, RADIUS, SPIN, VEL, FilterSettings, N, skew
 
+DOWN = np.array([0.0, 0.0, 1.0])
 
-def _body_velocity_rows(c_nb: NDArray, v_n: NDArray) -> NDArray:
-    """``d v_b / d dx`` (3 x N): ``v_b = C_bn v_n`` with velocity and attitude errors."""
+
+def vehicle_velocity(c_nb: NDArray, v_n: NDArray, axle_b: NDArray | None = None) -> tuple[NDArray, NDArray]:
+    """The velocity in the vehicle frame (forward, right, down; m/s) and its rows of ``H`` (3 x N).
+
+    With ``axle_b`` None the vehicle frame is the body frame, ``v_v = C_bn v_n``. With
+    ``axle_b`` (the axle in the body frame, a unit vector pointing right) it is built from the axle's
+    direction ``a = C_nb axle_b`` and gravity alone, level along the track: right ``a``,
+    forward ``a x down`` normalised, down their cross product. That frame does not
+    depend on the body's rotation about the axle: the right frame for a wheel without an
+    index sensor, whose body frame turns about the axle with the module's angle estimate
+    (its own gyro, integrated) and is no longer the vehicle's (the road's grade is then
+    not modelled). An attitude error ``phi`` moves the axle by ``-phi x a``.
+    """
+    v = np.asarray(v_n, dtype=float)
     H = np.zeros((3, N))
-    c_bn = c_nb.T
-    H[:, VEL] = c_bn
-    H[:, ATT] = -c_bn @ skew(v_n)
-    return H
+    if axle_b is None:
+        c_bn = c_nb.T
+        H[:, VEL] = c_bn
+        H[:, ATT] = -c_bn @ skew(v)
+        return c_bn @ v, H
+    a = c_nb @ axle_b
+    ad = cross3(a, DOWN)
+    n = float(np.linalg.norm(ad))
+    x = ad / n
+    z = cross3(x, a)
+    E = np.array([x, a, z])
+
+    def through_x(u: NDArray) -> NDArray:
+        """``g`` with ``dx . u = da . g`` (``dx`` from a change ``da`` of the axle)."""
+        return cross3(DOWN, (u - x * float(x @ u)) / n)
+
+    g = np.array([through_x(v), v, through_x(cross3(a, v)) + cross3(v, x)])
+    H[:, VEL] = E
+    H[:, ATT] = -np.array([cross3(a, gi) for gi in g])  # da . g = -(phi x a) . g = -phi . (a x g)
+    return E @ v, H
 
 
-def nhc(c_nb: NDArray, v_n: NDArray, s: FilterSettings) -> tuple[NDArray, NDArray, NDArray]:
-    """Sideways and vertical body velocity are zero."""
-    v_b = c_nb.T @ v_n
-    return v_b[1:], _body_velocity_rows(c_nb, v_n)[1:], np.eye(2) * s.nhc**2
+def nhc(c_nb: NDArray, v_n: NDArray, s: FilterSettings, axle_b: NDArray | None = None
+        ) -> tuple[NDArray, NDArray, NDArray]:
+    """Sideways and vertical vehicle velocity are zero (the vehicle frame of :func:`vehicle_velocity`)."""
+    v_v, H = vehicle_velocity(c_nb, v_n, axle_b)
+    return v_v[1:], H[1:], np.eye(2) * s.nhc**2
 
 
-def odometry(c_nb: NDArray, v_n: NDArray, rolled_speed: float, radius_scale: float, s: FilterSettings
-             ) -> tuple[NDArray, NDArray, NDArray]:
-    """Forward body velocity equals the wheel's rolling speed ``rolled_speed (1 + k)``.
+def odometry(c_nb: NDArray, v_n: NDArray, rolled_speed: float, radius_scale: float, s: FilterSettings,
+             axle_b: NDArray | None = None) -> tuple[NDArray, NDArray, NDArray]:
+    """Forward vehicle velocity equals the wheel's rolling speed ``rolled_speed (1 + k)``.
 
     ``rolled_speed`` (m/s, forward positive) is the nominal radius times the turn over
-    the increment's duration; ``v_n`` the navigation's mean velocity over it.
+    the increment's duration; ``v_n`` the navigation's mean velocity over it; the vehicle
+    frame as in :func:`vehicle_velocity`.
     """
-    H = _body_velocity_rows(c_nb, v_n)[:1]
+    v_v, H = vehicle_velocity(c_nb, v_n, axle_b)
+    H = H[:1].copy()
     H[0, RADIUS] = -rolled_speed
-    predicted = (c_nb.T @ v_n)[0]
     sigma = s.odometry + s.odometry_share * abs(rolled_speed)
-    return np.array([predicted - rolled_speed * (1.0 + radius_scale)]), H, np.array([[sigma**2]])
+    return np.array([v_v[0] - rolled_speed * (1.0 + radius_scale)]), H, np.array([[sigma**2]])
 
 
 def zupt(v_n: NDArray, s: FilterSettings) -> tuple[NDArray, NDArray, NDArray]:

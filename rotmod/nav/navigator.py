@@ -109,6 +109,9 @@ class RevolutionNavigator:
         self._c_mb = c_bm.inv().as_matrix()
         self._c_bm = c_bm.as_matrix()
         self._axis_b = self._c_bm[:, 2].copy()
+        #: the axle, pointing right, that the vehicle frame is built from where the mount frame
+        #: is not the vehicle's (the left wheel's axis points left)
+        self._axle_b = np.copysign(1.0, self._axis_b[1]) * self._axis_b if policy.vehicle_from_axle else None
         self.policy = policy
         self.closure = (closure or ClosureCalibrator()) if policy.closure else None
         # closure bookkeeping, in the navigation frame: sums of the axis direction times
@@ -188,9 +191,10 @@ class RevolutionNavigator:
             # update): their unmodulated biases would otherwise act at every stop. The
             # axle component is kept (closure-corrected): it carries any error in the
             # module's held angle, which the next index pulse takes back exactly. Without an
-            # index sensor no pulse takes anything back: the axle is held too.
-            axes = 2 if self.policy.index_sensor else 3
-            dtheta[:axes] = w_frame[:axes] * duration
+            # index sensor no pulse takes anything back, and the module's angle stays held
+            # while the wheel may creep: the axle component (bias taken off) is the mount
+            # frame's true turn about the axle, the filter's to correct.
+            dtheta[:2] = w_frame[:2] * duration
         c_nm = self.sins.C @ self._c_bm
         v0 = self.sins.v.copy()
         self.sins.step(duration, self._c_bm @ dtheta, self._c_bm @ dv)
@@ -205,7 +209,7 @@ class RevolutionNavigator:
                     kf.P[ATT, ATT] += np.outer(axle_n, axle_n) * sigma**2
             gyro_h = bias_h.copy()
             if held:
-                gyro_h[:2 if self.policy.index_sensor else 3] = 0.0  # the held attitude was not integrated
+                gyro_h[:2] = 0.0  # the held attitude was not integrated
             kf.predict(duration, c_nm @ dv, c_nm, gyro_h, bias_h, turn, self.policy.standstill_hold)
             self._aid(inc, bias_h, still_residual, v0, vehicle_xy)
         if self.closure is not None and inc.end_pulse:
@@ -253,7 +257,7 @@ class RevolutionNavigator:
             self._update(*aiding.zaru(still_residual, bias_h, inc.duration, s,
                                               axle=not pol.index_sensor))
         elif pol.constrained(inc):
-            self._update(*aiding.nhc(sd.C, sd.v, s))
+            self._update(*aiding.nhc(sd.C, sd.v, s, self._axle_b))
         if pol.rolled(inc):
             self._odometry(inc, v0)
         sums = inc.sum_dtheta_s[:2]
@@ -281,7 +285,7 @@ class RevolutionNavigator:
         velocity error is not the present one.
         """
         ch = self._odo
-        forward = (self.sins.C.T @ (0.5 * (v0 + self.sins.v)))[0]
+        forward = aiding.vehicle_velocity(self.sins.C, 0.5 * (v0 + self.sins.v), self._axle_b)[0][0]
         ch["turn"] += inc.turn
         ch["time"] += inc.duration
         ch["nav"] += forward * inc.duration
@@ -291,7 +295,7 @@ class RevolutionNavigator:
         if ch["ok"] and ch["started"] and 0.0 < ch["time"] <= ODOMETRY_CHAIN_S:
             speed = self.aiding.rolling_sign * ch["turn"] * self.aiding.wheel_radius / ch["time"]
             sd, s = self.sins, self.aiding.settings
-            r, H, R = aiding.odometry(sd.C, sd.v, speed, self.radius_scale, s)
+            r, H, R = aiding.odometry(sd.C, sd.v, speed, self.radius_scale, s, self._axle_b)
             r[0] += ch["nav"] / ch["time"] - forward  # the chain's mean forward speed, not the last one
             self._update(r, H, R)
         self._odo = {"turn": 0.0, "time": 0.0, "nav": 0.0, "ok": True, "started": True}

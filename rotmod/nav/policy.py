@@ -19,7 +19,9 @@ and static protocols) asks it; nothing else restates these rules.
 - The filter's updates (:data:`UPDATES`) apply where the mount allows: odometry and
   zero-velocity updates only on a wheel (only a wheel tells the host it stopped and
   how far it rolled), the non-holonomic constraint on any vehicle mount while it
-  moves, GNSS on any; none on a turntable.
+  moves, GNSS on any; none on a turntable. On a wheel without an index sensor the
+  non-holonomic constraint and odometry are taken in a vehicle frame built from the
+  axle and gravity (:attr:`MountPolicy.vehicle_from_axle`).
 """
 
 from __future__ import annotations
@@ -64,6 +66,12 @@ class MountPolicy:
     def filtering(self) -> bool:
         """The aiding filter runs (it estimates the biases even with GNSS alone)."""
         return bool(self.updates)
+
+    @property
+    def vehicle_from_axle(self) -> bool:
+        """The vehicle frame is found from the axle and gravity, not the mount frame: a wheel
+        without an index sensor, whose angle (its own gyro, integrated) drifts about the axle."""
+        return self.standstill_hold and not self.index_sensor
 
     def may_calibrate(self, inc: Increment) -> bool:
         """True when ``inc`` may update the closure estimate."""

@@ -154,7 +154,8 @@ def run_field_test(seeds: int = 1, laps: int = 1, preset: str = "mti1",
 
 
 ERROR_STEP_S = 0.5  #: s, the grid on which the median error growth is drawn
-COLOURS = {"chassis": "tab:red", "vertical": "tab:blue", "longitudinal": "tab:green", "wheel": "tab:purple"}
+COLOURS = {"chassis": "tab:red", "vertical": "tab:blue", "longitudinal": "tab:green", "wheel": "tab:purple",
+           "wheel-encoderless": "tab:orange"}
 STYLES = {"paper": ":", "unaided": "--", "aided": "-"}
 
 

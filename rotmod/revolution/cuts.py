@@ -5,7 +5,8 @@ one schedule, one sample and one pulse at a time, as the firmware runs it),
 :func:`make_cuts` (the same schedule driven over a whole record),
 :func:`is_standstill` (the one rule for "the rotating part did not turn"), and the
 index events of a module without an index sensor (:class:`AxisGyroIndex`, streaming,
-and :func:`pulses_from_axis_gyro` driving it over a record).
+and :func:`pulses_from_axis_gyro` driving it over a record; :func:`encoderless_pulses`
+with the module's hold at stops).
 
 Cuts are made at every index pulse, plus a stall cut when no pulse comes within
 ``stall_timeout`` s (and again every ``stall_timeout`` s), so that partial increments
@@ -315,5 +316,40 @@ def pulses_from_axis_gyro(samples: ImuSamples, phi0: float = 0.0, index_angle: f
     idx = AxisGyroIndex(phi0, index_angle)
     ev = [e for k in range(len(samples))
           for e in idx._events(samples.t[k], samples.t[k + 1], samples.dtheta[k, 2])]
+    return IndexPulses(np.array([e[0] for e in ev]), np.array([e[1] for e in ev], dtype=int),
+                       np.array([e[2] for e in ev], dtype=int))
+
+
+def encoderless_pulses(samples: ImuSamples, phi0: float, index_angle: float = 0.0,
+                       stall_timeout: float = np.inf, standstill_rate: float = STANDSTILL_RATE
+                       ) -> IndexPulses:
+    """The index events an encoder-less module makes over a record, its stops held.
+
+    As the module (``module_fw.ecu``) does: :class:`AxisGyroIndex` runs beside the cut
+    schedule (opened at ``phi0``, the wheel's angle at the first sample), and what the
+    axis gyro integrates over an increment the schedule calls stopped is taken off the
+    index's angle (bias, not rotation: it must not bring the next event forward).
+    Feeding the result to :func:`make_cuts` gives the module's cuts.
+    """
+    t, gz = samples.t, samples.dtheta[:, 2]
+    cum = np.concatenate([[0.0], np.cumsum(gz)])
+    idx = AxisGyroIndex(phi0, index_angle)
+    sched = CutSchedule(float(np.max(samples.dt)), index_angle, stall_timeout, standstill_rate,
+                        (float(t[0]), phi0))
+    ev: list[tuple[float, int, int]] = []
+    last: Cut | None = None
+    for k in range(len(samples)):
+        new = idx._events(t[k], t[k + 1], gz[k])
+        for tp, d, _ in new:
+            sched.add_pulse(tp, d)
+        ev += new
+        cuts = sched.add_sample(t[k], t[k + 1], gz[k], (samples.dv[k, 0], samples.dv[k, 1]))
+        last = last or sched.first
+        for cut in cuts:
+            assert last is not None
+            if not cut.is_pulse and cut.angle == last.angle:  # a stopped increment
+                idx.g -= float(np.interp(cut.t, t, cum) - np.interp(last.t, t, cum))
+            last = cut
+        sched.trim()
     return IndexPulses(np.array([e[0] for e in ev]), np.array([e[1] for e in ev], dtype=int),
                        np.array([e[2] for e in ev], dtype=int))

@@ -8,7 +8,9 @@ truth), and the file format of a reference track: :func:`write_track_csv` (truth
 GNSS, ``t_s,lat_deg,lon_deg,h_m`` first) and :func:`read_track_csv`.
 
 Field mounts: the IMU on the chassis (no rotation), a 4 Hz platform with a vertical
-or a longitudinal axis, the rear right wheel. Static mounts: ``none`` (no rotation),
+or a longitudinal axis, the rear right wheel with an index sensor (``wheel``) and
+without one (``wheel-encoderless``: the module indexes on its own integrated axis gyro,
+so its angle drifts with the gyro's bias and scale factor). Static mounts: ``none`` (no rotation),
 ``vertical`` and ``horizontal`` (a longitudinal axis) turning at 0.5 Hz on a
 laboratory turntable. The car (or turntable) stands still for the first 10 s; the
 navigation levels on the first ``ALIGN_S`` of them with the heading given. A wheel's
@@ -34,6 +36,7 @@ from rotmod import earth
 from rotmod.frames import euler_from_attitude
 from rotmod.mount import Mount, fixed_mount, platform_mount, wheel_mount
 from rotmod.nav.config import NavConfig
+from rotmod.revolution.cuts import encoderless_pulses
 from rotmod.revolution.demodulation import start_angle_from_gravity
 from rotmod.sim.imu_errors import ImuErrorState, ImuSpec, corrupt, preset
 from rotmod.sim.imu_sim import PointTruth, axis_point_truth, sample_times, simulate_imu
@@ -41,7 +44,9 @@ from rotmod.sim.rotation import FixedProfile, RotationProfile, WheelProfile, con
 from rotmod.sim.trajectory import GroundTrajectory, field_route, simulate_gnss, static
 from rotmod.types import ImuSamples, IndexPulses, PositionFix
 
-FIELD_MOUNTS = ("chassis", "vertical", "longitudinal", "wheel")
+FIELD_MOUNTS = ("chassis", "vertical", "longitudinal", "wheel", "wheel-encoderless")
+#: field mounts without an index sensor: the module indexes on its own integrated axis gyro
+ENCODERLESS = ("wheel-encoderless",)
 GNSS_SIGMA_H, GNSS_SIGMA_V = 0.5, 1.0  #: simulated GNSS noise, m (1 sigma)
 STATIC_MOUNTS = {"none": "none", "vertical": "vertical", "horizontal": "longitudinal"}
 WHEEL_GYRO_RANGE = np.deg2rad(4000.0)  #: rad/s; 50 km/h on a 0.3 m wheel is 2650 deg/s
@@ -103,7 +108,7 @@ def _mount_and_profile(kind: str, mount: str, traj: GroundTrajectory, seed: int,
         return turntable(mount, duration, seed)
     if mount == "chassis":
         return Mount(kind="chassis"), FixedProfile()
-    if mount == "wheel":
+    if mount in ("wheel", *ENCODERLESS):
         m = wheel_mount("right")
         return m, WheelProfile(traj, m, WHEEL_RADIUS_TRUE)
     return platform_mount(mount), constant_rate(PLATFORM_HZ, duration, ripple=1e-3, jitter=1e-3, seed=seed)
@@ -134,7 +139,7 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
         if not 1 <= laps <= 50:
             raise ValueError(f"--laps must be 1 to 50, not {laps}")
         traj = field_route(laps)
-        if mount == "wheel" and wheel_range:
+        if mount in ("wheel", *ENCODERLESS) and wheel_range:
             spec = dataclasses.replace(spec, gyro=dataclasses.replace(spec.gyro, range=WHEEL_GYRO_RANGE))
         t = sample_times(traj.duration - 0.5, spec.rate_hz)
     else:
@@ -143,16 +148,21 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
     exact = simulate_imu(traj, m, prof, t)
     dth, dv, sat = corrupt(ImuErrorState.draw(spec, seed), exact.dt, exact.dtheta, exact.dv)
     samples = ImuSamples(t, dth, dv, sat)
-    pulses = index_pulses(prof, t[-1]) if m.rotating else None
-    if pulses is not None:  # the module's timer captures them (the wire carries microseconds)
-        pulses.t = np.round(pulses.t / PULSE_CAPTURE_S) * PULSE_CAPTURE_S
     g = float(earth.gravity(traj.lat0, traj.alt0))
     start_angle = start_angle_from_gravity(samples, m.c_bm, g, ALIGN_S) if m.is_wheel else None
+    index_sensor = mount not in ENCODERLESS
+    if not index_sensor:
+        pulses = encoderless_pulses(samples, start_angle or 0.0, m.index_angle, STALL_S)
+    else:
+        pulses = index_pulses(prof, t[-1]) if m.rotating else None
+        if pulses is not None:  # the module's timer captures them (the wire carries microseconds)
+            pulses.t = np.round(pulses.t / PULSE_CAPTURE_S) * PULSE_CAPTURE_S
     first = t[0] if (start_angle is not None or not m.rotating) else float(pulses.t[pulses.t > t[0]][0])
     truth0 = axis_point_truth(traj, m, [first])
     heading = float(euler_from_attitude(truth0.c_nb[0])[2])
     nav = NavConfig(mount=m.kind, lat=float(truth0.lat[0]), lon=float(truth0.lon[0]),
-                    alt=float(truth0.alt[0]), heading=heading, align_s=ALIGN_S, closure=closure,
+                    alt=float(truth0.alt[0]), heading=heading, align_s=ALIGN_S,
+                    closure=closure and index_sensor, index_sensor=index_sensor,
                     stationary=kind == "static", updates=updates, wheel_radius=WHEEL_RADIUS,
                     gnss_until=gnss_until, gnss_lever_b=tuple(-np.asarray(m.axis_position_b)))
     rate = None if not m.rotating or m.is_wheel else (STATIC_HZ if kind == "static" else PLATFORM_HZ)
