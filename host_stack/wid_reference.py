@@ -5,7 +5,9 @@ distance on its own clock, the clock offset (both at the first 0.3 m of motion,
 :func:`rotmod.motion.time_offset`), the start position (the mean at rest), the heading
 (the GNSS track's first metres of motion), the GNSS window (up to one second after the
 car first exceeds 2 m/s: the initialisation a wheel-odometry-plus-chassis-gyro dead
-reckoning gets on the same data), the navigation configuration and the error figures.
+reckoning gets on the same data), the navigation configuration and the error figures;
+and which wheels steer: :func:`steering_departure` of a wheel's navigated heading from
+the chassis IMU's yaw (:func:`chassis_yaw`), :func:`rear_pair` the wheels that do not.
 Nothing in it is tuned per trial.
 """
 
@@ -18,6 +20,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import uniform_filter1d
+from scipy.spatial.transform import Rotation
 
 from host_stack.gnss_input import WID_ROW_S, read_wid_gnss
 from host_stack.navigate import NavRecord
@@ -31,6 +34,9 @@ from rotmod.nav.policy import AIDING_MODES
 from rotmod.types import PositionFix
 
 HEADING_DISTANCE_M = 5.0  #: the heading comes from the GNSS track's first metres of motion
+#: its uncertainty, rad: the first metres at walking pace give a few degrees (trial06's first 5 m
+#: point 13 deg off the course that follows); the GNSS window then refines it
+HEADING_SIGMA = np.deg2rad(15.0)
 GNSS_UNTIL_SPEED = 2.0  #: m/s: GNSS is used until one second after the car first exceeds this
 SPEED_WINDOW = 50  #: GNSS rows (0.5 s) the speed is smoothed over
 
@@ -80,6 +86,7 @@ class WidReference:
                    ) -> NavConfig:
         """The host's configuration: encoder-less wheel, levelled on the rest before the drive."""
         return NavConfig(mount=mount, lat=self.lat, lon=self.lon, alt=self.alt, heading=self.heading,
+                         heading_sigma=HEADING_SIGMA,
                          align_s=max(min(rest_s - 0.5, 9.0), 0.5), updates=AIDING_MODES[aiding],
                          gnss_until=self.gnss_until_s, index_sensor=False, wheel_radius=wheel_radius,
                          gnss_sigma_h=sigma_h)
@@ -106,3 +113,60 @@ class WidReference:
         ref = earth.lla_difference_ned(rlat, rlon, 0.0, self.lat, self.lon, 0.0)
         nav = earth.lla_difference_ned(nlat, nlon, 0.0, self.lat, self.lon, 0.0)
         plot_track(path, nav, ref, error, t)
+
+
+STEERING_TREND = 1  #: polynomial degree taken off a departure (the two gyros' bias difference)
+
+
+def chassis_yaw(t: NDArray, gyro: NDArray, accel: NDArray, corrupt: NDArray, rest_s: float = 1.0
+                ) -> NDArray:
+    """The chassis IMU's yaw (rad, integrated from 0) about the down direction it sees at rest:
+    clockwise from above positive, as a heading.
+
+    ``t`` (s), ``gyro`` (rad/s) and ``accel`` (m/s^2, specific force) as recorded, ``corrupt``
+    the rows kept out; ``rest_s`` the opening seconds at rest that give the down direction.
+    """
+    rest = (t - t[0] < rest_s) & ~corrupt
+    down = -np.mean(accel[rest], axis=0)  # specific force at rest points up
+    rate = np.where(corrupt, 0.0, gyro @ (down / np.linalg.norm(down)))
+    return np.concatenate([[0.0], np.cumsum(rate[:-1] * np.diff(t))])
+
+
+def axle_heading(records: list[NavRecord]) -> NDArray:
+    """The heading (rad, unwrapped) of the forward direction across the axle, per record.
+
+    The wheel's body y axis is its axle; forward is the axle crossed with down (the
+    vehicle frame of :func:`rotmod.nav.aiding.vehicle_velocity`), whatever the body's
+    turn about the axle.
+    """
+    c = Rotation.concatenate([r.state.c_nb for r in records]).as_matrix()
+    forward = np.cross(c[:, :, 1], [0.0, 0.0, 1.0])
+    return np.unwrap(np.arctan2(forward[:, 1], forward[:, 0]))
+
+
+def steering_departure(records: list[NavRecord], t_chassis: NDArray, yaw_chassis: NDArray,
+                       start_s: float) -> float:
+    """RMS (rad) of a wheel's navigated heading (:func:`axle_heading`) less the chassis yaw after
+    ``start_s``, a linear trend off.
+
+    A rear (non-steering) wheel turns with the chassis; a steered one departs from it by
+    the steering angle. The trend takes the two gyros' bias difference off. Both on one
+    clock (the WID DOTs record on a common one).
+    """
+    t = np.array([r.t for r in records])
+    m = t > start_s
+    if m.sum() < 3:
+        return float("nan")
+    d = axle_heading(records)[m] - np.interp(t[m], t_chassis, yaw_chassis)
+    fit = np.polyval(np.polyfit(t[m], d, STEERING_TREND), t[m])
+    return float(np.sqrt(np.mean((d - fit) ** 2)))
+
+
+def rear_pair(departure: dict[str, float], side: dict[str, str]) -> list[str]:
+    """The rear wheels: on each side of the car the wheel departing least from the chassis yaw."""
+    rear = []
+    for s in sorted(set(side.values())):
+        wheels = [w for w in departure if side[w] == s and np.isfinite(departure[w])]
+        if len(wheels) >= 2:
+            rear.append(min(wheels, key=lambda w: departure[w]))
+    return sorted(rear)

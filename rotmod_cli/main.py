@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import threading
 import time
@@ -341,26 +342,45 @@ def _cmd_config(args: argparse.Namespace) -> int:
 
 def _cmd_wid(args: argparse.Namespace) -> int:
     """A WID trial's wheel IMU (or every wheel: ``--wheel all``) through the encoder-less module and
-    the host, against its GNSS-RTK."""
-    if args.wheel == "all":
-        import copy
+    the host, against its GNSS-RTK; with every wheel, which are the rear ones."""
+    if args.wheel != "all":
+        return _wid_wheel(args, Path(args.out))[0]
+    from host_stack.outputs import write_json
+    from host_stack.wid_reference import rear_pair
 
-        rc = 0
-        for k in range(1, 5):
-            one = copy.copy(args)
-            one.wheel, one.out = f"IMU{k}", str(Path(args.out) / f"IMU{k}")
-            rc = max(rc, _cmd_wid(one))
-        return rc
+    rc, departure, side, figures = 0, {}, {}, {}
+    for k in range(1, 5):
+        wheel = f"IMU{k}"
+        one = argparse.Namespace(**{**vars(args), "wheel": wheel})
+        code, report = _wid_wheel(one, Path(args.out) / wheel)
+        rc = max(rc, code)
+        if report:
+            departure[wheel] = report.get("steering_departure_deg", float("nan"))
+            side[wheel] = report["mount"]
+            figures[wheel] = report["error_end_pct_of_distance"]
+    rear = rear_pair(departure, side)
+    if rear:
+        front = sorted(set(departure) - set(rear))
+        print(f"rear (non-steering) wheels, from the data: {', '.join(rear)}: their heading departs "
+              f"{', '.join(f'{departure[w]:.1f}' for w in rear)} deg RMS from the chassis IMU's yaw, the "
+              f"steered {', '.join(front)} {', '.join(f'{departure[w]:.1f}' for w in front)} deg")
+    write_json(Path(args.out) / "wheels.json", {"rear": rear, "steering_departure_deg": departure,
+                                                "mount": side, "error_end_pct_of_distance": figures})
+    return rc
+
+
+def _wid_wheel(args: argparse.Namespace, out: Path) -> tuple[int, dict]:
+    """One wheel of a WID trial into ``out``; the exit status and the report written (empty on failure)."""
     from dbc import candump
     from host_stack.outputs import write_json
     from host_stack.pipeline import run_host
     from host_stack.receive import read_log
-    from host_stack.wid_reference import WidReference
+    from host_stack.wid_reference import WidReference, chassis_yaw, steering_departure
     from module_fw.recording import wid_traffic
     from module_fw.sources import read_wid, rest_period, wheel_distance, wheel_side
     from rotmod.mount import Mount
 
-    trial, out = Path(args.trial), Path(args.out)
+    trial = Path(args.trial)
     rec = read_wid(trial / f"{args.wheel}.csv")
     rolled = wheel_distance(rec, args.wheel_radius)
     ref = WidReference.load(trial / "GNSS.csv", rec.t, rolled, args.gnss_sigma)
@@ -372,16 +392,22 @@ def _cmd_wid(args: argparse.Namespace) -> int:
     run = run_host(read_log(out / "module.log"), cfg, out / "host", fixes=ref.fixes)
     if not run.navigated:
         print(f"rotmod wid: {trial}: nothing navigated", file=sys.stderr)
-        return 1
+        return 1, {}
     figures, hz = ref.score(run.records)
-    write_json(out / "report.json", {"trial": trial.name, "wheel": args.wheel, "mount": side, "frames": n,
-                                     "aiding": args.aiding, **figures})
+    report = {"trial": trial.name, "wheel": args.wheel, "mount": side, "frames": n, "aiding": args.aiding,
+              **figures}
+    if (trial / "CAR.csv").exists():  # the chassis IMU, on the wheels' clock: does this wheel steer?
+        car = read_wid(trial / "CAR.csv")
+        yaw = chassis_yaw(car.t, car.gyro, car.accel, car.corrupt)
+        departure = steering_departure(run.records, car.t, yaw, ref.motion_s)
+        report["steering_departure_deg"] = math.degrees(departure)
+    write_json(out / "report.json", report)
     ref.write_map(out / "map.png", run.records, hz)
     print(f"{trial.name} {args.wheel} ({side}): {figures['distance_m']:.0f} m driven; horizontal error at "
           f"the end {hz[-1]:.1f} m ({figures['error_end_pct_of_distance']:.1f} %), max {hz.max():.1f} m; "
           f"GNSS until {cfg.gnss_until:.1f} s (motion from {ref.motion_s:.1f} s)")
     print(f"wrote {out / 'report.json'}, {out / 'map.png'}, {out / 'module.log'}")
-    return 0
+    return 0, report
 
 
 DEMO_GNSS_S = 30.0  #: s of GNSS the demo's host gets

@@ -72,15 +72,24 @@ def test_the_wheel_at_rest_is_seen_stopped_despite_its_gyro_bias():
     assert not any(i.stopped for i in incs if rest + 2.0 < i.t0 < rest + 6.0)  # driving away
 
 
-def test_wid_command_aligns_the_clocks_and_reports(tmp_path, capsys):
+def test_wid_command_aligns_the_clocks_reports_and_finds_the_rear_wheels(tmp_path, capsys):
     from rotmod_cli.main import main
 
-    assert main(["wid", str(WID / "trial06"), "--wheel", "IMU2", "--out", str(tmp_path)]) == 0
-    rep = json.loads((tmp_path / "report.json").read_text())
+    assert main(["wid", str(WID / "trial06"), "--wheel", "all", "--out", str(tmp_path)]) == 0
+    rep = json.loads((tmp_path / "IMU2" / "report.json").read_text())
     for key in ("distance_m", "horizontal_error_end_m", "horizontal_error_max_m", "horizontal_error_rms_m",
                 "error_end_pct_of_distance"):
         assert np.isfinite(rep[key])
     assert 150.0 < rep["distance_m"] < 220.0  # the README's 184 m
     assert abs(rep["imu_to_gnss_offset_s"]) < 2.0 and rep["gnss_until_s"] > rep["motion_start_s"]
     assert rep["mount"] == "wheel-right"  # IMU1/IMU2 turn negatively about z driving forward
-    assert (tmp_path / "map.png").stat().st_size > 10000 and (tmp_path / "module.log").exists()
+    assert (tmp_path / "IMU2" / "map.png").stat().st_size > 10000
+    assert (tmp_path / "IMU2" / "module.log").exists()
+    wheels = json.loads((tmp_path / "wheels.json").read_text())
+    # the rear pair turns with the chassis IMU (0.5-0.6 deg RMS); the steered pair departs by twice that
+    assert wheels["rear"] == ["IMU2", "IMU4"]
+    dep = wheels["steering_departure_deg"]
+    assert max(dep["IMU2"], dep["IMU4"]) * 1.5 < min(dep["IMU1"], dep["IMU3"])
+    # encoder-less, GNSS for five seconds of driving: every wheel within 8 % of the distance (it was 75 %)
+    assert all(v < 8.0 for v in wheels["error_end_pct_of_distance"].values()), wheels
+    assert "rear (non-steering) wheels, from the data: IMU2, IMU4" in capsys.readouterr().out

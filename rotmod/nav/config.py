@@ -7,6 +7,7 @@ closure and standstill rules follow from it (:class:`rotmod.nav.policy.MountPoli
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from scipy.spatial.transform import Rotation
@@ -24,6 +25,7 @@ class NavConfig:
     lon: float = 0.0  #: rad
     alt: float = 0.0  #: m
     heading: float = 0.0  #: rad, given (a MEMS gyro cannot find north)
+    heading_sigma: float = math.radians(1.0)  #: rad, the given heading's uncertainty (the filter's prior)
     align_s: float = 9.0  #: levelling period at rest from the first increment, s
     closure: bool = True  #: revolution closure (where the mount allows it)
     vertical: str = "hold"  #: the vertical channel: "hold" (a level road) or "free"
@@ -46,6 +48,8 @@ class NavConfig:
             raise ValueError(f"unknown update(s) {sorted(unknown)}; choose from {list(UPDATES)}")
         object.__setattr__(self, "updates", tuple(self.updates))
         object.__setattr__(self, "gnss_lever_b", tuple(float(x) for x in self.gnss_lever_b))
+        if not 0.0 < self.heading_sigma <= math.pi:
+            raise ValueError(f"heading sigma must be above 0 and at most pi rad, not {self.heading_sigma}")
         if not 0.05 <= self.wheel_radius <= 2.0:
             raise ValueError(f"wheel radius must be 0.05 to 2 m, not {self.wheel_radius}")
 

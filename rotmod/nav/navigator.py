@@ -79,6 +79,7 @@ class Aiding:
 
     @classmethod
     def from_config(cls, cfg: NavConfig, settings: FilterSettings = DEFAULT_SETTINGS) -> Aiding:
+        settings = dataclasses.replace(settings, heading=cfg.heading_sigma)
         if not cfg.index_sensor:  # no closure: the axis gyro's scale factor is the filter's to find
             settings = dataclasses.replace(settings, axis_scale=ENCODERLESS_SCALE_SIGMA,
                                            axis_gyro_bias=settings.gyro_bias)

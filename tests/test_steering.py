@@ -1,0 +1,51 @@
+"""Which wheels steer: a wheel's heading against the chassis IMU's yaw, on synthetic drives."""
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from host_stack.navigate import NavRecord
+from host_stack.wid_reference import axle_heading, chassis_yaw, rear_pair, steering_departure
+from rotmod.types import NavState
+
+T = np.arange(0.0, 60.0, 0.1)
+YAW = 0.4 * np.sin(T / 9.0)  # the chassis's heading, rad
+
+
+def _records(heading: np.ndarray, spin: np.ndarray) -> list[NavRecord]:
+    """A wheel's records: heading about down, the body turned about its axle (y) by ``spin``."""
+    c = Rotation.from_euler("ZY", np.c_[heading, spin])
+    return [NavRecord(float(t), NavState(float(t), 0.0, 0.0, 0.0, np.zeros(3), c[k]), "navigating", 1, k)
+            for k, t in enumerate(T)]
+
+
+def test_the_axle_heading_ignores_the_wheel_turning_about_its_axle():
+    spin = 7.0 * T  # many turns: the body frame's pitch is anything
+    assert np.allclose(axle_heading(_records(YAW, spin)), YAW, atol=1e-9)
+
+
+def test_the_chassis_yaw_integrates_the_rate_about_down():
+    down = np.array([0.3, -0.2, 0.93])
+    down /= np.linalg.norm(down)
+    t = np.arange(0.0, 60.0, 0.005)
+    rate = 0.4 / 9.0 * np.cos(t / 9.0)  # of YAW's
+    corrupt = np.zeros(len(t), bool)
+    corrupt[5000] = True  # a corrupt row counts as no rotation, never as its garbage
+    gyro = np.outer(rate, down)
+    gyro[5000] = 1e30
+    accel = np.tile(-9.81 * down, (len(t), 1))  # specific force at rest: up
+    yaw = chassis_yaw(t, gyro, accel, corrupt)
+    assert np.allclose(yaw, 0.4 * np.sin(t / 9.0), atol=1e-3)
+
+
+def test_steered_wheels_depart_from_the_chassis_and_rear_ones_do_not():
+    steer = 0.15 * np.sin(T / 3.0)  # a steering angle of up to 8.6 deg
+    drift = 0.002 * T  # a gyro bias difference: taken off as the trend
+    rear = _records(YAW + drift, 5.0 * T)
+    front = _records(YAW + steer, 5.0 * T)
+    d_rear = steering_departure(rear, T, YAW, 5.0)
+    d_front = steering_departure(front, T, YAW, 5.0)
+    assert d_rear < 1e-6
+    assert abs(d_front - np.std(steer[T > 5.0])) < 0.02
+    assert rear_pair({"IMU1": d_front, "IMU2": d_rear, "IMU3": d_front, "IMU4": d_rear},
+                     {"IMU1": "wheel-right", "IMU2": "wheel-right", "IMU3": "wheel-left",
+                      "IMU4": "wheel-left"}) == ["IMU2", "IMU4"]
