@@ -66,6 +66,7 @@ class HostRun:
     unreadable: list[str] = field(default_factory=list)
     status_frames: int = 0
     pulses: int = 0
+    navigator: HostNavigator | None = None
 
     @property
     def navigated(self) -> bool:
@@ -95,6 +96,8 @@ class HostRun:
             "module_restarts": int(self.assembler.counts.get("restarts", 0)),
             "navigation_records": len(self.records),
         }
+        if self.navigator is not None and self.navigator.gnss_fixes["given"]:
+            out["gnss_fixes"] = self.navigator.gnss_fixes
         if self.records:
             out["module_time_s"] = [self.records[0].t, self.records[-1].t]
         if reference is not None and self.records:
@@ -136,7 +139,7 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
     decoder = FrameDecoder(list(MODULE_FRAMES))
     assembler = IncrementAssembler()
     navigator = HostNavigator(cfg, fixes)
-    run = HostRun(decoder, assembler)
+    run = HostRun(decoder, assembler, navigator=navigator)
     out = Path(out_dir) if out_dir is not None else None
     csvw = gpx = None
     if out is not None:

@@ -37,6 +37,9 @@ HEADING_DISTANCE_M = 5.0  #: the heading comes from the GNSS track's first metre
 #: its uncertainty, rad: the first metres at walking pace give a few degrees (trial06's first 5 m
 #: point 13 deg off the course that follows); the GNSS window then refines it
 HEADING_SIGMA = np.deg2rad(15.0)
+#: s: the GNSS file's fixes appear on its 10 ms rows at an irregular ~5 Hz, their time tags uncertain
+#: by tens of milliseconds (0.2 m at 4 m/s): the fixes' sigma grows with the speed
+GNSS_TIME_SIGMA = 0.05
 GNSS_UNTIL_SPEED = 2.0  #: m/s: GNSS is used until one second after the car first exceeds this
 SPEED_WINDOW = 50  #: GNSS rows (0.5 s) the speed is smoothed over
 
@@ -89,7 +92,7 @@ class WidReference:
                          heading_sigma=HEADING_SIGMA,
                          align_s=max(min(rest_s - 0.5, 9.0), 0.5), updates=AIDING_MODES[aiding],
                          gnss_until=self.gnss_until_s, index_sensor=False, wheel_radius=wheel_radius,
-                         gnss_sigma_h=sigma_h)
+                         gnss_sigma_h=sigma_h, gnss_time_sigma=GNSS_TIME_SIGMA)
 
     def score(self, records: list[NavRecord]) -> tuple[dict, NDArray]:
         """Error figures against the GNSS track (interpolated at the records' times), and the error (m)."""
@@ -150,7 +153,8 @@ def steering_departure(records: list[NavRecord], t_chassis: NDArray, yaw_chassis
     ``start_s``, a linear trend off.
 
     A rear (non-steering) wheel turns with the chassis; a steered one departs from it by
-    the steering angle. The trend takes the two gyros' bias difference off. Both on one
+    the steering angle. The trend takes the two gyros' bias difference off. Start after
+    the GNSS window: the filter's heading corrections there are no steering. Both on one
     clock (the WID DOTs record on a common one).
     """
     t = np.array([r.t for r in records])

@@ -399,7 +399,7 @@ def _wid_wheel(args: argparse.Namespace, out: Path) -> tuple[int, dict]:
     if (trial / "CAR.csv").exists():  # the chassis IMU, on the wheels' clock: does this wheel steer?
         car = read_wid(trial / "CAR.csv")
         yaw = chassis_yaw(car.t, car.gyro, car.accel, car.corrupt)
-        departure = steering_departure(run.records, car.t, yaw, ref.motion_s)
+        departure = steering_departure(run.records, car.t, yaw, cfg.gnss_until)
         report["steering_departure_deg"] = math.degrees(departure)
     write_json(out / "report.json", report)
     ref.write_map(out / "map.png", run.records, hz)

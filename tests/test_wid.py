@@ -86,7 +86,7 @@ def test_wid_command_aligns_the_clocks_reports_and_finds_the_rear_wheels(tmp_pat
     assert (tmp_path / "IMU2" / "map.png").stat().st_size > 10000
     assert (tmp_path / "IMU2" / "module.log").exists()
     wheels = json.loads((tmp_path / "wheels.json").read_text())
-    # the rear pair turns with the chassis IMU (0.5-0.6 deg RMS); the steered pair departs by twice that
+    # the rear pair turns with the chassis IMU (0.1-0.2 deg RMS); the steered pair departs by twice that
     assert wheels["rear"] == ["IMU2", "IMU4"]
     dep = wheels["steering_departure_deg"]
     assert max(dep["IMU2"], dep["IMU4"]) * 1.5 < min(dep["IMU1"], dep["IMU3"])

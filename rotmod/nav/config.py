@@ -40,6 +40,8 @@ class NavConfig:
     #: so closure cannot calibrate that gyro and the filter must estimate its scale factor itself
     index_sensor: bool = True
     gnss_sigma_h: float | None = None  #: m, overrides the fixes' own horizontal sigma when given
+    #: s, the fixes' time-tag uncertainty: the speed times it adds to their horizontal sigma
+    gnss_time_sigma: float = 0.0
 
     def __post_init__(self) -> None:
         Mount(kind=self.mount)  # an unknown mount kind raises here
@@ -50,6 +52,8 @@ class NavConfig:
         object.__setattr__(self, "gnss_lever_b", tuple(float(x) for x in self.gnss_lever_b))
         if not 0.0 < self.heading_sigma <= math.pi:
             raise ValueError(f"heading sigma must be above 0 and at most pi rad, not {self.heading_sigma}")
+        if not 0.0 <= self.gnss_time_sigma <= 1.0:
+            raise ValueError(f"GNSS time-tag sigma must be 0 to 1 s, not {self.gnss_time_sigma}")
         if not 0.05 <= self.wheel_radius <= 2.0:
             raise ValueError(f"wheel radius must be 0.05 to 2 m, not {self.wheel_radius}")
 

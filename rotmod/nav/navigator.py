@@ -58,6 +58,7 @@ from rotmod.types import Increment, Increments, NavState, NavTrack, PositionFix
 DEFAULT_SETTINGS = FilterSettings()
 ENCODERLESS_SCALE_SIGMA = 0.02  #: the axis gyro's scale uncertainty without an index sensor (MEMS: 1 to 2 %)
 ODOMETRY_CHAIN_S = 2.0  #: longest pulse-to-pulse chain used for odometry, s
+GATE_CHI2 = 100.0  #: a GNSS fix with its horizontal innovation beyond this (chi-square, 2 dof) jumped
 
 
 class Aiding:
@@ -65,13 +66,15 @@ class Aiding:
 
     def __init__(self, settings: FilterSettings = DEFAULT_SETTINGS, wheel_radius: float = 0.3,
                  rolling_sign: float = -1.0, gnss_lever_b: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                 gnss_until: float = float("inf"), gnss_sigma_h: float | None = None) -> None:
+                 gnss_until: float = float("inf"), gnss_sigma_h: float | None = None,
+                 gnss_time_sigma: float = 0.0) -> None:
         self.settings = settings
         self.wheel_radius = wheel_radius
         self.rolling_sign = rolling_sign
         self.gnss_lever_b = np.asarray(gnss_lever_b, dtype=float)
         self.gnss_until = gnss_until
         self.gnss_sigma_h = gnss_sigma_h
+        self.gnss_time_sigma = gnss_time_sigma
 
     def in_window(self, fix: PositionFix) -> bool:
         """True when ``fix`` falls in the GNSS window (up to :attr:`gnss_until`)."""
@@ -84,7 +87,7 @@ class Aiding:
             settings = dataclasses.replace(settings, axis_scale=ENCODERLESS_SCALE_SIGMA,
                                            axis_gyro_bias=settings.gyro_bias)
         return cls(settings, cfg.wheel_radius, Mount(kind=cfg.mount).rolling_sign, cfg.gnss_lever_b,
-                   cfg.gnss_until, cfg.gnss_sigma_h)
+                   cfg.gnss_until, cfg.gnss_sigma_h, cfg.gnss_time_sigma)
 
 
 class RevolutionNavigator:
@@ -103,6 +106,7 @@ class RevolutionNavigator:
         self.radius_scale = 0.0  #: the wheel's rolling radius is nominal times (1 + this)
         self.spin_tilt = np.zeros(2)  #: rad, the spin axis in the sensor frame is (x, y, 1)
         self.fixes: deque[PositionFix] = deque()  #: GNSS fixes not yet used
+        self.fixes_rejected = 0  #: GNSS fixes the innovation test kept out
         self._odo = {"turn": 0.0, "time": 0.0, "nav": 0.0, "ok": True, "started": False}
         self._pulse_seen = False
         self._queued: list[tuple[NDArray, NDArray, NDArray]] = []
@@ -270,10 +274,21 @@ class RevolutionNavigator:
             lever_n = sd.C @ self.aiding.gnss_lever_b
             at_fix = earth.lla_difference_ned(sd.lat, sd.lon, sd.alt, fix.lat, fix.lon, fix.alt)
             predicted_minus_fix = at_fix + lever_n - sd.v * (sd.t - fix.t)
-            sigma_h = self.aiding.gnss_sigma_h or fix.sigma_h
-            self._update(*aiding.position_fix(predicted_minus_fix, sd.C, self.aiding.gnss_lever_b,
-                                                      sigma_h, max(fix.sigma_v, sigma_h)))
+            sigma_h = float(np.hypot(self.aiding.gnss_sigma_h or fix.sigma_h,
+                                     np.hypot(sd.v[0], sd.v[1]) * self.aiding.gnss_time_sigma))
+            r, H, R = aiding.position_fix(predicted_minus_fix, sd.C, self.aiding.gnss_lever_b, sigma_h,
+                                          max(fix.sigma_v, sigma_h))
+            if self._outlier(r[:2], H[:2], R[:2, :2]):
+                self.fixes_rejected += 1
+                continue
+            self._update(r, H, R)
         self._flush()
+
+    def _outlier(self, residual: NDArray, H: NDArray, R: NDArray) -> bool:
+        """True when a measurement's innovation is beyond :data:`GATE_CHI2` (a GNSS jump)."""
+        assert self.filter is not None
+        S = H @ self.filter.P @ H.T + R
+        return float(residual @ np.linalg.solve(S, residual)) > GATE_CHI2
 
     def _odometry(self, inc: Increment, v0: NDArray) -> None:
         """Odometry over the chain of increments from one index pulse to the next.
