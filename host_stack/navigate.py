@@ -51,7 +51,7 @@ class HostNavigator:
         self._pending: deque[Increment] = deque()
         self._fixes = deque(sorted(fixes, key=lambda f: f.t)) if "gnss" in cfg.updates else deque()
         self._fixes_used = False
-        self._fixes_given, self._fixes_late = len(self._fixes), 0
+        self._fixes_given = len(self._fixes)
         self._updates = cfg.policy.updates
 
     def _records(self, states: list[NavState]) -> Iterator[NavRecord]:
@@ -63,18 +63,17 @@ class HostNavigator:
     def add(self, inc: Increment) -> Iterator[NavRecord]:
         """Take one increment; yields the navigation records it produces."""
         while self._fixes and self._fixes[0].t <= inc.t1:
-            used = self.nav.add_fix(self._fixes.popleft())
-            self._fixes_used |= used
-            self._fixes_late += not used
+            self._fixes_used |= self.nav.add_fix(self._fixes.popleft())
         self._pending.append(inc)
         yield from self._records(self.nav.add(inc))
 
     @property
     def gnss_fixes(self) -> dict[str, int]:
-        """GNSS fixes ``given``, ``rejected`` by the innovation test (jumps) and ``after_window``."""
+        """GNSS fixes ``given``, ``used`` by the filter and ``rejected`` by its innovation test
+        (jumps); the rest fell after the GNSS window or the drive."""
         nav = self.nav.nav
-        return {"given": self._fixes_given, "rejected": nav.fixes_rejected if nav is not None else 0,
-                "after_window": self._fixes_late}
+        return {"given": self._fixes_given, "used": nav.fixes_used if nav is not None else 0,
+                "rejected": nav.fixes_rejected if nav is not None else 0}
 
     def finish(self) -> Iterator[NavRecord]:
         """Flush a record too short to finish levelling: level on what there is."""

@@ -398,3 +398,28 @@ def test_can_path_equals_core_with_the_aiding_filter():
     sig_core = np.sqrt(np.trace(core.p_horizontal[len(run.records)]))
     assert np.isfinite(sig_host) and abs(sig_host - sig_core) < 1e-3 * sig_core
     assert {r.aiding for r in run.records} == {"gnss", "odometry"}
+
+
+def test_a_gnss_jump_is_rejected_counted_and_changes_nothing(wheel):
+    """One fix 50 m off (a multipath jump) inside the GNSS window: the innovation test keeps it out,
+    the report counts it, and the navigation is that of the run without it."""
+    import dataclasses
+
+    from host_stack.pipeline import Reference, score
+    from rotmod.nav.policy import AIDING_MODES
+
+    sc, frames = wheel
+    cfg = dataclasses.replace(sc.nav, updates=AIDING_MODES["aided"], gnss_until=30.0)
+    fixes = scenario.gnss_fixes(sc)
+    k = next(i for i, f in enumerate(fixes) if f.t > 20.0)
+    jumped = list(fixes)
+    jumped[k] = dataclasses.replace(fixes[k], lat=fixes[k].lat + 50.0 / 6.37e6)
+    ref = scenario.truth(sc)
+    reference = Reference(ref.t, ref.lat, ref.lon, ref.alt)
+    run = run_host(_received(frames), cfg, fixes=jumped)
+    without = run_host(_received(frames), cfg, fixes=fixes[:k] + fixes[k + 1:])
+    in_window = sum(f.t <= 30.0 for f in fixes)
+    assert run.report()["gnss_fixes"] == {"given": len(fixes), "used": in_window - 1, "rejected": 1}
+    a = score(run.records, reference)["max_horizontal_m"]
+    b = score(without.records, reference)["max_horizontal_m"]
+    assert abs(a - b) < 1e-6

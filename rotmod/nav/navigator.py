@@ -106,6 +106,7 @@ class RevolutionNavigator:
         self.radius_scale = 0.0  #: the wheel's rolling radius is nominal times (1 + this)
         self.spin_tilt = np.zeros(2)  #: rad, the spin axis in the sensor frame is (x, y, 1)
         self.fixes: deque[PositionFix] = deque()  #: GNSS fixes not yet used
+        self.fixes_used = 0  #: GNSS fixes the filter took
         self.fixes_rejected = 0  #: GNSS fixes the innovation test kept out
         self._odo = {"turn": 0.0, "time": 0.0, "nav": 0.0, "ok": True, "started": False}
         self._pulse_seen = False
@@ -281,6 +282,7 @@ class RevolutionNavigator:
             if self._outlier(r[:2], H[:2], R[:2, :2]):
                 self.fixes_rejected += 1
                 continue
+            self.fixes_used += 1
             self._update(r, H, R)
         self._flush()
 
