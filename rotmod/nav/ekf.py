@@ -157,18 +157,16 @@ class ErrorStateFilter:
         self._pin()
 
     def update(self, residual: NDArray, H: NDArray, R: NDArray) -> NDArray:
-        """One measurement (or several stacked): ``residual = h(x_est) - z`` is ``H dx + noise``
-        (covariance ``R``).
+        """One measurement (or several stacked): ``residual = h(x_est) - z`` (m,) is ``H dx + noise``
+        (``H`` m x N, covariance ``R`` m x m).
 
         Returns the error estimate ``dx`` (estimated minus true, to be taken off the
         solution). ``P - K H P``, symmetrised: the cheap form, exact for the optimal gain.
         """
-        H = np.atleast_2d(H)
         PHt = self.P @ H.T
-        S = H @ PHt + np.atleast_2d(R)
+        S = H @ PHt + R
         K = np.linalg.solve(S, PHt.T).T
-        dx = K @ np.atleast_1d(residual)
+        dx = K @ residual
         P = self.P - K @ PHt.T
-        self.P = 0.5 * (P + P.T)
-        self._pin()
+        self.P = 0.5 * (P + P.T)  # the pinned rows stay zero: their gain is zero
         return dx

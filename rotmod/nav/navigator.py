@@ -28,7 +28,6 @@ from collections import deque
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import block_diag
 from scipy.spatial.transform import Rotation
 
 from rotmod import earth
@@ -248,9 +247,14 @@ class RevolutionNavigator:
         if not self._queued:
             return
         assert self.filter is not None
-        r = np.concatenate([np.atleast_1d(q[0]) for q in self._queued])
-        H = np.vstack([np.atleast_2d(q[1]) for q in self._queued])
-        R = block_diag(*[np.atleast_2d(q[2]) for q in self._queued])
+        r = np.concatenate([q[0] for q in self._queued])
+        H = np.vstack([q[1] for q in self._queued])
+        R = np.zeros((len(r), len(r)))  # block-diagonal: the updates' noises are independent
+        k = 0
+        for q in self._queued:
+            m = len(q[0])
+            R[k:k + m, k:k + m] = q[2]
+            k += m
         self._queued.clear()
         self._apply(self.filter.update(r, H, R))
 
