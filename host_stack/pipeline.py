@@ -56,6 +56,11 @@ class Reference:
                 np.interp(t, self.t, self.alt))
 
 
+#: what the assembler counts and keeps out: increments (and repeated frames) it could not use
+INCREMENT_DROPS = ("duplicate_increment", "late_frame", "incomplete_increment", "implausible",
+                   "duplicate_frame", "baseline_increment")
+
+
 @dataclass
 class HostRun:
     """What a run saw and produced."""
@@ -76,15 +81,15 @@ class HostRun:
         rej: Counter[str] = Counter(self.decoder.rejected)
         if self.unreadable:
             rej["unreadable_line"] = len(self.unreadable)
-        for k in ("duplicate_increment", "late_frame", "incomplete_increment", "implausible",
-                  "duplicate_frame"):
-            if self.assembler.counts.get(k):
-                rej[k] = self.assembler.counts[k]
+        dropped = {k: int(self.assembler.counts[k]) for k in INCREMENT_DROPS if self.assembler.counts.get(k)}
         out = {
+            # frames: seen = accepted + rejected; what the assembler then could not use is counted
+            # apart, by increment (and repeated frames), under increments_dropped
             "frames_seen": self.decoder.seen + len(self.unreadable),
             "frames_accepted": self.decoder.accepted,
             "frames_rejected": dict(rej),
             "frames_rejected_total": int(sum(rej.values())),
+            "increments_dropped": dropped,
             "rejection_examples": dict(self.decoder.examples),
             "unreadable_lines": self.unreadable[:50],
             "counter_jumps": int(self.decoder.notes.get("counter_jump", 0)),
@@ -176,6 +181,9 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
             for inc in assembler.add(frame):
                 for rec in navigator.add(inc):
                     emit(rec)
+        for inc in assembler.finish():
+            for rec in navigator.add(inc):
+                emit(rec)
         for rec in navigator.finish():
             emit(rec)
     finally:

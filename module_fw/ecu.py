@@ -60,9 +60,9 @@ class EcuConfig:
 class ModuleEcu:
     """Turns sample and pulse events into the module's CAN frames."""
 
-    def __init__(self, config: EcuConfig = EcuConfig()) -> None:
+    def __init__(self, config: EcuConfig = EcuConfig(), boot: int = 0) -> None:
         self.cfg = config
-        self.encoder = FrameEncoder()
+        self.encoder = FrameEncoder(boot)
         self.stream: RevolutionStream | None = None
         self.indexer = AxisGyroIndex(config.start_angle or 0.0, config.index_angle) \
             if config.index == "axis_gyro" else None

@@ -28,7 +28,8 @@ STATE = _state_codes()  #: module state name -> code, from the DBC
 class FrameEncoder:
     """Builds the module's frames; keeps the running totals and the alive counters."""
 
-    def __init__(self) -> None:
+    def __init__(self, boot: int = 0) -> None:
+        self.boot = boot  #: the module's boot count: the increment frames carry it (modulo 8)
         self._e2e = dbc.E2EEncoder()
         self.codec = IncrementCodec()
         self._theta = np.zeros(3)  # exact running totals, rad and m/s
@@ -50,7 +51,7 @@ class FrameEncoder:
         self._theta += inc.dtheta_m
         self._vel += inc.dv_m
         return [self._frame(name, values, t_send, scaled)
-                for name, values, scaled in self.codec.encode(inc, self._theta, self._vel)]
+                for name, values, scaled in self.codec.encode(inc, self._theta, self._vel, self.boot)]
 
     def pulse(self, t: float, direction: int, period: float | None, from_gyro: bool) -> can.Message:
         """The index-pulse frame for a pulse at ``t`` (s)."""

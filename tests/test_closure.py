@@ -63,14 +63,14 @@ def test_the_navigators_correction_uses_only_earlier_revolutions():
     assert abs(corrected[-1]) < abs(plain[-1]) / 10
 
 
-def test_policy_keeps_merged_saturated_and_moving_vertical_increments_out_of_closure():
+def test_policy_keeps_saturated_and_moving_vertical_increments_out_of_closure():
     inc = Increment(seq=1, t0=0.0, t1=0.25, turn=2 * np.pi, angle1=2 * np.pi, dtheta_m=np.zeros(3),
                     dv_m=np.zeros(3), full=True, end_pulse=True)
     wheel = MountPolicy.for_mount(Mount(kind="wheel-right"))
     vertical = MountPolicy.for_mount(Mount(kind="vertical"))
     assert wheel.may_calibrate(inc) and not vertical.may_calibrate(inc)
     assert MountPolicy.for_mount(Mount(kind="vertical"), stationary=True).may_calibrate(inc)
-    assert not wheel.may_calibrate(dataclasses.replace(inc, merged=2))
+    assert wheel.may_calibrate(dataclasses.replace(inc, merged=2))  # exact sums across a loss
     assert not wheel.may_calibrate(dataclasses.replace(inc, saturated=True))
     assert not MountPolicy.for_mount(Mount(kind="chassis")).closure
     stopped = dataclasses.replace(inc, full=False, turn=0.0, stopped=True)

@@ -33,8 +33,8 @@ def test_totals_difference_back_to_the_increment(vals, seq, duration, turn):
     b = Increment(seq=seq + 1, t0=100.0, t1=100.0 + duration, turn=turn, angle1=10.0 + turn, dtheta_m=d[:3],
                   dv_m=d[3:], sum_dtheta_s=np.array([0.01, -0.02, 0.0]), sum_dv_s=np.array([0.5, -0.25, 0.0]),
                   full=True, end_pulse=True)
-    ta = codec.read(seq % 256, _raw(codec, a, base[:3], base[3:]))
-    tb = codec.read((seq + 1) % 256, _raw(codec, b, base[:3] + d[:3], base[3:] + d[3:]))
+    ta = codec.read(_raw(codec, a, base[:3], base[3:]))
+    tb = codec.read(_raw(codec, b, base[:3] + d[:3], base[3:] + d[3:]))
     dth, dv, dturn, dur, n = codec.difference(tb, ta)
     assert n == 1 and abs(dur - duration) <= 1e-6
     assert np.abs(dth - d[:3]).max() <= 1e-8 and np.abs(dv - d[3:]).max() <= 1e-7

@@ -97,6 +97,7 @@ class ModuleDevice:
         self.base = base or EcuConfig()
         self.realtime, self.tick = realtime, tick
         self.ecu = ModuleEcu(self.ecu_config())
+        self._reboot = True  #: the next step boots the ECU (a new boot count)
         self.node.add_write_callback(self._on_write)
         self.node.add_read_callback(self._on_read)
         self.rejected = 0
@@ -192,7 +193,10 @@ class ModuleDevice:
         self.errors.raise_error(code)
 
     def _reset_application(self) -> None:
+        """NMT reset node: the stored parameters reloaded and the module rebooted: a new boot
+        count, increment 0 with zero totals again (the host sees the restart in the frames)."""
         self.storage.load()
+        self._reboot = True
         self._dirty = True
 
     def boot(self) -> None:
@@ -226,6 +230,10 @@ class ModuleDevice:
 
     def step(self, t: float) -> int:
         """Advance the module clock to ``t`` (s): events through the ECU, frames out; returns frames sent."""
+        if self._reboot:
+            self._reboot = False
+            with self._lock:
+                self.ecu = ModuleEcu(self.ecu_config(), self.storage.count_boot())
         if self._dirty:
             self._apply()
         self.module_time = t

@@ -39,6 +39,19 @@ class ParameterStore:
         tmp.write_text(json.dumps(values))
         tmp.replace(self.path)
 
+    def count_boot(self) -> int:
+        """One more boot in the non-volatile boot counter (beside the parameters, never
+        restored to a default); returns the new count. The frames carry it modulo 8."""
+        path = self.path.with_suffix(".boots")
+        try:
+            boots = int(path.read_text()) + 1
+        except (OSError, ValueError):
+            boots = 1
+        tmp = path.with_suffix(".boots.tmp")
+        tmp.write_text(str(boots))
+        tmp.replace(path)
+        return boots
+
     def forget(self) -> None:
         """Restore defaults: from the next reset on."""
         self.path.unlink(missing_ok=True)

@@ -57,6 +57,7 @@ from rotmod.types import Increment, Increments, NavState, NavTrack, PositionFix
 DEFAULT_SETTINGS = FilterSettings()
 ENCODERLESS_SCALE_SIGMA = 0.02  #: the axis gyro's scale uncertainty without an index sensor (MEMS: 1 to 2 %)
 ODOMETRY_CHAIN_S = 2.0  #: longest pulse-to-pulse chain used for odometry, s
+COAST_TOLERANCE_S = 1e-3  #: s: an increment starting later than the solution's time follows a restart
 GATE_CHI2 = 100.0  #: a GNSS fix with its horizontal innovation beyond this (chi-square, 2 dof) jumped
 
 
@@ -163,6 +164,8 @@ class RevolutionNavigator:
         back). A chain, or a single revolution, from pulse to pulse is one closure
         measurement; the policy says which increments may take part.
         """
+        if inc.t0 - self.sins.t > COAST_TOLERANCE_S:
+            self.coast(inc.t0 - self.sins.t)
         duration, turn = inc.duration, inc.turn
         dtheta = np.array(inc.dtheta_m, dtype=float)
         dv = np.array(inc.dv_m, dtype=float)
@@ -202,7 +205,10 @@ class RevolutionNavigator:
             dtheta[:2] = w_frame[:2] * duration
         c_nm = self.sins.C @ self._c_bm
         v0 = self.sins.v.copy()
+        lat0, lon0 = self.sins.lat, self.sins.lon
         self.sins.step(duration, self._c_bm @ dtheta, self._c_bm @ dv)
+        if inc.merged > 1 and self.policy.rolled(inc):
+            self._span_rolled(lat0, lon0, turn)
         if kf is not None:
             if inc.end_pulse and not self._pulse_seen:
                 self._pulse_seen = True
@@ -230,6 +236,41 @@ class RevolutionNavigator:
         if kf is not None:
             state.p_horizontal = kf.P[:2, :2].copy()
         return state
+
+    def _span_rolled(self, lat0: float, lon0: float, turn: float) -> None:
+        """A merged increment's horizontal displacement set to the distance the wheel rolled.
+
+        Across lost increments the speed profile is unknown (a stop in the gap, a
+        slowing), the distance is not: the turn total is exact. The displacement keeps
+        its direction and takes the rolled length, ``|turn| r (1 + k)``.
+        """
+        sd = self.sins
+        d = earth.lla_difference_ned(sd.lat, sd.lon, 0.0, lat0, lon0, 0.0)
+        d[2] = 0.0
+        length = float(np.hypot(d[0], d[1]))
+        rolled = abs(turn) * self.aiding.wheel_radius * (1.0 + self.radius_scale)
+        if length > 1e-3:
+            sd.correct(-(rolled / length - 1.0) * d, np.zeros(3), np.zeros(3))
+
+    def coast(self, gap: float) -> None:
+        """Cross ``gap`` s with no increments (a module restart: the motion is unknown).
+
+        Dead reckoning at the last velocity; with the filter, the uncertainty grows by
+        what the vehicle could have done meanwhile: the whole displacement in position,
+        its speed (at least 1 m/s) in velocity, 0.3 rad/s of heading. The chains in
+        progress (odometry, closure) end unused.
+        """
+        sd = self.sins
+        sd.correct(-sd.v * gap, np.zeros(3), np.zeros(3))
+        sd.t += gap
+        self._odo["ok"] = False
+        self._chain_ok = False
+        if self.filter is not None:
+            P, speed = self.filter.P, float(np.linalg.norm(sd.v))
+            P[POS, POS] += np.eye(3) * (speed * gap) ** 2
+            P[VEL, VEL] += np.eye(3) * max(speed, 1.0) ** 2
+            P[8, 8] += min(np.pi, 0.3 * gap) ** 2
+            self.filter._pin()
 
     def add_fix(self, fix: PositionFix) -> bool:
         """A GNSS position, used at the end of the increment that holds its time; False when

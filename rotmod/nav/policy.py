@@ -11,8 +11,10 @@ and static protocols) asks it; nothing else restates these rules.
   vertical axis on the move, which calibrates only when the vehicle is known to be
   at rest (``stationary``, a turntable test) or the module reports the rotation
   stopped.
-- An increment merged across a loss on the bus, or holding a saturated sample,
-  never calibrates.
+- An increment holding a saturated sample never calibrates. One merged across a
+  loss on the bus does: its totals are exact sums, so a pulse-to-pulse chain through
+  it measures the axis gyro as well as any (skipping them biased closure towards the
+  increments that survive a lossy bus).
 - A stopped wheel is a stopped car: its increments hold the axes across the axle
   (their unmodulated biases would otherwise act at every stop), and with the filter
   they are zero-velocity and zero-rate updates.
@@ -75,7 +77,7 @@ class MountPolicy:
 
     def may_calibrate(self, inc: Increment) -> bool:
         """True when ``inc`` may update the closure estimate."""
-        if not self.closure or inc.saturated or inc.merged != 1:
+        if not self.closure or inc.saturated:
             return False
         return not self.calibrate_at_rest_only or self.stationary or inc.stopped
 
