@@ -29,6 +29,7 @@ lint: setup
 bench: setup
 	$(BIN)/python bench/bench_core.py
 	$(BIN)/python bench/bench_can.py
+	$(BIN)/python bench/bench_memory.py
 
 static-test: setup
 	$(BIN)/rotmod static-test --seeds 20 --out out/static-test

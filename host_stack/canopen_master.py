@@ -66,9 +66,13 @@ class ModuleMaster:
             index, _, sub = key.partition(".")
             try:
                 var = self.node.sdo[int(index, 16)]
-                return var[int(sub, 0)] if sub else var
-            except KeyError:
+                var = var[int(sub, 0)] if sub else var
+            except (KeyError, ValueError, TypeError):  # TypeError: a sub-entry of a plain variable
                 raise ConfigError(f"no object {name} in the module's EDS") from None
+            if not isinstance(var.od, canopen.objectdictionary.ODVariable):
+                entries = ", ".join(f"{name}.{e.subindex} {e.name!r}" for e in var.od.subindices.values())
+                raise ConfigError(f"{name} ({var.od.name!r}) has entries: {entries}")
+            return var
         head, _, tail = key.partition(".")
         for obj in od.values():
             base = obj.name.lower()
@@ -101,6 +105,7 @@ class ModuleMaster:
 
     def set(self, name: str, value: str | float) -> None:
         var = self.variable(name)
+        value = value.strip() if isinstance(value, str) else value
         try:
             is_float = var.od.data_type in canopen.objectdictionary.FLOAT_TYPES
             v = float(value) if is_float else int(str(value), 0)

@@ -23,6 +23,7 @@ from host_stack.navigate import HostNavigator, NavRecord
 from host_stack.outputs import GpxWriter, NavCsvWriter, plot_track, write_json
 from host_stack.publish import NavPublisher
 from host_stack.receive import Received, Unreadable
+from host_stack.track import Track
 from rotmod import earth
 from rotmod.nav.config import NavConfig
 from rotmod.protocols.metrics import autonomy_time, path_length
@@ -56,6 +57,8 @@ class Reference:
                 np.interp(t, self.t, self.alt))
 
 
+OUTPUTS = ("report.json", "nav.csv", "track.gpx", "nav.png")  #: what a run writes into its folder
+UNREADABLE_KEPT = 50  #: unreadable lines quoted in the report (all are counted)
 #: what the assembler counts and keeps out: increments (and repeated frames) it could not use
 INCREMENT_DROPS = ("duplicate_increment", "late_frame", "incomplete_increment", "implausible",
                    "duplicate_frame", "baseline_increment")
@@ -67,31 +70,37 @@ class HostRun:
 
     decoder: FrameDecoder
     assembler: IncrementAssembler
+    #: every navigation record, when the run keeps them (``keep_records``; tests and analysis)
     records: list[NavRecord] = field(default_factory=list)
-    unreadable: list[str] = field(default_factory=list)
+    track: Track = field(default_factory=Track)  #: the compact track, always
+    unreadable: list[str] = field(default_factory=list)  #: the first :data:`UNREADABLE_KEPT` of them
+    unreadable_count: int = 0
+    completed: bool = False  #: the input ended and everything was navigated (False: interrupted or failed)
+    interrupted: bool = False  #: stopped by Ctrl-C
     status_frames: int = 0
     pulses: int = 0
     navigator: HostNavigator | None = None
 
     @property
     def navigated(self) -> bool:
-        return bool(self.records)
+        return len(self.track) > 0
 
     def report(self, reference: Reference | None = None) -> dict:
         rej: Counter[str] = Counter(self.decoder.rejected)
-        if self.unreadable:
-            rej["unreadable_line"] = len(self.unreadable)
+        if self.unreadable_count:
+            rej["unreadable_line"] = self.unreadable_count
         dropped = {k: int(self.assembler.counts[k]) for k in INCREMENT_DROPS if self.assembler.counts.get(k)}
         out = {
+            "completed": self.completed,
             # frames: seen = accepted + rejected; what the assembler then could not use is counted
             # apart, by increment (and repeated frames), under increments_dropped
-            "frames_seen": self.decoder.seen + len(self.unreadable),
+            "frames_seen": self.decoder.seen + self.unreadable_count,
             "frames_accepted": self.decoder.accepted,
             "frames_rejected": dict(rej),
             "frames_rejected_total": int(sum(rej.values())),
             "increments_dropped": dropped,
             "rejection_examples": dict(self.decoder.examples),
-            "unreadable_lines": self.unreadable[:50],
+            "unreadable_lines": self.unreadable,
             "counter_jumps": int(self.decoder.notes.get("counter_jump", 0)),
             "index_pulses": self.pulses,
             "status_frames": self.status_frames,
@@ -99,18 +108,22 @@ class HostRun:
             "gaps": int(self.assembler.counts.get("gaps", 0)),
             "lost_increments": int(self.assembler.counts.get("lost_increments", 0)),
             "module_restarts": int(self.assembler.counts.get("restarts", 0)),
-            "navigation_records": len(self.records),
+            "navigation_records": len(self.track),
         }
         if self.navigator is not None and self.navigator.gnss_fixes["given"]:
             out["gnss_fixes"] = self.navigator.gnss_fixes
-        if self.records:
-            out["module_time_s"] = [self.records[0].t, self.records[-1].t]
-        if reference is not None and self.records:
-            out["errors"] = score(self.records, reference)
+        if len(self.track):
+            t = self.track.t
+            out["module_time_s"] = [float(t[0]), float(t[-1])]
+        if reference is not None and len(self.track):
+            out["errors"] = score(self.track, reference)
         return out
 
 
-def track_arrays(records: list[NavRecord]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def track_arrays(records: list[NavRecord] | Track) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(t, lat, lon, alt)`` of navigation records or a :class:`Track`."""
+    if isinstance(records, Track):
+        return records.arrays()
     t = np.array([r.t for r in records])
     lat = np.array([r.state.lat for r in records])
     lon = np.array([r.state.lon for r in records])
@@ -118,7 +131,7 @@ def track_arrays(records: list[NavRecord]) -> tuple[np.ndarray, np.ndarray, np.n
     return t, lat, lon, alt
 
 
-def score(records: list[NavRecord], reference: Reference) -> dict:
+def score(records: list[NavRecord] | Track, reference: Reference) -> dict:
     """Error figures of a run against a reference."""
     t, lat, lon, alt = track_arrays(records)
     rl, ro, ra = reference.at(t)
@@ -135,11 +148,15 @@ def score(records: list[NavRecord], reference: Reference) -> dict:
 def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: str | Path | None = None,
              reference: Reference | None = None, publisher: NavPublisher | None = None,
              report_every: int = 200, on_record: Callable[[NavRecord], None] | None = None,
-             fixes: Iterable[PositionFix] = ()) -> HostRun:
+             fixes: Iterable[PositionFix] = (), keep_records: bool = True, stop_on_interrupt: bool = False
+             ) -> HostRun:
     """Decode, check, assemble and navigate ``items``; write the outputs as it goes.
 
     ``fixes`` are GNSS positions (module time), used while ``cfg`` says (``gnss`` among
-    its updates, up to ``gnss_until``).
+    its updates, up to ``gnss_until``). ``keep_records=False`` keeps only the compact
+    :class:`~host_stack.track.Track` (the command line's hours-long runs): memory stays
+    flat but for 64 bytes a record. ``stop_on_interrupt``: Ctrl-C ends the run like the end
+    of its input (the outputs closed and valid, ``completed`` false, :attr:`HostRun.interrupted`).
     """
     decoder = FrameDecoder(list(MODULE_FRAMES))
     assembler = IncrementAssembler()
@@ -149,10 +166,15 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
     csvw = gpx = None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
+        for name in OUTPUTS:  # an earlier run's outputs never stand beside this one's
+            (out / name).unlink(missing_ok=True)
+        write_json(out / "report.json", run.report())
         csvw, gpx = NavCsvWriter(out / "nav.csv"), GpxWriter(out / "track.gpx")
 
     def emit(rec: NavRecord) -> None:
-        run.records.append(rec)
+        run.track.append(rec)
+        if keep_records:
+            run.records.append(rec)
         if csvw is not None:
             csvw.write(rec)
             gpx.write(rec)
@@ -161,13 +183,15 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
                               int(sum(decoder.rejected.values())), assembler.counts.get("gaps", 0))
         if on_record is not None:
             on_record(rec)
-        if out is not None and len(run.records) % report_every == 0:
+        if out is not None and len(run.track) % report_every == 0:
             write_json(out / "report.json", run.report())
 
     try:
         for item in items:
             if isinstance(item, Unreadable):
-                run.unreadable.append(f"{item.where}: {item.reason}")
+                run.unreadable_count += 1
+                if len(run.unreadable) < UNREADABLE_KEPT:
+                    run.unreadable.append(f"{item.where}: {item.reason}")
                 continue
             frame = decoder.decode(item.msg, item.where)
             if frame is None:
@@ -186,14 +210,19 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
                 emit(rec)
         for rec in navigator.finish():
             emit(rec)
+        run.completed = True
+    except KeyboardInterrupt:
+        if not stop_on_interrupt:
+            raise
+        run.interrupted = True
     finally:
         if csvw is not None:
             csvw.close()
             gpx.close()
         if out is not None:
             write_json(out / "report.json", run.report(reference))
-            if run.records:
-                t, lat, lon, alt = track_arrays(run.records)
+            if len(run.track):
+                t, lat, lon, alt = run.track.arrays()
                 nav = earth.lla_difference_ned(lat, lon, alt, lat[0], lon[0], alt[0])
                 ref = err = None
                 if reference is not None:

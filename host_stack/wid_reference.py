@@ -26,6 +26,7 @@ from host_stack.gnss_input import WID_ROW_S, read_wid_gnss
 from host_stack.navigate import NavRecord
 from host_stack.outputs import plot_track
 from host_stack.pipeline import Reference, track_arrays
+from host_stack.track import Track
 from rotmod import earth
 from rotmod.motion import first_distance_time, time_offset
 from rotmod.nav.alignment import heading_from_track
@@ -94,7 +95,7 @@ class WidReference:
                          gnss_until=self.gnss_until_s, index_sensor=False, wheel_radius=wheel_radius,
                          gnss_sigma_h=sigma_h, gnss_time_sigma=GNSS_TIME_SIGMA)
 
-    def score(self, records: list[NavRecord]) -> tuple[dict, NDArray]:
+    def score(self, records: list[NavRecord] | Track) -> tuple[dict, NDArray]:
         """Error figures against the GNSS track (interpolated at the records' times), and the error (m)."""
         t, lat, lon, _ = track_arrays(records)
         rlat, rlon, _ = self.track.at(t)
@@ -109,7 +110,7 @@ class WidReference:
                 "imu_to_gnss_offset_s": self.offset_s, "motion_start_s": self.motion_s,
                 "gnss_until_s": self.gnss_until_s, "heading_deg": float(np.rad2deg(self.heading))}, hz
 
-    def write_map(self, path: Path, records: list[NavRecord], error: NDArray) -> None:
+    def write_map(self, path: Path, records: list[NavRecord] | Track, error: NDArray) -> None:
         """The navigated track over the GNSS track, and the error growth, as a plot."""
         t, nlat, nlon, _ = track_arrays(records)
         rlat, rlon, _ = self.track.at(t)
@@ -135,19 +136,23 @@ def chassis_yaw(t: NDArray, gyro: NDArray, accel: NDArray, corrupt: NDArray, res
     return np.concatenate([[0.0], np.cumsum(rate[:-1] * np.diff(t))])
 
 
-def axle_heading(records: list[NavRecord]) -> NDArray:
+def axle_heading(records: list[NavRecord] | Track) -> NDArray:
     """The heading (rad, unwrapped) of the forward direction across the axle, per record.
 
     The wheel's body y axis is its axle; forward is the axle crossed with down (the
     vehicle frame of :func:`rotmod.nav.aiding.vehicle_velocity`), whatever the body's
     turn about the axle.
     """
-    c = Rotation.concatenate([r.state.c_nb for r in records]).as_matrix()
+    if isinstance(records, Track):
+        rot = records.c_nb
+    else:
+        rot = Rotation.concatenate([r.state.c_nb for r in records])
+    c = rot.as_matrix()
     forward = np.cross(c[:, :, 1], [0.0, 0.0, 1.0])
     return np.unwrap(np.arctan2(forward[:, 1], forward[:, 0]))
 
 
-def steering_departure(records: list[NavRecord], t_chassis: NDArray, yaw_chassis: NDArray,
+def steering_departure(records: list[NavRecord] | Track, t_chassis: NDArray, yaw_chassis: NDArray,
                        start_s: float) -> float:
     """RMS (rad) of a wheel's navigated heading (:func:`axle_heading`) less the chassis yaw after
     ``start_s``, a linear trend off.
@@ -157,7 +162,7 @@ def steering_departure(records: list[NavRecord], t_chassis: NDArray, yaw_chassis
     the GNSS window: the filter's heading corrections there are no steering. Both on one
     clock (the WID DOTs record on a common one).
     """
-    t = np.array([r.t for r in records])
+    t = track_arrays(records)[0]
     m = t > start_s
     if m.sum() < 3:
         return float("nan")

@@ -12,7 +12,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import math
+import os
+import re
 import sys
 import threading
 import time
@@ -53,8 +56,11 @@ def _cmd_field_test(args: argparse.Namespace) -> int:
 def _scenario(args: argparse.Namespace):
     from rotmod.sim import scenario
 
-    return scenario.build(args.scenario, args.mount, seed=args.seed, preset_name=args.preset,
-                           laps=getattr(args, "laps", 1), duration=getattr(args, "duration", 300.0))
+    try:
+        return scenario.build(args.scenario, args.mount, seed=args.seed, preset_name=args.preset,
+                              laps=getattr(args, "laps", 1), duration=getattr(args, "duration", 300.0))
+    except ValueError as e:  # the scenario asked for is not one there is
+        raise UsageError(str(e)) from None
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
@@ -89,6 +95,8 @@ def _print_report(rep: dict) -> None:
           f"rejected {rep['frames_rejected_total']} {rep['frames_rejected'] or ''}")
     print(f"increments {rep['increments']}, gaps {rep['gaps']} (lost {rep['lost_increments']}), "
           f"module restarts {rep['module_restarts']}, navigation records {rep['navigation_records']}")
+    if rep.get("increments_dropped"):
+        print(f"increments kept out: {rep['increments_dropped']}")
     for line in rep["unreadable_lines"][:5]:
         print(f"  {line}")
     if "errors" in rep:
@@ -113,7 +121,7 @@ def _host_config(args: argparse.Namespace, log: Path | None):
     elif beside is not None and beside.exists():
         cfg, truth = read_nav_config(beside)
     elif args.lat is None or args.lon is None:
-        raise SystemExit("rotmod: give --scenario-file, or --mount, --lat, --lon, --alt and --heading")
+        raise UsageError("give --scenario-file, or --mount, --lat, --lon, --alt and --heading")
     else:
         cfg, truth = NavConfig(mount=args.mount, lat=np.deg2rad(args.lat), lon=np.deg2rad(args.lon),
                                alt=args.alt, heading=np.deg2rad(args.heading)), None
@@ -159,12 +167,16 @@ def _cmd_navigate(args: argparse.Namespace) -> int:
         return 1
     cfg, truth = _host_config(args, log)
     ref = _reference(args, truth)
-    run = run_host(read_log(log), cfg, args.out, ref, fixes=_fixes(args, cfg))
+    run = run_host(read_log(log), cfg, args.out, ref, fixes=_fixes(args, cfg), keep_records=False,
+                   stop_on_interrupt=True)
     rep = run.report(ref)
     _print_report(rep)
     for name in ("nav.csv", "track.gpx", "report.json", "nav.png"):
         if (Path(args.out) / name).exists():
             print(f"wrote {Path(args.out) / name}")
+    if run.interrupted:
+        print("rotmod navigate: interrupted; the outputs are valid up to the last record", file=sys.stderr)
+        return 130
     if not run.navigated:
         print(f"rotmod navigate: {log}: no usable increment found", file=sys.stderr)
         return 1
@@ -216,8 +228,11 @@ def _cmd_host(args: argparse.Namespace) -> int:
     with _bus(args) as bus:
         pub = NavPublisher(bus) if args.publish else None
         run = run_host(from_bus(bus, ids, idle_stop=args.idle_stop), cfg, args.out, ref, pub,
-                       fixes=_fixes(args, cfg))
+                       fixes=_fixes(args, cfg), keep_records=False, stop_on_interrupt=True)
     _print_report(run.report(ref))
+    if run.interrupted:
+        print("rotmod host: interrupted; the outputs are valid up to the last record", file=sys.stderr)
+        return 130
     return 0 if run.navigated else 1
 
 
@@ -266,7 +281,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     sender.start()
     try:
         run = run_host(from_bus(host_bus, ids, timeout=0.2, idle_stop=2.0), sc.nav, out / "host", ref,
-                       NavPublisher(host_bus), on_record=tick, fixes=fixes)
+                       NavPublisher(host_bus), on_record=tick, fixes=fixes, keep_records=False)
     finally:
         sender.join()
         host_bus.shutdown()
@@ -274,7 +289,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     rep = run.report(ref)
     print(f"demo: {sc.name}, {len(frames)} frames sent by the module ECU, host on {args.interface}")
     _print_report(rep)
-    if run.records:  # the same samples through the core alone: the CAN path must equal it
+    if run.navigated:  # the same samples through the core alone: the CAN path must equal it
         from dbc.increment_codec import IncrementCodec
         from host_stack.navigate import NavRecord
         from host_stack.pipeline import score
@@ -389,20 +404,20 @@ def _wid_wheel(args: argparse.Namespace, out: Path) -> tuple[int, dict]:
     out.mkdir(parents=True, exist_ok=True)
     n = candump.write_log(frames, out / "module.log")
     cfg = ref.nav_config(side, rest_period(rec), args.wheel_radius, args.aiding, args.gnss_sigma)
-    run = run_host(read_log(out / "module.log"), cfg, out / "host", fixes=ref.fixes)
+    run = run_host(read_log(out / "module.log"), cfg, out / "host", fixes=ref.fixes, keep_records=False)
     if not run.navigated:
         print(f"rotmod wid: {trial}: nothing navigated", file=sys.stderr)
         return 1, {}
-    figures, hz = ref.score(run.records)
+    figures, hz = ref.score(run.track)
     report = {"trial": trial.name, "wheel": args.wheel, "mount": side, "frames": n, "aiding": args.aiding,
               **figures}
     if (trial / "CAR.csv").exists():  # the chassis IMU, on the wheels' clock: does this wheel steer?
         car = read_wid(trial / "CAR.csv")
         yaw = chassis_yaw(car.t, car.gyro, car.accel, car.corrupt)
-        departure = steering_departure(run.records, car.t, yaw, cfg.gnss_until)
+        departure = steering_departure(run.track, car.t, yaw, cfg.gnss_until)
         report["steering_departure_deg"] = math.degrees(departure)
     write_json(out / "report.json", report)
-    ref.write_map(out / "map.png", run.records, hz)
+    ref.write_map(out / "map.png", run.track, hz)
     print(f"{trial.name} {args.wheel} ({side}): {figures['distance_m']:.0f} m driven; horizontal error at "
           f"the end {hz[-1]:.1f} m ({figures['error_end_pct_of_distance']:.1f} %), max {hz.max():.1f} m; "
           f"GNSS until {cfg.gnss_until:.1f} s (motion from {ref.motion_s:.1f} s)")
@@ -413,6 +428,31 @@ def _wid_wheel(args: argparse.Namespace, out: Path) -> tuple[int, dict]:
 DEMO_GNSS_S = 30.0  #: s of GNSS the demo's host gets
 
 
+
+def _number(kind: type, lo: float = -math.inf, hi: float = math.inf, lo_open: bool = False):
+    """An argparse type: a finite ``kind`` within ``[lo, hi]`` (``(lo, hi]`` with ``lo_open``)."""
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            what = "an integer" if kind is int else "a number"
+            raise argparse.ArgumentTypeError(f"not {what}: {text!r}") from None
+        if not math.isfinite(value) or value < lo or value > hi or (lo_open and value == lo):
+            low = "above" if lo_open else "from"
+            raise argparse.ArgumentTypeError(f"{text} is out of range ({low} {lo:g} to {hi:g})")
+        return value
+
+    return parse
+
+
+POSITIVE = _number(float, 0.0, 1e6, lo_open=True)
+FINITE = _number(float, -1e9, 1e9)
+SEEDS = _number(int, 1, 10000)
+NODE_ID = _number(int, 1, 127)
+RADIUS = _number(float, 0.05, 2.0)  #: a wheel's rolling radius, m
+DURATION = _number(float, 20.0, 4 * 3600.0)  #: a static record, s
+
 def _add_scenario_args(p: argparse.ArgumentParser, positional: bool = True) -> None:
     from rotmod.sim.imu_errors import PRESETS
 
@@ -422,28 +462,29 @@ def _add_scenario_args(p: argparse.ArgumentParser, positional: bool = True) -> N
         p.add_argument("--scenario", choices=["static", "field"], default=None)
     p.add_argument("--mount", default=None if not positional else "wheel",
                    help="static: none|vertical|horizontal; field: chassis|vertical|longitudinal|wheel")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=_number(int, 0, 2**32 - 1), default=0)
     p.add_argument("--preset", default="mti1", choices=sorted(PRESETS))
-    p.add_argument("--laps", type=int, default=1, help="field: laps of the route")
-    p.add_argument("--duration", type=float, default=300.0, help="static: seconds")
+    p.add_argument("--laps", type=_number(int, 1, 50), default=1, help="field: laps of the route")
+    p.add_argument("--duration", type=DURATION, default=300.0, help="static: seconds")
 
 
 def _add_host_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario-file", help="scenario.json written by 'rotmod simulate' (mount, start)")
     p.add_argument("--reference", help="reference track CSV (t_s,lat_deg,lon_deg,h_m) for error figures")
     p.add_argument("--mount", default="wheel-right", help="without a scenario file: the mount kind")
-    p.add_argument("--lat", type=float, help="start latitude, deg")
-    p.add_argument("--lon", type=float, help="start longitude, deg")
-    p.add_argument("--alt", type=float, default=0.0, help="start height, m")
-    p.add_argument("--heading", type=float, default=0.0, help="start heading, deg")
+    p.add_argument("--lat", type=_number(float, -90.0, 90.0), help="start latitude, deg")
+    p.add_argument("--lon", type=_number(float, -180.0, 180.0), help="start longitude, deg")
+    p.add_argument("--alt", type=_number(float, -1000.0, 20000.0), default=0.0, help="start height, m")
+    p.add_argument("--heading", type=_number(float, -360.0, 360.0), default=0.0, help="start heading, deg")
     p.add_argument("--aiding", choices=["none", "unaided", "constrained", "aided"], default=None,
                    help="the aiding filter: none (the paper's SINS), unaided (stops only), constrained "
                         "(+ non-holonomic constraint), aided (+ odometry and GNSS); default: the scenario's")
     p.add_argument("--gnss", help="GNSS positions: a CSV (t_s,lat_deg,lon_deg,h_m) or an NMEA 0183 file")
-    p.add_argument("--gnss-until", type=float, default=None, help="use GNSS up to this module time, s")
-    p.add_argument("--gnss-time-offset", type=float, default=0.0,
+    p.add_argument("--gnss-until", type=_number(float, 0.0, 1e7), default=None,
+                   help="use GNSS up to this module time, s")
+    p.add_argument("--gnss-time-offset", type=FINITE, default=0.0,
                    help="module time minus GNSS time, s (NMEA: from its first fix)")
-    p.add_argument("--wheel-radius", type=float, default=None, help="nominal rolling radius, m")
+    p.add_argument("--wheel-radius", type=RADIUS, default=None, help="nominal rolling radius, m")
 
 
 def _add_bus_args(p: argparse.ArgumentParser, default_interface: str = "virtual") -> None:
@@ -458,19 +499,20 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="rotmod", description="Rotation-modulated MEMS IMU tools")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("static-test", help="the paper's static turntable test (DESIGN §3)")
-    p.add_argument("--seeds", type=int, default=20, help="number of seeded runs (default 20)")
+    p.add_argument("--seeds", type=SEEDS, default=20, help="number of seeded runs (default 20)")
     p.add_argument("--out", default="out/static-test", help="output folder")
-    p.add_argument("--duration", type=float, default=300.0, help="record length, s")
-    p.add_argument("--rotation-hz", type=float, default=0.5, help="rotation rate, rev/s")
+    p.add_argument("--duration", type=DURATION, default=300.0, help="record length, s")
+    p.add_argument("--rotation-hz", type=_number(float, 0.0, 50.0, lo_open=True), default=0.5,
+                   help="rotation rate, rev/s")
     p.add_argument("--preset", default="mti1", choices=sorted(PRESETS), help="IMU preset")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=_cmd_static_test)
     p = sub.add_parser("field-test", help="the field protocol: 2 km route, four mounts (DESIGN §6)")
-    p.add_argument("--laps", type=int, default=1, help="laps of the ~2 km route")
+    p.add_argument("--laps", type=_number(int, 1, 50), default=1, help="laps of the ~2 km route")
     p.add_argument("--out", default="out/field-test", help="output folder")
     p.add_argument("--preset", default="mti1", choices=sorted(PRESETS), help="IMU preset")
-    p.add_argument("--seeds", type=int, default=10, help="seeded runs; figures are medians over them")
-    p.add_argument("--budget", type=int, default=0, metavar="SEEDS",
+    p.add_argument("--seeds", type=SEEDS, default=10, help="seeded runs; figures are medians over them")
+    p.add_argument("--budget", type=_number(int, 0, 10000), default=0, metavar="SEEDS",
                    help="also break the wheel's unaided error down by source, over this many seeds")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=_cmd_field_test)
@@ -487,7 +529,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scenario_args(p)
     _add_bus_args(p)
     p.add_argument("--fast", action="store_true", help="as fast as possible instead of real time")
-    p.add_argument("--node-id", type=int, default=None, help="CANopen node-id (default: the DBC's, 33)")
+    p.add_argument("--node-id", type=NODE_ID, default=None, help="CANopen node-id (default: the DBC's, 33)")
     p.add_argument("--store", default="out/ecu/parameters.json",
                    help="file of the parameters stored by 'rotmod config save'")
     p.add_argument("--wait-for-nmt", action="store_true",
@@ -498,22 +540,24 @@ def build_parser() -> argparse.ArgumentParser:
     _add_bus_args(p)
     p.add_argument("--out", default="out/host")
     p.add_argument("--publish", action="store_true", help="publish the navigation solution on the bus")
-    p.add_argument("--idle-stop", type=float, default=None, help="stop after this many idle seconds")
+    p.add_argument("--idle-stop", type=POSITIVE, default=None, help="stop after this many idle seconds")
     p.set_defaults(func=_cmd_host)
     p = sub.add_parser("config", help="CANopen configuration of the module (scan, get, set, save, ...)")
     p.add_argument("action", choices=["scan", "get", "set", "save", "restore", "nmt", "watch"])
     p.add_argument("names", nargs="*", help="get: names; set: name value; nmt: start|stop|preop|reset")
-    p.add_argument("--node-id", type=int, default=None, help="default: the DBC's CANopenNodeId")
-    p.add_argument("--timeout", type=float, default=0.5, help="SDO answer timeout, s")
-    p.add_argument("--duration", type=float, default=5.0, help="watch: seconds")
+    p.add_argument("--node-id", type=NODE_ID, default=None, help="default: the DBC's CANopenNodeId")
+    p.add_argument("--timeout", type=_number(float, 0.0, 60.0, lo_open=True), default=0.5,
+                   help="SDO answer timeout, s")
+    p.add_argument("--duration", type=POSITIVE, default=5.0, help="watch: seconds")
     _add_bus_args(p)
     p.set_defaults(func=_cmd_config)
     p = sub.add_parser("wid", help="a WID trial's wheel IMU through the module and the host, against GNSS")
     p.add_argument("trial", help="the trial's folder (IMUk.csv, GNSS.csv), e.g. ../shared/data/wid/trial06")
     p.add_argument("--wheel", default="IMU1", help="the wheel IMU file's name (IMU1..IMU4), or all")
     p.add_argument("--aiding", choices=["none", "unaided", "constrained", "aided"], default="aided")
-    p.add_argument("--wheel-radius", type=float, default=0.3, help="nominal rolling radius, m")
-    p.add_argument("--gnss-sigma", type=float, default=0.05, help="GNSS-RTK horizontal sigma, m")
+    p.add_argument("--wheel-radius", type=RADIUS, default=0.3, help="nominal rolling radius, m")
+    p.add_argument("--gnss-sigma", type=_number(float, 0.0, 100.0, lo_open=True), default=0.05,
+                   help="GNSS-RTK horizontal sigma, m")
     p.add_argument("--out", default="out/wid")
     p.set_defaults(func=_cmd_wid)
     p = sub.add_parser("demo", help="ECU and host together on a bus (virtual by default)")
@@ -528,15 +572,67 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """The command line. Exit status: 0 done, 1 bad input (a file, a bus, the data), 2 bad usage
+    (arguments, an output folder that cannot be written), 130 interrupted; every failure one line
+    on stderr, never a traceback (set ``ROTMOD_DEBUG=1`` for one)."""
     parser = build_parser()
+    # a value such as -inf is not an option: a leading space keeps argparse from taking it for one
+    # (float() ignores it), so that "config set NAME -inf" reaches the module and its limit check
+    argv = [" " + a if re.fullmatch(r"-(inf|infinity|nan)", a, re.I) else a
+            for a in (sys.argv[1:] if argv is None else argv)]
     args = parser.parse_args(argv)
-    if getattr(args, "seeds", 1) < 1:
-        parser.error("--seeds must be at least 1")
+    name = f"rotmod {args.command}"
+    logging.getLogger("canopen").setLevel(logging.CRITICAL)  # its SDO aborts come back as our one line
     try:
+        _check_out(args)
         return int(args.func(args))
-    except ValueError as e:
-        print(f"rotmod {args.command}: {e}", file=sys.stderr)
+    except UsageError as e:
+        print(f"{name}: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"{name}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # the reader went away (| head): nothing more to say
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - the interpreter flushes it at exit
+        return 0
+    except (ValueError, OSError, MemoryError, LookupError) as e:
+        if os.environ.get("ROTMOD_DEBUG"):
+            raise
+        print(f"{name}: {_one_line(e)}", file=sys.stderr)
+        return 1
+    except Exception as e:  # a bus error and the like: still one line
+        if os.environ.get("ROTMOD_DEBUG"):
+            raise
+        print(f"{name}: {type(e).__name__}: {_one_line(e)}", file=sys.stderr)
+        return 1
+
+
+class UsageError(ValueError):
+    """An argument the command cannot use."""
+
+
+def _one_line(e: BaseException) -> str:
+    text = str(e) or type(e).__name__
+    if isinstance(e, MemoryError):
+        text = "out of memory: ask for less (a shorter record, fewer laps)"
+    return " ".join(text.split())
+
+
+def _check_out(args: argparse.Namespace) -> None:
+    """``--out`` must be a folder that can be made and written."""
+    out = getattr(args, "out", None)
+    if out is None:
+        return
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"--out {out}: exists and is not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / ".rotmod-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as e:
+        raise UsageError(f"--out {out}: cannot write there ({e.strerror or e})") from None
 
 
 if __name__ == "__main__":
