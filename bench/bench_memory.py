@@ -4,7 +4,8 @@ Prints the maximum resident set size of a process navigating a 1-lap (5 min) and
 20-lap (1 h 40 min) log of the wheel, the outputs written as on the command line
 (``rotmod navigate``: nav.csv, GPX, report, plot), and the difference: the target is
 at most 20 MB more for the 20 laps. Each run is its own process, so neither sees the
-other's memory; the baseline is the 1-lap run of the same invocation.
+other's memory (its VmHWM: the parent's peak, the simulation's, does not carry over); the
+baseline is the 1-lap run of the same invocation.
 """
 
 from __future__ import annotations
@@ -20,13 +21,15 @@ from module_fw import simulation
 from rotmod.sim import scenario
 
 CHILD = """
-import resource, sys
+import sys
 from host_stack.pipeline import run_host
 from host_stack.receive import read_log
 from rotmod.sim import scenario
 cfg = scenario.build("field", "wheel", seed=0, laps=1).nav  # the start is the same for any laps
 run = run_host(read_log(sys.argv[1]), cfg, sys.argv[2], keep_records=False)
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, len(run.track))
+# VmHWM, the peak of this process's own memory: ru_maxrss would carry the parent's over exec
+hwm = next(line for line in open("/proc/self/status") if line.startswith("VmHWM:")).split()[1]
+print(hwm, len(run.track))
 """
 
 

@@ -8,7 +8,8 @@ those layouts once (start bit, length, sign, scale, offset), checked against
 
 Rejections are counted by reason and never passed on: ``unknown_id``,
 ``extended_id``, ``remote_frame``, ``error_frame``, ``bad_dlc``, ``crc``,
-``counter_repeat`` (the same alive counter again: a duplicate). An alive-counter
+``counter_repeat`` (the same alive counter again with the same data: a duplicate; the same
+counter with new data is 15 lost frames, a counter jump). An alive-counter
 jump (frames lost before this one) is accepted and counted as ``counter_jump``,
 as production receivers do (opendbc tolerates them too).
 """
@@ -61,7 +62,7 @@ class FrameDecoder:
         self._fields = {m.frame_id: _unpacker(m) for m in msgs}
         self._names = {m.frame_id: m.name for m in msgs}
         self._dlc = {m.frame_id: m.length for m in msgs}
-        self._last_counter: dict[int, int] = {}
+        self._last_counter: dict[int, tuple[int, bytes]] = {}  #: per id: the last counter and data
         self.seen = 0
         self.accepted = 0
         self.rejected: Counter[str] = Counter()
@@ -99,13 +100,13 @@ class FrameDecoder:
         counter = data[1] & 0x0F
         last = self._last_counter.get(fid)
         if last is not None:
-            step = (counter - last) % dbc.COUNTER_MODULO
-            if step == 0:
+            step = (counter - last[0]) % dbc.COUNTER_MODULO
+            if step == 0 and data == last[1]:  # the same frame again
                 self._reject("counter_repeat", where)
                 return None
-            if step != 1:
+            if step != 1:  # frames lost (a multiple of the counter's modulo when step is 0)
                 self.notes["counter_jump"] += 1
-        self._last_counter[fid] = counter
+        self._last_counter[fid] = (counter, data)
         v = int.from_bytes(data, "little")
         raw = {}
         for name, start, mask, signed in fields:

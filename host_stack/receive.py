@@ -6,11 +6,14 @@ and :func:`from_bus`.
 
 candump ``-L`` logs are read line by line (:mod:`dbc.candump`) so that one bad line
 is reported (file and line) and skipped rather than ending the read; ``.asc`` and ``.blf`` go through
-``can.LogReader``, and an error there ends the read with the position reached.
+``can.LogReader``, and an error there ends the read with the position reached. What that reader
+would pass over without a word is reported too: ASC frame lines it cannot take (checked line by
+line beforehand), a BLF file shorter than its header says.
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,13 +52,65 @@ def read_log(path: str | Path) -> Iterator[Received | Unreadable]:
         except OSError as e:
             yield Unreadable(str(path), f"cannot open: {e.strerror}")
         return
+    bad: list[Unreadable] = []
     n = 0
+    reader = None
     try:
-        for msg in can.LogReader(str(path)):
+        # ASC through a line filter: python-can's reader stops at a frame line it cannot take
+        reader = can.ASCReader(_AscLines(path, bad)) if path.suffix.lower() == ".asc" else \
+            can.LogReader(str(path))
+        for msg in reader:
+            while bad:
+                yield bad.pop(0)
             n += 1
             yield Received(msg, f"{path}#{n}")
     except Exception as e:  # a broken record ends python-can's reader
         yield Unreadable(f"{path}#{n + 1}", f"unreadable record, reading stopped ({type(e).__name__}: {e})")
+        return
+    yield from bad
+    if isinstance(reader, can.BLFReader):
+        yield from _blf_check(path, reader, n)
+
+
+#: an ASC line that starts as a classic CAN frame does: time, channel number, identifier
+_ASC_FRAME_START = re.compile(r"^\s*\d+\.\d+\s+\d+\s+[0-9A-Fa-f]+x?\s+(Rx|Tx)\b")
+_ASC_FRAME = re.compile(r"^\s*\d+\.\d+\s+\d+\s+[0-9A-Fa-f]+x?\s+(Rx|Tx)\s+(d\s+(?P<dlc>[0-9A-Fa-f])"
+                        r"(?P<data>(\s+[0-9A-Fa-f]{2})*)|r(\s+[0-9A-Fa-f])?)(\s+.*)?$")
+
+
+class _AscLines:
+    """An ASC file's lines for ``can.ASCReader``, a frame line it cannot take blanked and reported."""
+
+    def __init__(self, path: Path, bad: list[Unreadable]) -> None:
+        self.path, self.bad = path, bad
+        self._f = path.open(errors="replace")
+        self._lineno = 0  # kept here: the reader iterates twice (its header, then the frames)
+
+    def __iter__(self) -> Iterator[str]:
+        for text in self._f:
+            self._lineno += 1
+            lineno = self._lineno
+            if _ASC_FRAME_START.match(text):
+                m = _ASC_FRAME.match(text.rstrip("\n"))
+                if m is None or (m.group("dlc") is not None
+                                 and len(m.group("data").split()) < int(m.group("dlc"), 16)):
+                    self.bad.append(Unreadable(f"{self.path}:{lineno}",
+                                               f"unreadable frame line: {text.strip()[:60]!r}"))
+                    yield "\n"
+                    continue
+            yield text
+
+    def close(self) -> None:
+        self._f.close()
+
+
+def _blf_check(path: Path, reader: can.BLFReader, n: int) -> Iterator[Unreadable]:
+    """A BLF file shorter than its header says, or with bytes left unparsed: truncated."""
+    size = path.stat().st_size
+    tail = len(getattr(reader, "_tail", b"") or b"")
+    if size < reader.file_size or tail:
+        yield Unreadable(f"{path}#{n + 1}", f"truncated: the header says {reader.file_size} bytes, the file "
+                         f"has {size}; {tail} bytes of an unfinished record left after frame {n}")
 
 
 def from_bus(bus: can.BusABC, ids: list[int], timeout: float = 1.0,

@@ -360,6 +360,41 @@ def test_asc_and_blf_logs_navigate_like_the_candump_log(tmp_path, wheel, suffix)
     assert np.abs(pa - pb).max() < 1e-12
 
 
+@pytest.mark.parametrize("suffix", [".asc", ".blf"])
+def test_truncated_or_damaged_asc_and_blf_are_reported_not_dropped(tmp_path, wheel, suffix):
+    """python-can's readers pass over a cut ASC line and a BLF cut short without a word: the host
+    names the line (ASC) or the size the header promised (BLF), counts it, and the CLI fails."""
+    from rotmod_cli.main import main
+
+    sc, frames = wheel
+    path = tmp_path / f"drive{suffix}"
+    with can.Logger(str(path)) as writer:
+        for m in frames[:3000]:
+            writer.on_message_received(m)
+    raw = path.read_bytes()
+    if suffix == ".asc":
+        lines = raw.decode().splitlines(keepends=True)
+        k = next(i for i, ln in enumerate(lines) if " Rx " in ln) + 100
+        lines[k] = lines[k][: len(lines[k]) // 2] + "\n"  # a line cut in half
+        path.write_text("".join(lines))
+        where = f"{path}:{k + 1}"
+    else:
+        path.write_bytes(raw[: len(raw) * 2 // 3])  # the file cut short
+        where = str(path)
+    run = run_host(read_log(path), sc.nav)
+    rep = run.report()
+    assert rep["frames_rejected"].get("unreadable_line") == 1
+    assert rep["unreadable_lines"][0].startswith(where)
+    assert main(["navigate", str(path), "--out", str(tmp_path / "o"), "--scenario-file",
+                 str(_scenario_json(tmp_path, sc))]) == 1
+
+
+def _scenario_json(tmp_path, sc):
+    from rotmod.sim.scenario import write_scenario_file
+
+    return write_scenario_file(sc, tmp_path / "scenario.json", 0)
+
+
 def test_live_ecu_and_host_commands_on_a_shared_bus(tmp_path, capsys):
     import threading
 

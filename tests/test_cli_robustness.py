@@ -100,8 +100,8 @@ def test_no_bad_argument_gives_a_traceback(files, capsys, command, data):
     code, err = _call(argv, capsys)
     assert code in (1, 2), (argv, code, err)
     assert "Traceback" not in err, argv
-    lines = [ln for ln in err.strip().splitlines() if not ln.startswith(("usage:", " "))]
-    assert len(lines) == 1 and lines[0].startswith("rotmod"), (argv, err)
+    errors = [ln for ln in err.strip().splitlines() if ln.startswith("rotmod")]  # not progress lines
+    assert len(errors) == 1, (argv, err)
 
 
 @pytest.mark.parametrize("argv,code,says", [
