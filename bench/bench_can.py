@@ -121,7 +121,8 @@ def main() -> None:
     n_prime = [0]
     sender = threading.Thread(target=ecu, daemon=True)
     sender.start()
-    run_host(stamped(from_bus(host_bus, ids, timeout=0.05, idle_stop=1.5)), sc.nav, on_record=on_record)
+    frames_in = from_bus(host_bus, ids, timeout=0.05, idle_stop=1.5, wait_first=30.0)
+    run_host(stamped(frames_in), sc.nav, on_record=on_record)
     sender.join()
     host_bus.shutdown()
     ecu_bus.shutdown()

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections import deque
 
 import can
 import canopen
@@ -37,7 +38,8 @@ class ModuleMaster:
         self.node = canopen.RemoteNode(self.node_id, str(dbc.EDS_PATH))
         self.node.sdo.RESPONSE_TIMEOUT = timeout
         self.network.add_node(self.node)
-        self._beats: list[float] = []
+        #: the latest heartbeat times (bounded: a live master runs for hours)
+        self._beats: deque[float] = deque(maxlen=64)
         self.boots = 0
         self.emcy: list[tuple[int, int]] = []
         self.network.subscribe(0x700 + self.node_id, self._on_heartbeat)
@@ -141,10 +143,20 @@ class ModuleMaster:
         return last is None or time.monotonic() - last > 3.0 * period
 
     def watch_heartbeat(self, duration: float, period: float | None = None) -> list[tuple[float, str]]:
-        """Supervise the heartbeat for ``duration`` s; returns ``(time, event)`` transitions."""
+        """Supervise the heartbeat for ``duration`` s; returns ``(time, event)`` transitions.
+
+        The first beat is waited for up to three periods before anything is called missing
+        (a watch that starts between beats is no loss); a producer heartbeat time of 0 means
+        the node sends none: ``ConfigError``, nothing to supervise.
+        """
         if period is None:
             period = self.get("Producer heartbeat time") / 1000.0
+        if period <= 0.0:
+            raise ConfigError("the module's heartbeat is disabled (Producer heartbeat time 0): "
+                              "nothing to supervise")
         events, missing, t0 = [], False, time.monotonic()
+        while time.monotonic() - t0 < min(3.0 * period, duration) and self.heartbeat_missing(period):
+            time.sleep(period / 4)  # until the first beat since the watch began, within three periods
         while time.monotonic() - t0 < duration:
             now_missing = self.heartbeat_missing(period)
             if now_missing != missing:

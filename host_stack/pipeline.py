@@ -77,6 +77,7 @@ class HostRun:
     unreadable_count: int = 0
     completed: bool = False  #: the input ended and everything was navigated (False: interrupted or failed)
     interrupted: bool = False  #: stopped by Ctrl-C
+    live: dict = field(default_factory=dict)  #: what the receiver counts live (``kernel_drops``)
     status_frames: int = 0
     pulses: int = 0
     navigator: HostNavigator | None = None
@@ -110,6 +111,7 @@ class HostRun:
             "module_restarts": int(self.assembler.counts.get("restarts", 0)),
             "navigation_records": len(self.track),
         }
+        out.update(self.live)
         if self.navigator is not None and self.navigator.gnss_fixes["given"]:
             out["gnss_fixes"] = self.navigator.gnss_fixes
         if len(self.track):
@@ -148,8 +150,8 @@ def score(records: list[NavRecord] | Track, reference: Reference) -> dict:
 def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: str | Path | None = None,
              reference: Reference | None = None, publisher: NavPublisher | None = None,
              report_every: int = 200, on_record: Callable[[NavRecord], None] | None = None,
-             fixes: Iterable[PositionFix] = (), keep_records: bool = True, stop_on_interrupt: bool = False
-             ) -> HostRun:
+             fixes: Iterable[PositionFix] = (), keep_records: bool = True, stop_on_interrupt: bool = False,
+             live: dict | None = None) -> HostRun:
     """Decode, check, assemble and navigate ``items``; write the outputs as it goes.
 
     ``fixes`` are GNSS positions (module time), used while ``cfg`` says (``gnss`` among
@@ -157,11 +159,12 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
     :class:`~host_stack.track.Track` (the command line's hours-long runs): memory stays
     flat but for 64 bytes a record. ``stop_on_interrupt``: Ctrl-C ends the run like the end
     of its input (the outputs closed and valid, ``completed`` false, :attr:`HostRun.interrupted`).
+    ``live`` is the receiver's counters (:func:`host_stack.receive.from_bus` ``stats``), reported.
     """
     decoder = FrameDecoder(list(MODULE_FRAMES))
     assembler = IncrementAssembler()
     navigator = HostNavigator(cfg, fixes)
-    run = HostRun(decoder, assembler, navigator=navigator)
+    run = HostRun(decoder, assembler, navigator=navigator, live=live if live is not None else {})
     out = Path(out_dir) if out_dir is not None else None
     csvw = gpx = None
     if out is not None:

@@ -13,7 +13,11 @@ line beforehand), a BLF file shorter than its header says.
 
 from __future__ import annotations
 
+import contextlib
 import re
+import socket
+import struct
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -113,20 +117,49 @@ def _blf_check(path: Path, reader: can.BLFReader, n: int) -> Iterator[Unreadable
                          f"has {size}; {tail} bytes of an unfinished record left after frame {n}")
 
 
-def from_bus(bus: can.BusABC, ids: list[int], timeout: float = 1.0,
-             idle_stop: float | None = None) -> Iterator[Received]:
+RCVBUF_BYTES = 8 << 20  #: the socket receive buffer asked for: bursts of the module's frames at full speed
+SO_MEMINFO = 55  #: Linux socket option: the socket's memory counters, the ninth its drop count
+
+
+def kernel_drops(bus: can.BusABC) -> int | None:
+    """Frames the kernel dropped for this bus's socket (its receive buffer full), or None where the
+    bus has no socket (virtual, vendor interfaces)."""
+    sock = getattr(bus, "socket", None)
+    if sock is None:
+        return None
+    try:
+        raw = sock.getsockopt(socket.SOL_SOCKET, SO_MEMINFO, 9 * 4)
+    except OSError:
+        return None
+    return struct.unpack("9I", raw)[8]
+
+
+def from_bus(bus: can.BusABC, ids: list[int], timeout: float = 1.0, idle_stop: float | None = None,
+             stats: dict | None = None, wait_first: float | None = None) -> Iterator[Received]:
     """Frames from a live bus, filtered to ``ids`` (kernel filters where the bus has them).
 
-    Stops after ``idle_stop`` s without a frame (None: never).
+    Stops after ``idle_stop`` s without a frame, counted from the last frame (a host started
+    before the module waits for its first, up to ``wait_first`` s if given; None: never). On a
+    socket bus the receive buffer is enlarged to :data:`RCVBUF_BYTES` and ``stats["kernel_drops"]``
+    kept up to date with the frames the kernel dropped for it (they never reach the host: a gap
+    it cannot see otherwise).
     """
     bus.set_filters([{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in ids])
-    idle = 0.0
+    sock = getattr(bus, "socket", None)
+    if sock is not None:
+        with contextlib.suppress(OSError):
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RCVBUF_BYTES)
+    base = kernel_drops(bus) or 0
+    start, last = time.monotonic(), None  # monotonic times of the start and of the last frame
     while True:
         msg = bus.recv(timeout)
+        if stats is not None and sock is not None:
+            stats["kernel_drops"] = (kernel_drops(bus) or 0) - base
         if msg is None:
-            idle += timeout
-            if idle_stop is not None and idle >= idle_stop:
+            if idle_stop is not None and last is not None and time.monotonic() - last >= idle_stop:
+                return
+            if last is None and wait_first is not None and time.monotonic() - start >= wait_first:
                 return
             continue
-        idle = 0.0
-        yield Received(msg, str(msg.channel or bus.channel_info))
+        last = time.monotonic()
+        yield Received(msg, f"{msg.channel or bus.channel_info} at {msg.timestamp:.6f}")

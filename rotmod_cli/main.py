@@ -95,6 +95,8 @@ def _print_report(rep: dict) -> None:
           f"rejected {rep['frames_rejected_total']} {rep['frames_rejected'] or ''}")
     print(f"increments {rep['increments']}, gaps {rep['gaps']} (lost {rep['lost_increments']}), "
           f"module restarts {rep['module_restarts']}, navigation records {rep['navigation_records']}")
+    if "kernel_drops" in rep:
+        print(f"frames the kernel dropped for the host's socket (receive buffer full): {rep['kernel_drops']}")
     if rep.get("increments_dropped"):
         print(f"increments kept out: {rep['increments_dropped']}")
     for line in rep["unreadable_lines"][:5]:
@@ -231,8 +233,9 @@ def _cmd_host(args: argparse.Namespace) -> int:
     ids = module_frame_ids()
     with _bus(args) as bus:
         pub = NavPublisher(bus) if args.publish else None
-        run = run_host(from_bus(bus, ids, idle_stop=args.idle_stop), cfg, args.out, ref, pub,
-                       fixes=_fixes(args, cfg), keep_records=False, stop_on_interrupt=True)
+        live: dict = {}
+        run = run_host(from_bus(bus, ids, idle_stop=args.idle_stop, stats=live), cfg, args.out, ref, pub,
+                       fixes=_fixes(args, cfg), keep_records=False, stop_on_interrupt=True, live=live)
     _print_report(run.report(ref))
     if run.interrupted:
         print("rotmod host: interrupted; the outputs are valid up to the last record", file=sys.stderr)
@@ -284,7 +287,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     sender.start()
     try:
-        run = run_host(from_bus(host_bus, ids, timeout=0.2, idle_stop=2.0), sc.nav, out / "host", ref,
+        frames_in = from_bus(host_bus, ids, timeout=0.2, idle_stop=2.0, wait_first=30.0)
+        run = run_host(frames_in, sc.nav, out / "host", ref,
                        NavPublisher(host_bus), on_record=tick, fixes=fixes, keep_records=False)
     finally:
         sender.join()

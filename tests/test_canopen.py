@@ -225,3 +225,42 @@ def test_rotmod_config_changes_the_running_ecus_index_period(tmp_path):
     finally:
         main(["config", "nmt", "stop", *args])
         spy.shutdown()
+
+
+def test_a_refused_heartbeat_period_changes_nothing(link):
+    """0x1017 beyond its EDS limit: aborted with 0x06090031, and the heartbeat keeps its 100 ms
+    (canopen's own 0x1017 handler used to switch to the refused period first)."""
+    _device, master, spy, *_ = link
+    with pytest.raises(ConfigError, match="0x06090031"):
+        master.set("Producer heartbeat time", 20000)
+    assert master.get("Producer heartbeat time") == 100
+    while spy.recv(0) is not None:
+        pass
+    beats = [m.timestamp for m in _frames(spy, 0.65) if m.arbitration_id == 0x721]
+    assert len(beats) >= 5  # still every 100 ms, not every 20 s
+
+
+def test_no_sdo_answer_in_stopped(link):
+    """CiA 301: in STOPPED a node takes NMT only; SDO requests go unanswered (a timeout)."""
+    _device, master, *_ = link
+    master.nmt("stop")
+    time.sleep(0.1)
+    with pytest.raises(ConfigError, match="no answer"):
+        master.get("Stall timeout")
+    master.nmt("preop")
+    time.sleep(0.1)
+    assert master.get("Stall timeout") == 500
+
+
+def test_a_nan_setpoint_is_an_invalid_value(link):
+    _device, master, *_ = link
+    with pytest.raises(ConfigError, match="0x06090030"):
+        master.set("Rotation rate setpoint", "nan")
+
+
+def test_watching_starts_clean_and_refuses_a_disabled_heartbeat(link):
+    _device, master, *_ = link
+    assert master.watch_heartbeat(0.5) == []  # no false "missing" at the start
+    master.set("Producer heartbeat time", 0)
+    with pytest.raises(ConfigError, match="disabled"):
+        master.watch_heartbeat(0.5)

@@ -85,6 +85,10 @@ class ModuleDevice:
                  source: LiveSource | None = None, base: EcuConfig | None = None, realtime: bool = True,
                  self_start: bool = False, tick: float = 0.02) -> None:
         self.node_id = node_id or dbc.module_node_id()
+        # the node takes NMT and its own SDO requests only: the kernel (or python-can) filters the
+        # rest, so a flood of other traffic never queues up in the module's socket
+        bus.set_filters([{"can_id": 0x000, "can_mask": 0x7FF, "extended": False},
+                         {"can_id": 0x600 + self.node_id, "can_mask": 0x7FF, "extended": False}])
         self.network = canopen.Network(bus)  # the bus is given: its one Notifier is ours
         self.network.notifier = can.Notifier(bus, self.network.listeners, 0.05)
         self.node = canopen.LocalNode(self.node_id, str(dbc.EDS_PATH))
@@ -99,7 +103,13 @@ class ModuleDevice:
         self.ecu = ModuleEcu(self.ecu_config())
         self._reboot = True  #: the next step boots the ECU (a new boot count)
         self.node.add_write_callback(self._on_write)
+        # our checks before canopen's own 0x1017 handler, or a refused heartbeat period would
+        # still take effect (canopen offers no other way to order its callbacks)
+        self.node._write_callbacks.insert(0, self.node._write_callbacks.pop())
         self.node.add_read_callback(self._on_read)
+        # no SDO in STOPPED (CiA 301: only NMT and the heartbeat there): requests are not answered
+        self.network.unsubscribe(self.node.sdo.rx_cobid, self.node.sdo.on_request)
+        self.network.subscribe(self.node.sdo.rx_cobid, self._on_sdo_request)
         self.rejected = 0
         self.frames_sent = 0
         self.module_time = float("nan")  #: s, the module clock
@@ -181,6 +191,10 @@ class ModuleDevice:
             self.storage.forget()
         # the value itself is stored by the LocalNode after this returns: the loop applies it
         self._dirty = True
+
+    def _on_sdo_request(self, can_id: int, data: bytearray, timestamp: float) -> None:
+        if self.node.nmt.state != "STOPPED":
+            self.node.sdo.on_request(can_id, data, timestamp)
 
     # -- state -----------------------------------------------------------------------
     @property
