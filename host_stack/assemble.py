@@ -7,8 +7,8 @@ totals, time, state) make it complete; the layout, wraps and differences are
 :class:`dbc.increment_codec.IncrementCodec`'s. Each increment is the difference of
 its running totals from the previous one used, so when increments are lost the next
 complete one spans them exactly: a merged increment, counted as a gap, whose
-composition is corrected to first order (``f (1 - f) theta x dv`` with the duration
-split ``f``). The totals do not alias within any plausible outage: the angle total
+composition is corrected to first order (``(d - 1) / (2 d) theta x dv`` for ``d`` alike
+increments). The totals do not alias within any plausible outage: the angle total
 wraps at 65536 turns, the time at 2^32 us (beyond half of it, the frames' receive
 times count the wraps), the sequence number at 4096.
 
@@ -171,8 +171,12 @@ class IncrementAssembler:
         if d > 1:
             self.counts["gaps"] += 1
             self.counts["lost_increments"] += d - 1
-            f = 0.5  # the lost part's share of the span is unknown: take half
-            dv = dv + f * (1 - f) * cross3(vehicle, dv)
+            # the d increments' velocity changes, each in its own start frame, summed: composed in
+            # the first one's they gain sum_{j<k} theta_j x dv_k, (d - 1) / (2 d) theta x dv for d alike
+            # (a rotating module's axis component carries the gyro's scale error times the turns, not
+            # the vehicle's rotation: only the cross-axis part of it is used then)
+            rot = vehicle if turn == 0.0 else np.array([vehicle[0], vehicle[1], 0.0])
+            dv = dv + (d - 1) / (2 * d) * cross3(rot, dv)
         else:
             self._mean_duration = duration if self._mean_duration == 0.0 else \
                 0.95 * self._mean_duration + 0.05 * duration

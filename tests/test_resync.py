@@ -57,8 +57,9 @@ def test_an_outage_of_any_length_is_spanned_and_counted(drive, outage):
         assert not np.any((rows > 100.0 + outage + 2.0) & (rows < 150.0 + outage)) or \
             np.diff(rows[rows > 100.0 + outage]).max() < 2.0, name  # navigating again at once
         a, b = score(clean.records, ref), score(run.records, ref)
-        if outage == 10.0 and name == "closure off":  # the paper's SINS: the same 20 km drift
-            assert abs(b["final_horizontal_m"] - a["final_horizontal_m"]) <= 0.2 * a["final_horizontal_m"]
+        if outage == 10.0 and name != "aided":  # the paper's SINS, closure on (600 m) and off (22 km)
+            assert abs(b["final_horizontal_m"] - a["final_horizontal_m"]) <= 0.2 * a["final_horizontal_m"], \
+                (name, a["final_horizontal_m"], b["final_horizontal_m"])
         if name == "aided" and outage <= 10.0:
             # the turn total gives the distance across the gap: the error stays put (a minute of
             # driving through corners has no one direction: there only the navigation goes on)
@@ -77,7 +78,7 @@ def test_thirty_percent_random_loss_keeps_navigating_to_the_end(drive):
     assert run.records[-1].t > clean.records[-1].t - 5.0
     assert rep["lost_increments"] > 0.8 * len(clean.records) and rep["module_restarts"] == 0
     assert rep["frames_seen"] == rep["frames_accepted"] + rep["frames_rejected_total"]
-    assert score(run.records, ref)["final_horizontal_m"] < 0.1 * score(run.records, ref)["distance_m"]
+    assert score(run.records, ref)["final_horizontal_m"] < 0.05 * score(run.records, ref)["distance_m"]
 
 
 def test_a_loss_at_the_sequence_wrap_is_a_gap_not_a_restart(drive):

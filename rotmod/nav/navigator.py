@@ -57,6 +57,8 @@ from rotmod.types import Increment, Increments, NavState, NavTrack, PositionFix
 DEFAULT_SETTINGS = FilterSettings()
 ENCODERLESS_SCALE_SIGMA = 0.02  #: the axis gyro's scale uncertainty without an index sensor (MEMS: 1 to 2 %)
 ODOMETRY_CHAIN_S = 2.0  #: longest pulse-to-pulse chain used for odometry, s
+MERGED_CHAIN_S = 30.0  #: longest chain through lost increments used (as a mean speed), s
+MERGED_ACCEL = 1.0  #: m/s^2: what the speed may have changed by across lost increments, per second
 COAST_TOLERANCE_S = 1e-3  #: s: an increment starting later than the solution's time follows a restart
 GATE_CHI2 = 100.0  #: a GNSS fix with its horizontal innovation beyond this (chi-square, 2 dof) jumped
 
@@ -205,10 +207,10 @@ class RevolutionNavigator:
             dtheta[:2] = w_frame[:2] * duration
         c_nm = self.sins.C @ self._c_bm
         v0 = self.sins.v.copy()
-        lat0, lon0 = self.sins.lat, self.sins.lon
+        lat0, lon0, c0 = self.sins.lat, self.sins.lon, self.sins.C
         self.sins.step(duration, self._c_bm @ dtheta, self._c_bm @ dv)
         if inc.merged > 1 and self.policy.rolled(inc):
-            self._span_rolled(lat0, lon0, turn)
+            self._span_rolled(lat0, lon0, c0, turn)
         if kf is not None:
             if inc.end_pulse and not self._pulse_seen:
                 self._pulse_seen = True
@@ -237,20 +239,27 @@ class RevolutionNavigator:
             state.p_horizontal = kf.P[:2, :2].copy()
         return state
 
-    def _span_rolled(self, lat0: float, lon0: float, turn: float) -> None:
-        """A merged increment's horizontal displacement set to the distance the wheel rolled.
+    def _span_rolled(self, lat0: float, lon0: float, c0: NDArray, turn: float) -> None:
+        """A merged increment's horizontal displacement from the distance the wheel rolled.
 
-        Across lost increments the speed profile is unknown (a stop in the gap, a
-        slowing), the distance is not: the turn total is exact. The displacement keeps
-        its direction and takes the rolled length, ``|turn| r (1 + k)``.
+        Across lost increments the speed profile is unknown (a stop in the gap, a pulling
+        away), the distance is not: the turn total is exact. The vehicle drove an arc of
+        ``|turn| r (1 + k)`` from its heading at the start of the span to the one at the end:
+        the displacement is that arc's chord, along the mean of the two headings.
         """
         sd = self.sins
+        f0 = aiding.vehicle_velocity(c0, np.array([1.0, 0.0, 0.0]), self._axle_b)[1][0, VEL]
+        f1 = aiding.vehicle_velocity(sd.C, np.array([1.0, 0.0, 0.0]), self._axle_b)[1][0, VEL]
+        h0, h1 = np.arctan2(f0[1], f0[0]), np.arctan2(f1[1], f1[0])
+        dpsi = (h1 - h0 + np.pi) % (2.0 * np.pi) - np.pi
+        mean = h0 + 0.5 * dpsi
+        arc = abs(turn) * self.aiding.wheel_radius * (1.0 + self.radius_scale)
+        chord = arc * np.sinc(dpsi / (2.0 * np.pi))  # sin(dpsi / 2) / (dpsi / 2)
+        sense = np.sign(self.aiding.rolling_sign * turn) or 1.0  # -1: the wheel rolled backwards
+        want = np.array([np.cos(mean), np.sin(mean), 0.0]) * chord * sense
         d = earth.lla_difference_ned(sd.lat, sd.lon, 0.0, lat0, lon0, 0.0)
         d[2] = 0.0
-        length = float(np.hypot(d[0], d[1]))
-        rolled = abs(turn) * self.aiding.wheel_radius * (1.0 + self.radius_scale)
-        if length > 1e-3:
-            sd.correct(-(rolled / length - 1.0) * d, np.zeros(3), np.zeros(3))
+        sd.correct(d - want, np.zeros(3), np.zeros(3))
 
     def coast(self, gap: float) -> None:
         """Cross ``gap`` s with no increments (a module restart: the motion is unknown).
@@ -352,14 +361,21 @@ class RevolutionNavigator:
         ch["turn"] += inc.turn
         ch["time"] += inc.duration
         ch["nav"] += forward * inc.duration
-        ch["ok"] &= not inc.stopped and inc.merged == 1
+        ch["ok"] &= not inc.stopped
+        ch["merged"] = ch.get("merged", False) or inc.merged > 1
         if not inc.end_pulse:
             return
-        if ch["ok"] and ch["started"] and 0.0 < ch["time"] <= ODOMETRY_CHAIN_S:
+        limit = MERGED_CHAIN_S if ch["merged"] else ODOMETRY_CHAIN_S
+        if ch["ok"] and ch["started"] and 0.0 < ch["time"] <= limit:
             speed = self.aiding.rolling_sign * ch["turn"] * self.aiding.wheel_radius / ch["time"]
             sd, s = self.sins, self.aiding.settings
             r, H, R = aiding.odometry(sd.C, sd.v, speed, self.radius_scale, s, self._axle_b)
-            r[0] += ch["nav"] / ch["time"] - forward  # the chain's mean forward speed, not the last one
+            if ch["merged"]:
+                # across lost increments only the mean speed is known: the present one may differ
+                # by what the vehicle can accelerate in half the span
+                R = R + (MERGED_ACCEL * 0.5 * ch["time"]) ** 2
+            else:
+                r[0] += ch["nav"] / ch["time"] - forward  # the chain's mean forward speed, not the last one
             self._update(r, H, R)
         self._odo = {"turn": 0.0, "time": 0.0, "nav": 0.0, "ok": True, "started": True}
 
