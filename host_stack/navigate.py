@@ -52,12 +52,17 @@ class HostNavigator:
         self._fixes = deque(sorted(fixes, key=lambda f: f.t)) if "gnss" in cfg.updates else deque()
         self._fixes_used = False
         self._fixes_given = len(self._fixes)
+        self._t_end: float | None = None  #: end of the last increment navigated, s
         self._updates = cfg.policy.updates
 
     def _records(self, states: list[NavState]) -> Iterator[NavRecord]:
         for st in states:
             inc = self._pending.popleft()
-            yield NavRecord(inc.t1, st, "degraded" if inc.merged > 1 else "navigating", inc.merged, inc.seq,
+            # degraded: across lost increments, or after a stretch of unknown motion (a module restart)
+            after_gap = self._t_end is not None and inc.t0 > self._t_end + 1e-3
+            self._t_end = inc.t1
+            quality = "degraded" if inc.merged > 1 or after_gap else "navigating"
+            yield NavRecord(inc.t1, st, quality, inc.merged, inc.seq,
                             aiding_level(self.cfg, self._updates, inc.t1, self._fixes_used))
 
     def add(self, inc: Increment) -> Iterator[NavRecord]:

@@ -145,6 +145,8 @@ def test_a_module_restart_is_seen_in_its_frames_and_the_timeline_goes_on(drive):
     t = np.array([r.t for r in run.records])
     assert np.all(np.diff(t) > 0) and t[-1] > 300.0  # one monotonic timeline, to the end of the drive
     assert not np.any((t > 100.0) & (t < 104.0))
+    after = next(r for r in run.records if r.t > 104.0)
+    assert after.quality == "degraded"  # the motion across the restart is not known
     err = score(run.records, ref)
     assert err["distance_m"] < 1.05 * score(_run(frames, cfg, sc).records, ref)["distance_m"]
     assert err["max_horizontal_m"] < 0.05 * err["distance_m"]
