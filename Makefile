@@ -22,9 +22,10 @@ demo: setup
 
 test: setup lint
 	$(BIN)/python -m pytest -q
+	$(BIN)/python vcan_tests/guest.py -- $(BIN)/python -m pytest -q -p no:cacheprovider vcan_tests
 
 lint: setup
-	$(BIN)/ruff check rotmod module_fw host_stack dbc rotmod_cli tests bench
+	$(BIN)/ruff check rotmod module_fw host_stack dbc rotmod_cli tests vcan_tests bench
 
 bench: setup
 	$(BIN)/python bench/bench_core.py

@@ -119,6 +119,7 @@ def _blf_check(path: Path, reader: can.BLFReader, n: int) -> Iterator[Unreadable
 
 RCVBUF_BYTES = 8 << 20  #: the socket receive buffer asked for: bursts of the module's frames at full speed
 SO_MEMINFO = 55  #: Linux socket option: the socket's memory counters, the ninth its drop count
+SO_RCVBUFFORCE = 33  #: Linux socket option: a receive buffer beyond net.core.rmem_max
 
 
 def kernel_drops(bus: can.BusABC) -> int | None:
@@ -147,8 +148,13 @@ def from_bus(bus: can.BusABC, ids: list[int], timeout: float = 1.0, idle_stop: f
     bus.set_filters([{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in ids])
     sock = getattr(bus, "socket", None)
     if sock is not None:
-        with contextlib.suppress(OSError):
-            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RCVBUF_BYTES)
+        try:  # beyond net.core.rmem_max only with the force option (root, CAP_NET_ADMIN)
+            sock.setsockopt(socket.SOL_SOCKET, SO_RCVBUFFORCE, RCVBUF_BYTES)
+        except OSError:
+            with contextlib.suppress(OSError):
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RCVBUF_BYTES)
+        if stats is not None:
+            stats["receive_buffer_bytes"] = sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF)
     base = kernel_drops(bus) or 0
     start, last = time.monotonic(), None  # monotonic times of the start and of the last frame
     while True:

@@ -1,0 +1,252 @@
+"""The module and the host on a real kernel CAN stack: SocketCAN vcan0 and can-utils.
+
+Run through ``vcan_tests/guest.py`` (natively where the kernel has vcan, else in a QEMU
+guest with Debian's kernel); ``make test`` does. Without vcan0 every test fails, saying
+so, unless ``ROTMOD_SKIP_VCAN=1`` (then they are skipped, with that reason).
+
+The traffic is the first 40 s of the simulated wheel drive (about 2,000 frames): the
+rest of the drive says nothing more about the bus, and Python runs 12 to 50 times
+slower under emulation.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import can
+import numpy as np
+import pytest
+
+from dbc import candump
+from host_stack.pipeline import module_frame_ids, run_host
+from host_stack.receive import Received, from_bus, read_log
+from module_fw.ecu import EcuConfig, ModuleEcu, send_on_bus
+from module_fw.sources import Pulse, simulated
+from rotmod.sim import scenario
+
+CHANNEL = "vcan0"
+SPAN_S = 40.0
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _vcan_ready() -> str | None:
+    """None when vcan0 can be opened, else why not."""
+    try:
+        bus = can.Bus(interface="socketcan", channel=CHANNEL)
+    except Exception as e:
+        return f"{type(e).__name__}: {e}"
+    bus.shutdown()
+    return None
+
+
+@pytest.fixture(scope="session", autouse=True)
+def vcan():
+    why = _vcan_ready()
+    if why is not None:
+        if os.environ.get("ROTMOD_SKIP_VCAN") == "1":
+            pytest.skip(f"no SocketCAN {CHANNEL} ({why}); ROTMOD_SKIP_VCAN=1 asks to skip")
+        pytest.fail(f"no SocketCAN {CHANNEL} ({why}): run through vcan_tests/guest.py (make test does), "
+                    f"or set ROTMOD_SKIP_VCAN=1 to skip these tests", pytrace=False)
+    for tool in ("candump", "cansend", "canplayer", "cangen"):
+        assert shutil.which(tool), f"{tool} missing: apt-get install can-utils"
+
+
+@pytest.fixture(scope="session")
+def drive():
+    sc = scenario.build("field", "wheel", seed=0)
+    frames = [m for m in ModuleEcu(EcuConfig.for_scenario(sc)).run(simulated(sc.samples, sc.pulses))
+              if m.timestamp < SPAN_S]
+    return sc, frames
+
+
+def _bus() -> can.BusABC:
+    return can.Bus(interface="socketcan", channel=CHANNEL)
+
+
+def _offline(frames, cfg):
+    return run_host([Received(m, f"frame {i}") for i, m in enumerate(frames)], cfg)
+
+
+class Host:
+    """The host reading vcan0 in a thread until the bus has been idle for ``idle`` s."""
+
+    def __init__(self, cfg, idle: float = 3.0) -> None:
+        self.bus = _bus()
+        self.live: dict = {}
+        self.run = None
+        items = from_bus(self.bus, module_frame_ids(), timeout=0.2, idle_stop=idle, stats=self.live,
+                         wait_first=120.0)
+        def navigate() -> None:
+            self.run = run_host(items, cfg, live=self.live)
+
+        self._thread = threading.Thread(target=navigate)
+        self._thread.start()
+        time.sleep(0.5)  # the socket bound and filtered before anything is sent
+
+    def result(self):
+        self._thread.join(300)
+        self.bus.shutdown()
+        assert self.run is not None
+        return self.run
+
+
+def _positions(run) -> np.ndarray:
+    return np.array([[r.state.lat, r.state.lon] for r in run.records])
+
+
+def test_live_ecu_to_live_host_equals_offline_navigation(drive):
+    """The ECU's frames as fast as the bus takes them: nothing lost (the kernel's drop count is
+    read and is zero with the host's 8 MB buffer), and the navigation is the offline one's."""
+    sc, frames = drive
+    host = Host(sc.nav)
+    with _bus() as ecu_bus:
+        send_on_bus(frames, ecu_bus)
+    run = host.result()
+    rep = run.report()
+    assert rep["frames_accepted"] == len(frames) and rep["frames_rejected_total"] == 0
+    assert rep["kernel_drops"] == 0
+    assert np.array_equal(_positions(run), _positions(_offline(frames, sc.nav)))
+
+
+def test_a_candump_capture_decodes_with_cantools_every_frame(drive, tmp_path):
+    _, frames = drive
+    capture = Path(os.environ.get("TMPDIR", "/tmp")) / "capture.log"
+    dump = subprocess.Popen(["candump", "-L", CHANNEL], stdout=capture.open("w"))
+    time.sleep(0.5)
+    with _bus() as bus:
+        send_on_bus(frames, bus)
+    time.sleep(1.0)
+    dump.send_signal(signal.SIGINT)
+    dump.wait(10)
+    lines = capture.read_text().splitlines()
+    assert len(lines) == len(frames)
+    cantools = Path(sys.executable).with_name("cantools")
+    out = subprocess.run([str(cantools), "decode", str(REPO / "dbc" / "rotmod.dbc")], input="\n".join(lines),
+                         capture_output=True, text=True, check=True).stdout
+    decoded = [ln for ln in out.splitlines() if "::" in ln]
+    assert len(decoded) == len(frames) and "Unknown frame id" not in out
+
+
+def test_a_canplayer_replay_navigates_as_the_log_does(drive, tmp_path):
+    """canplayer paces a log by its time stamps (with -t it floods, and loses most frames at its
+    own socket: the kernel's transmit queue is full): the log's time runs ten times fast here,
+    the frames carry their module time, so the navigation is the log's."""
+    import copy
+
+    sc, frames = drive
+    log = Path(os.environ.get("TMPDIR", "/tmp")) / "drive.log"
+    fast = []
+    for m in frames:
+        m = copy.copy(m)
+        m.timestamp /= 10.0
+        fast.append(m)
+    candump.write_log(fast, log, channel=CHANNEL)
+    host = Host(sc.nav)
+    subprocess.run(["canplayer", "-I", str(log)], check=True, timeout=600)
+    run = host.result()
+    offline = run_host(read_log(log), sc.nav)
+    assert run.report()["frames_accepted"] == len(frames)
+    assert np.array_equal(_positions(run), _positions(offline))
+
+
+def test_injected_frames_are_rejected_by_reason_and_the_kernel_filter_keeps_others_out(drive):
+    sc, frames = drive
+    host = Host(sc.nav, idle=2.0)
+    with _bus() as bus:
+        send_on_bus(frames[:200], bus)
+    for frame in ("111#0000000000000000",  # ROT_X with a wrong CRC
+                  "111#00",  # wrong DLC
+                  "111#R",  # remote frame
+                  "300#1122334455667788",  # an identifier that is not ours
+                  "12345678#1122334455667788"):  # an extended frame
+        subprocess.run(["cansend", CHANNEL, frame], check=True)
+    run = host.result()
+    rej = run.report()["frames_rejected"]
+    assert rej.get("crc") == 1 and rej.get("bad_dlc") == 1 and rej.get("remote_frame") == 1
+    assert "unknown_id" not in rej and "extended_id" not in rej  # never reach the host: the kernel filter
+    assert run.report()["frames_accepted"] == 200
+
+
+def test_every_module_frame_arrives_while_cangen_floods_the_bus(drive):
+    sc, frames = drive
+    host = Host(sc.nav)
+    flood = subprocess.Popen(["cangen", CHANNEL, "-I", "7E0", "-L", "8", "-D", "i", "-g", "0"],
+                             stderr=subprocess.DEVNULL)
+    try:
+        with _bus() as bus:
+            send_on_bus(frames, bus)
+        time.sleep(0.5)
+    finally:
+        flood.terminate()
+        flood.wait(10)
+    run = host.result()
+    rep = run.report()
+    assert rep["kernel_drops"] == 0, rep
+    assert rep["frames_accepted"] == len(frames), rep
+
+
+def test_canopen_over_vcan(tmp_path):
+    """rotmod config against the module's CANopen node 33: scan, get, set with limits and abort
+    codes, save and restore, NMT, heartbeat supervision."""
+    from host_stack.canopen_master import ConfigError, ModuleMaster
+    from module_fw.canopen.device import ModuleDevice
+
+    dev_bus, host_bus = _bus(), _bus()
+    device = ModuleDevice(dev_bus, tmp_path / "store.json")
+    device.start()
+    master = ModuleMaster(host_bus, timeout=2.0)
+    try:
+        time.sleep(1.0)
+        assert 33 in master.scan(1.0)
+        assert master.get("Stall timeout") == 500
+        master.set("Stall timeout", 800)
+        assert master.get("Stall timeout") == 800
+        with pytest.raises(ConfigError, match="0x06090031"):
+            master.set("Rotation rate setpoint", 20.0)
+        master.save()
+        master.restore()
+        master.nmt("start")
+        time.sleep(0.5)
+        assert not master.heartbeat_missing(0.1 * 5)  # beats every 100 ms (slow guest: 5 periods)
+        master.nmt("stop")
+        time.sleep(0.3)
+        with pytest.raises(ConfigError, match="no answer"):
+            master.get("Stall timeout")  # no SDO in STOPPED
+    finally:
+        device.stop()
+        master.close()
+        dev_bus.shutdown()
+        host_bus.shutdown()
+
+
+def test_the_ecu_killed_and_restarted_mid_drive(drive):
+    """The ECU stops at 20 s and a new one boots at 24 s, its clock from zero: the host sees the
+    new boot count, maps the clock, coasts across and navigates on."""
+    sc, _ = drive
+    events = [e for e in simulated(sc.samples, sc.pulses) if (e.t if isinstance(e, Pulse) else e.t0) < SPAN_S]
+    first = [m for m in ModuleEcu(EcuConfig.for_scenario(sc)).run(events) if m.timestamp < 20.0]
+
+    def shifted(e):
+        import dataclasses
+        return dataclasses.replace(e, t=e.t - 24.0) if isinstance(e, Pulse) else \
+            dataclasses.replace(e, t0=e.t0 - 24.0, t1=e.t1 - 24.0)
+
+    later = [shifted(e) for e in events if (e.t if isinstance(e, Pulse) else e.t0) >= 24.0]
+    second = list(ModuleEcu(EcuConfig.for_scenario(sc, start_angle=None), boot=1).run(later))
+    host = Host(sc.nav, idle=3.0)
+    with _bus() as bus:
+        send_on_bus(first, bus)
+        time.sleep(1.0)  # the module is down
+        send_on_bus(second, bus)
+    run = host.result()
+    rep = run.report()
+    assert rep["module_restarts"] == 1
+    t = np.array([r.t for r in run.records])
+    assert np.all(np.diff(t) > 0) and t[-1] > 30.0  # one timeline, on to the second module's end
