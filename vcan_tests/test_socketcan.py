@@ -115,6 +115,20 @@ def test_live_ecu_to_live_host_equals_offline_navigation(drive):
     assert np.array_equal(_positions(run), _positions(_offline(frames, sc.nav)))
 
 
+def test_live_ecu_paced_in_real_time_equals_offline_navigation(drive):
+    """The ECU paced by its own clock (the first 12 s of the drive: the rest and pulling away):
+    the live host's navigation is the offline one's of the same frames."""
+    sc, frames = drive
+    part = [m for m in frames if m.timestamp < 12.0]
+    host = Host(sc.nav, idle=2.0)
+    with _bus() as ecu_bus:
+        send_on_bus(part, ecu_bus, realtime=True)
+    run = host.result()
+    assert run.report()["frames_accepted"] == len(part) and run.report()["kernel_drops"] == 0
+    assert len(run.records) > 20
+    assert np.array_equal(_positions(run), _positions(_offline(part, sc.nav)))
+
+
 def test_a_candump_capture_decodes_with_cantools_every_frame(drive, tmp_path):
     _, frames = drive
     capture = Path(os.environ.get("TMPDIR", "/tmp")) / "capture.log"
