@@ -192,21 +192,24 @@ def error_budget(seeds: int = 5, mode: str = "unaided", mount: str = "wheel", pr
 BUDGET_PRESET = "_error-budget"
 
 
+MOUNT_WIDTH = max(len(m) for m in FIELD_MOUNTS) + 2
+
+
 def format_table(result: dict) -> str:
     """The paper's field table: every mount and mode, medians over seeds, as text."""
     lines = [f"Field test: {result['laps']} lap(s) of the route, {result['route_length_m'] / 1000:.2f} km "
              f"per lap, {result['duration_s']:.0f} s, {result['preset']}; medians over {result['seeds']} "
              f"seed(s); aided: GNSS for the first {result['gnss_s']:.0f} s",
              "",
-             f"{'mount':14s}{'mode':10s}{'final %':>9s}{'max %':>9s}{'t>10m s':>10s}{'t>50m s':>10s}"
-             f"{'t>100m s':>10s}"]
+             f"{'mount':{MOUNT_WIDTH}s}{'mode':10s}{'final %':>9s}{'max %':>9s}{'t>10m s':>10s}"
+             f"{'t>50m s':>10s}{'t>100m s':>10s}"]
 
     def fmt(v: float | None) -> str:
         return f"{v:10.1f}" if v is not None else f"{'never':>10s}"
 
     for mount, modes in result["medians"].items():
         for mode, f in modes.items():
-            lines.append(f"{mount:14s}{mode:10s}{f['final_pct']:9.2f}{f['max_pct']:9.2f}"
+            lines.append(f"{mount:{MOUNT_WIDTH}s}{mode:10s}{f['final_pct']:9.2f}{f['max_pct']:9.2f}"
                          f"{fmt(f['autonomy_10m_s'])}{fmt(f['autonomy_50m_s'])}{fmt(f['autonomy_100m_s'])}")
     if "error_budget" in result:
         lines += ["", "Error budget, wheel, unaided: each error source alone "
