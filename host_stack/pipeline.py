@@ -109,7 +109,7 @@ class HostRun:
             "gaps": int(self.assembler.counts.get("gaps", 0)),
             "lost_increments": int(self.assembler.counts.get("lost_increments", 0)),
             "module_restarts": int(self.assembler.counts.get("restarts", 0)),
-            "navigation_records": len(self.track),
+            "navigation_records": self.track.count,
         }
         out.update(self.live)
         if self.navigator is not None and self.navigator.gnss_fixes["given"]:
@@ -186,7 +186,7 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
                               int(sum(decoder.rejected.values())), assembler.counts.get("gaps", 0))
         if on_record is not None:
             on_record(rec)
-        if out is not None and len(run.track) % report_every == 0:
+        if out is not None and run.track.count % report_every == 0:
             write_json(out / "report.json", run.report())
 
     try:

@@ -18,21 +18,41 @@ from scipy.spatial.transform import Rotation
 
 from host_stack.navigate import NavRecord
 
+MAX_RECORDS = 250_000  #: 16 MB: about 15 hours of a wheel at 4.5 records a second
+
 
 class Track:
-    """Module time (s), latitude, longitude (rad), height (m) and attitude ``C_nb`` per record."""
+    """Module time (s), latitude, longitude (rad), height (m) and attitude ``C_nb`` per record.
 
-    def __init__(self) -> None:
+    Bounded: past ``max_records`` every other row is dropped and from then on every other
+    record kept (twice as sparse each time it fills again), so a host running for days keeps
+    a track of the whole drive in fixed memory; :attr:`stride` says how sparse it now is.
+    """
+
+    def __init__(self, max_records: int = MAX_RECORDS) -> None:
         self._cols = array("d")  # t, lat, lon, alt, quaternion x, y, z, w
         self.aiding: set[str] = set()  #: the aiding levels seen
+        self.max_records = max_records
+        self.stride = 1  #: one row kept per this many records
+        self.count = 0  #: records appended (kept or not)
+        self._skip = 0
 
     def append(self, rec: NavRecord) -> None:
+        self.aiding.add(rec.aiding)
+        self.count += 1
+        self._skip = (self._skip + 1) % self.stride
+        if self._skip:
+            return
         s = rec.state
         self._cols.extend((rec.t, s.lat, s.lon, s.alt))
         self._cols.extend(s.c_nb.as_quat())
-        self.aiding.add(rec.aiding)
+        if len(self) >= self.max_records:
+            kept = self._table()[::2].copy()
+            self._cols = array("d", kept.ravel().tolist())
+            self.stride *= 2
 
     def __len__(self) -> int:
+        """Rows kept (``count`` is the records seen)."""
         return len(self._cols) // 8
 
     def _table(self) -> NDArray:

@@ -9,6 +9,7 @@ import json
 import signal
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -169,3 +170,22 @@ def test_piping_into_head_is_no_error(files, tmp_path):
     cmd = f"{sys.executable} -m rotmod_cli.main navigate {files['LOG']} --out {tmp_path / 'o'} | head -1"
     res = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, cwd=Path(__file__).parents[1])
     assert "Traceback" not in res.stderr and "BrokenPipe" not in res.stderr, res.stderr
+
+
+def test_the_track_stays_bounded_and_spans_the_whole_drive():
+    """A host running for days: past its size the track keeps every other row, then every fourth...
+    memory fixed, the drive's start and end still in it."""
+    from scipy.spatial.transform import Rotation
+
+    from host_stack.navigate import NavRecord
+    from host_stack.track import Track
+    from rotmod.types import NavState
+
+    track = Track(max_records=1000)
+    for k in range(10_000):
+        st = NavState(float(k), 1e-6 * k, 0.0, 0.0, np.zeros(3), Rotation.identity())
+        track.append(NavRecord(float(k), st, "navigating", 1, k))
+    t = track.t
+    assert track.count == 10_000 and len(track) < 1000 and track.stride == 16
+    assert t[0] == 0.0 and t[-1] > 9_980.0 and np.all(np.diff(t) > 0)
+    assert track.nbytes <= 1000 * 64
