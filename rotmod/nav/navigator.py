@@ -278,7 +278,8 @@ class RevolutionNavigator:
             P, speed = self.filter.P, float(np.linalg.norm(sd.v))
             P[POS, POS] += np.eye(3) * (speed * gap) ** 2
             P[VEL, VEL] += np.eye(3) * max(speed, 1.0) ** 2
-            P[8, 8] += min(np.pi, 0.3 * gap) ** 2
+            heading = ATT.start + 2  # the attitude error about down
+            P[heading, heading] += min(np.pi, 0.3 * gap) ** 2
             self.filter._pin()
 
     def add_fix(self, fix: PositionFix) -> bool:
@@ -354,7 +355,9 @@ class RevolutionNavigator:
         pulse gives all of it back at once): so the distance rolled is compared over the
         chain, as the mean speed against the navigation's mean forward speed. A chain
         with a stop in it, or longer than :data:`ODOMETRY_CHAIN_S`, is not used: its
-        velocity error is not the present one.
+        velocity error is not the present one. A chain through lost increments (a merged
+        one) is used up to :data:`MERGED_CHAIN_S`: its mean speed against the present one,
+        with what the speed may have changed by across it (:data:`MERGED_ACCEL`) as noise.
         """
         ch = self._odo
         forward = aiding.vehicle_velocity(self.sins.C, 0.5 * (v0 + self.sins.v), self._axle_b)[0][0]
