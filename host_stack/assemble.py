@@ -75,6 +75,7 @@ class IncrementAssembler:
     counts: Counter[str] = field(default_factory=Counter)
     codec: IncrementCodec = field(default_factory=IncrementCodec)
     _pending: dict[int, dict[str, Decoded]] = field(default_factory=dict)
+    _opened: dict[int, float] = field(default_factory=dict)  # receive time of each pending slot's first frame
     _ready: list[tuple[Totals, float, int]] = field(default_factory=list)  # completed, waiting
     _last: _State | None = None
     _mean_duration: float = 0.0  #: s, of single increments (to count the lost ones of a long gap)
@@ -84,11 +85,15 @@ class IncrementAssembler:
         if frame.name not in ESSENTIAL and frame.name not in OPTIONAL:
             return []
         key = frame.raw["RevSeq"]
-        slot = self._pending.setdefault(key, {})
-        if slot and frame.t - min(f.t for f in slot.values()) > STALE_SLOT_S:
+        slot = self._pending.get(key)
+        if slot is None:
+            slot = self._pending[key] = {}
+            self._opened[key] = frame.t
+        elif frame.t - self._opened[key] > STALE_SLOT_S:
             # an increment's frames go out together: these are of an older one with the same key
             self.counts["incomplete_increment"] += 1
             slot.clear()
+            self._opened[key] = frame.t
         if frame.name in slot:
             self.counts["duplicate_frame"] += 1
             return []
