@@ -89,10 +89,13 @@ def native_vcan() -> bool:
 
 
 def ensure_native_channels() -> None:
+    """vcan0 and vcan1 present and up (made where missing; left alone where a user made them)."""
     for c in ("vcan0", "vcan1"):
-        if subprocess.run(["ip", "link", "show", c], capture_output=True).returncode != 0:
+        shown = subprocess.run(["ip", "link", "show", c], capture_output=True, text=True)
+        if shown.returncode != 0:
             subprocess.run(["ip", "link", "add", "dev", c, "type", "vcan"], check=True)
-        subprocess.run(["ip", "link", "set", "up", c], check=True)
+        if ",UP" not in shown.stdout and "<UP" not in shown.stdout:
+            subprocess.run(["ip", "link", "set", "up", c], check=True)
 
 
 def apt_install(names: list[str]) -> None:
