@@ -75,10 +75,14 @@ class HostNavigator:
     @property
     def gnss_fixes(self) -> dict[str, int]:
         """GNSS fixes ``given``, ``used`` by the filter and ``rejected`` by its innovation test
-        (jumps); the rest fell after the GNSS window or the drive."""
+        (jumps), ``for_heading`` those that only found the heading (``heading_from_gnss``); the
+        rest fell after the GNSS window or the drive."""
         nav = self.nav.nav
-        return {"given": self._fixes_given, "used": nav.fixes_used if nav is not None else 0,
-                "rejected": nav.fixes_rejected if nav is not None else 0}
+        out = {"given": self._fixes_given, "used": nav.fixes_used if nav is not None else 0,
+               "rejected": nav.fixes_rejected if nav is not None else 0}
+        if self.cfg.heading_from_gnss:
+            out["for_heading"] = nav.fixes_for_course if nav is not None else 0
+        return out
 
     def finish(self) -> Iterator[NavRecord]:
         """Flush a record too short to finish levelling: level on what there is."""

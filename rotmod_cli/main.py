@@ -134,6 +134,11 @@ def _host_config(args: argparse.Namespace, log: Path | None):
         changes["gnss_until"] = args.gnss_until
     if args.wheel_radius is not None:
         changes["wheel_radius"] = args.wheel_radius
+    if args.heading_from_gnss:
+        if not args.gnss:
+            raise UsageError("--heading-from-gnss needs --gnss")
+        changes["heading_from_gnss"] = True
+        changes["heading_sigma"] = max(cfg.heading_sigma, math.radians(10.0))
     return dataclasses.replace(cfg, **changes), truth
 
 
@@ -493,6 +498,8 @@ def _add_host_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gnss-time-offset", type=FINITE, default=0.0,
                    help="module time minus GNSS time, s (NMEA: from its first fix)")
     p.add_argument("--wheel-radius", type=RADIUS, default=None, help="nominal rolling radius, m")
+    p.add_argument("--heading-from-gnss", action="store_true",
+                   help="find the heading from the GNSS course once moving (--heading a placeholder)")
 
 
 def _add_bus_args(p: argparse.ArgumentParser, default_interface: str = "virtual") -> None:

@@ -103,3 +103,20 @@ def test_the_encoder_less_wheel_navigates_as_well_as_with_an_index_sensor():
     assert np.median([r["final_pct"] for r in rows]) < 0.5
     assert np.median([r["max_pct"] for r in rows]) < 1.0
     assert max(abs(r["final_attitude_deg"][1]) for r in rows) > 5.0  # the mount frame's drift about the axle
+
+
+def test_the_heading_found_from_the_gnss_course():
+    """A heading given 150 deg wrong: the filter alone cannot recover (tens of % of distance); found
+    from the GNSS course after 5 m, the aided wheel keeps to its targets."""
+    import dataclasses
+
+    sc = scenario.build("field", "wheel", 0)
+    rows = {}
+    for found in (False, True):
+        cfg = dataclasses.replace(sc.nav, updates=field_test.MODE_UPDATES["aided"],
+                                  gnss_until=field_test.GNSS_S, heading=sc.nav.heading + np.deg2rad(150.0),
+                                  heading_sigma=np.deg2rad(10.0), heading_from_gnss=found)
+        run = dataclasses.replace(sc, nav=cfg)
+        rows[found] = field_test.score(run, field_test.core_navigation(run))[0]
+    assert rows[False]["max_pct"] > 10.0
+    assert rows[True]["final_pct"] < 0.5 and rows[True]["max_pct"] < 1.0

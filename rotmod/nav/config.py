@@ -26,6 +26,9 @@ class NavConfig:
     alt: float = 0.0  #: m
     heading: float = 0.0  #: rad, given (a MEMS gyro cannot find north)
     heading_sigma: float = math.radians(1.0)  #: rad, the given heading's uncertainty (the filter's prior)
+    #: find the heading from the GNSS fixes' course once the vehicle has moved (the given one a
+    #: placeholder): what a host without a heading source does
+    heading_from_gnss: bool = False
     align_s: float = 9.0  #: levelling period at rest from the first increment, s
     closure: bool = True  #: revolution closure (where the mount allows it)
     vertical: str = "hold"  #: the vertical channel: "hold" (a level road) or "free"

@@ -60,6 +60,8 @@ ODOMETRY_CHAIN_S = 2.0  #: longest pulse-to-pulse chain used for odometry, s
 MERGED_CHAIN_S = 30.0  #: longest chain through lost increments used (as a mean speed), s
 MERGED_ACCEL = 1.0  #: m/s^2: what the speed may have changed by across lost increments, per second
 COAST_TOLERANCE_S = 1e-3  #: s: an increment starting later than the solution's time follows a restart
+COURSE_DISTANCE_M = 5.0  #: m of GNSS track the heading is found over (``heading_from_gnss``)
+COURSE_SIGMA = np.deg2rad(5.0)  #: rad, the heading's uncertainty once found from the course
 GATE_CHI2 = 100.0  #: a GNSS fix with its horizontal innovation beyond this (chi-square, 2 dof) jumped
 
 
@@ -69,7 +71,7 @@ class Aiding:
     def __init__(self, settings: FilterSettings = DEFAULT_SETTINGS, wheel_radius: float = 0.3,
                  rolling_sign: float = -1.0, gnss_lever_b: tuple[float, float, float] = (0.0, 0.0, 0.0),
                  gnss_until: float = float("inf"), gnss_sigma_h: float | None = None,
-                 gnss_time_sigma: float = 0.0) -> None:
+                 gnss_time_sigma: float = 0.0, heading_from_gnss: bool = False) -> None:
         self.settings = settings
         self.wheel_radius = wheel_radius
         self.rolling_sign = rolling_sign
@@ -77,6 +79,7 @@ class Aiding:
         self.gnss_until = gnss_until
         self.gnss_sigma_h = gnss_sigma_h
         self.gnss_time_sigma = gnss_time_sigma
+        self.heading_from_gnss = heading_from_gnss
 
     def in_window(self, fix: PositionFix) -> bool:
         """True when ``fix`` falls in the GNSS window (up to :attr:`gnss_until`)."""
@@ -89,7 +92,7 @@ class Aiding:
             settings = dataclasses.replace(settings, axis_scale=ENCODERLESS_SCALE_SIGMA,
                                            axis_gyro_bias=settings.gyro_bias)
         return cls(settings, cfg.wheel_radius, Mount(kind=cfg.mount).rolling_sign, cfg.gnss_lever_b,
-                   cfg.gnss_until, cfg.gnss_sigma_h, cfg.gnss_time_sigma)
+                   cfg.gnss_until, cfg.gnss_sigma_h, cfg.gnss_time_sigma, cfg.heading_from_gnss)
 
 
 class RevolutionNavigator:
@@ -108,7 +111,11 @@ class RevolutionNavigator:
         self.radius_scale = 0.0  #: the wheel's rolling radius is nominal times (1 + this)
         self.spin_tilt = np.zeros(2)  #: rad, the spin axis in the sensor frame is (x, y, 1)
         self.fixes: deque[PositionFix] = deque()  #: GNSS fixes not yet used
+        #: the first fix and the solution there, while the heading waits for the GNSS course
+        self._course_anchor: tuple[PositionFix, NDArray] | None = None
+        self.heading_found = not self.aiding.heading_from_gnss  #: the heading is the GNSS course's
         self.fixes_used = 0  #: GNSS fixes the filter took
+        self.fixes_for_course = 0  #: GNSS fixes that only found the heading
         self.fixes_rejected = 0  #: GNSS fixes the innovation test kept out
         self._odo = {"turn": 0.0, "time": 0.0, "nav": 0.0, "ok": True, "started": False}
         self._pulse_seen = False
@@ -330,6 +337,11 @@ class RevolutionNavigator:
             lever_n = sd.C @ self.aiding.gnss_lever_b
             at_fix = earth.lla_difference_ned(sd.lat, sd.lon, sd.alt, fix.lat, fix.lon, fix.alt)
             predicted_minus_fix = at_fix + lever_n - sd.v * (sd.t - fix.t)
+            if not self.heading_found:
+                predicted_minus_fix = self._course(fix, predicted_minus_fix)
+                if not self.heading_found:  # a fix against a heading not yet known teaches the filter wrong
+                    self.fixes_for_course += 1
+                    continue
             sigma_h = float(np.hypot(self.aiding.gnss_sigma_h or fix.sigma_h,
                                      np.hypot(sd.v[0], sd.v[1]) * self.aiding.gnss_time_sigma))
             r, H, R = aiding.position_fix(predicted_minus_fix, sd.C, self.aiding.gnss_lever_b, sigma_h,
@@ -340,6 +352,34 @@ class RevolutionNavigator:
             self.fixes_used += 1
             self._update(r, H, R)
         self._flush()
+
+    def _course(self, fix: PositionFix, predicted_minus_fix: NDArray) -> NDArray:
+        """The heading from the GNSS course: once a fix lies :data:`COURSE_DISTANCE_M` from the
+        first, the solution is turned about down (attitude, velocity, and position about where
+        it was at the first fix) so that its displacement between the two fixes' times points
+        the way theirs does. Returns the fix's residual after the turn."""
+        sd = self.sins
+        if self._course_anchor is None:
+            self._course_anchor = (fix, predicted_minus_fix.copy())
+            return predicted_minus_fix
+        first, a1 = self._course_anchor  # a1: the solution at the first fix's time, from that fix
+        g = earth.lla_difference_ned(fix.lat, fix.lon, 0.0, first.lat, first.lon, 0.0)
+        n = g + predicted_minus_fix - a1  # the solution's displacement between the two fix times
+        if np.hypot(g[0], g[1]) < COURSE_DISTANCE_M or np.hypot(n[0], n[1]) < 0.5 * COURSE_DISTANCE_M:
+            return predicted_minus_fix
+        turn = np.arctan2(g[1], g[0]) - np.arctan2(n[1], n[0])
+        c, s = np.cos(turn), np.sin(turn)
+        rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        rel = earth.lla_difference_ned(sd.lat, sd.lon, 0.0, first.lat, first.lon, 0.0) - a1
+        rel[2] = 0.0
+        sd.correct(rel - rz @ rel, sd.v - rz @ sd.v, np.zeros(3))
+        sd.C = rz @ sd.C
+        self.heading_found = True
+        if self.filter is not None:
+            heading = ATT.start + 2
+            self.filter.P[heading, heading] = max(self.filter.P[heading, heading], COURSE_SIGMA**2)
+        at_fix = earth.lla_difference_ned(sd.lat, sd.lon, sd.alt, fix.lat, fix.lon, fix.alt)
+        return at_fix + sd.C @ self.aiding.gnss_lever_b - sd.v * (sd.t - fix.t)
 
     def _outlier(self, residual: NDArray, H: NDArray, R: NDArray) -> bool:
         """True when a measurement's innovation is beyond :data:`GATE_CHI2` (a GNSS jump)."""
