@@ -50,7 +50,6 @@ from rotmod.types import TWO_PI, Increment
 MAX_PENDING = 8  #: incomplete increments held at most
 REORDER_DEPTH = 2  #: completed increments that wait for an older incomplete one
 STALE_SLOT_S = 1.0  #: s: frames with one key received further apart belong to different increments
-HALF_KEY = KEY_MODULO // 2
 HALF_TIME_S = TIME_MODULO // 2 * 1e-6
 TIME_WRAP_S = TIME_MODULO * 1e-6
 MAX_TURN_RATE = TWO_PI * 60.0  #: rad/s: no wheel or platform turns faster (60 rev/s)

@@ -112,8 +112,9 @@ class HostRun:
             "navigation_records": self.track.count,
         }
         out.update(self.live)
-        if self.navigator is not None and self.navigator.gnss_fixes["given"]:
-            out["gnss_fixes"] = self.navigator.gnss_fixes
+        fixes = self.navigator.gnss_fixes if self.navigator is not None else None
+        if fixes and fixes["given"]:
+            out["gnss_fixes"] = fixes
         if len(self.track):
             t = self.track.t
             out["module_time_s"] = [float(t[0]), float(t[-1])]

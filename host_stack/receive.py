@@ -8,7 +8,7 @@ candump ``-L`` logs are read line by line (:mod:`dbc.candump`) so that one bad l
 is reported (file and line) and skipped rather than ending the read; ``.asc`` and ``.blf`` go through
 ``can.LogReader``, and an error there ends the read with the position reached. What that reader
 would pass over without a word is reported too: ASC frame lines it cannot take (checked line by
-line beforehand), a BLF file shorter than its header says.
+line as it reads), a BLF file shorter than its header says.
 """
 
 from __future__ import annotations
@@ -120,6 +120,7 @@ def _blf_check(path: Path, reader: can.BLFReader, n: int) -> Iterator[Unreadable
 RCVBUF_BYTES = 8 << 20  #: the socket receive buffer asked for: bursts of the module's frames at full speed
 SO_MEMINFO = 55  #: Linux socket option: the socket's memory counters, the ninth its drop count
 SO_RCVBUFFORCE = 33  #: Linux socket option: a receive buffer beyond net.core.rmem_max
+DROPS_EVERY = 256  #: frames between two readings of the kernel's drop count (and at every idle wait)
 
 
 def kernel_drops(bus: can.BusABC) -> int | None:
@@ -142,8 +143,8 @@ def from_bus(bus: can.BusABC, ids: list[int], timeout: float = 1.0, idle_stop: f
     Stops after ``idle_stop`` s without a frame, counted from the last frame (a host started
     before the module waits for its first, up to ``wait_first`` s if given; None: never). On a
     socket bus the receive buffer is enlarged to :data:`RCVBUF_BYTES` and ``stats["kernel_drops"]``
-    kept up to date with the frames the kernel dropped for it (they never reach the host: a gap
-    it cannot see otherwise).
+    kept up to date (every :data:`DROPS_EVERY` frames, at every idle wait and at the end) with
+    the frames the kernel dropped for it (they never reach the host: a gap it cannot see otherwise).
     """
     bus.set_filters([{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in ids])
     sock = getattr(bus, "socket", None)
@@ -156,16 +157,29 @@ def from_bus(bus: can.BusABC, ids: list[int], timeout: float = 1.0, idle_stop: f
         if stats is not None:
             stats["receive_buffer_bytes"] = sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF)
     base = kernel_drops(bus) or 0
-    start, last = time.monotonic(), None  # monotonic times of the start and of the last frame
-    while True:
-        msg = bus.recv(timeout)
-        if stats is not None and sock is not None:
+    counting = stats is not None and sock is not None
+
+    def count_drops() -> None:
+        if counting:
             stats["kernel_drops"] = (kernel_drops(bus) or 0) - base
-        if msg is None:
-            if idle_stop is not None and last is not None and time.monotonic() - last >= idle_stop:
-                return
-            if last is None and wait_first is not None and time.monotonic() - start >= wait_first:
-                return
-            continue
-        last = time.monotonic()
-        yield Received(msg, f"{msg.channel or bus.channel_info} at {msg.timestamp:.6f}")
+
+    count_drops()
+    start, last = time.monotonic(), None  # monotonic times of the start and of the last frame
+    frames = 0
+    try:
+        while True:
+            msg = bus.recv(timeout)
+            if msg is None:
+                count_drops()
+                if idle_stop is not None and last is not None and time.monotonic() - last >= idle_stop:
+                    return
+                if last is None and wait_first is not None and time.monotonic() - start >= wait_first:
+                    return
+                continue
+            last = time.monotonic()
+            frames += 1
+            if frames % DROPS_EVERY == 0:  # a system call: not for every frame
+                count_drops()
+            yield Received(msg, f"{msg.channel or bus.channel_info} at {msg.timestamp:.6f}")
+    finally:
+        count_drops()

@@ -31,14 +31,12 @@ class Track:
 
     def __init__(self, max_records: int = MAX_RECORDS) -> None:
         self._cols = array("d")  # t, lat, lon, alt, quaternion x, y, z, w
-        self.aiding: set[str] = set()  #: the aiding levels seen
         self.max_records = max_records
         self.stride = 1  #: one row kept per this many records
         self.count = 0  #: records appended (kept or not)
         self._skip = 0
 
     def append(self, rec: NavRecord) -> None:
-        self.aiding.add(rec.aiding)
         self.count += 1
         self._skip = (self._skip + 1) % self.stride
         if self._skip:

@@ -182,8 +182,7 @@ def _cmd_navigate(args: argparse.Namespace) -> int:
         if (Path(args.out) / name).exists():
             print(f"wrote {Path(args.out) / name}")
     if run.interrupted:
-        print("rotmod navigate: interrupted; the outputs are valid up to the last record", file=sys.stderr)
-        return 130
+        return _interrupted("navigate")
     if not run.navigated:
         print(f"rotmod navigate: {log}: no usable increment found", file=sys.stderr)
         return 1
@@ -192,6 +191,12 @@ def _cmd_navigate(args: argparse.Namespace) -> int:
               f"{run.unreadable[0]}", file=sys.stderr)
         return 1
     return 0
+
+
+def _interrupted(command: str) -> int:
+    """Ctrl-C ended a run: say so; the exit status of an interrupt."""
+    print(f"rotmod {command}: interrupted; the outputs are valid up to the last record", file=sys.stderr)
+    return 130
 
 
 def _bus(args: argparse.Namespace):
@@ -243,8 +248,7 @@ def _cmd_host(args: argparse.Namespace) -> int:
                        fixes=_fixes(args, cfg), keep_records=False, stop_on_interrupt=True, live=live)
     _print_report(run.report(ref))
     if run.interrupted:
-        print("rotmod host: interrupted; the outputs are valid up to the last record", file=sys.stderr)
-        return 130
+        return _interrupted("host")
     return 0 if run.navigated else 1
 
 
@@ -377,10 +381,11 @@ def _cmd_wid(args: argparse.Namespace) -> int:
     from host_stack.wid_reference import rear_pair
 
     rc, departure, side, figures = 0, {}, {}, {}
+    chassis = _chassis_yaw(Path(args.trial))
     for k in range(1, 5):
         wheel = f"IMU{k}"
         one = argparse.Namespace(**{**vars(args), "wheel": wheel})
-        code, report = _wid_wheel(one, Path(args.out) / wheel)
+        code, report = _wid_wheel(one, Path(args.out) / wheel, chassis)
         rc = max(rc, code)
         if report:
             departure[wheel] = report.get("steering_departure_deg", float("nan"))
@@ -397,13 +402,26 @@ def _cmd_wid(args: argparse.Namespace) -> int:
     return rc
 
 
-def _wid_wheel(args: argparse.Namespace, out: Path) -> tuple[int, dict]:
-    """One wheel of a WID trial into ``out``; the exit status and the report written (empty on failure)."""
+def _chassis_yaw(trial: Path) -> tuple | None:
+    """The trial's chassis IMU (``CAR.csv``) as ``(t, yaw)``, or None where there is none."""
+    from host_stack.wid_reference import chassis_yaw
+    from module_fw.sources import read_wid
+
+    if not (trial / "CAR.csv").exists():
+        return None
+    car = read_wid(trial / "CAR.csv")
+    return car.t, chassis_yaw(car.t, car.gyro, car.accel, car.corrupt)
+
+
+def _wid_wheel(args: argparse.Namespace, out: Path, chassis: tuple | None = None) -> tuple[int, dict]:
+    """One wheel of a WID trial into ``out``; the exit status and the report written (empty on failure).
+
+    ``chassis`` is :func:`_chassis_yaw` of the trial (read here when not given)."""
     from dbc import candump
     from host_stack.outputs import write_json
     from host_stack.pipeline import run_host
     from host_stack.receive import read_log
-    from host_stack.wid_reference import WidReference, chassis_yaw, steering_departure
+    from host_stack.wid_reference import WidReference, steering_departure
     from module_fw.recording import wid_traffic
     from module_fw.sources import read_wid, rest_period, wheel_distance, wheel_side
     from rotmod.mount import Mount
@@ -424,10 +442,9 @@ def _wid_wheel(args: argparse.Namespace, out: Path) -> tuple[int, dict]:
     figures, hz = ref.score(run.track)
     report = {"trial": trial.name, "wheel": args.wheel, "mount": side, "frames": n, "aiding": args.aiding,
               **figures}
-    if (trial / "CAR.csv").exists():  # the chassis IMU, on the wheels' clock: does this wheel steer?
-        car = read_wid(trial / "CAR.csv")
-        yaw = chassis_yaw(car.t, car.gyro, car.accel, car.corrupt)
-        departure = steering_departure(run.track, car.t, yaw, cfg.gnss_until)
+    chassis = chassis if chassis is not None else _chassis_yaw(trial)
+    if chassis is not None:  # the chassis IMU, on the wheels' clock: does this wheel steer?
+        departure = steering_departure(run.track, *chassis, cfg.gnss_until)
         report["steering_departure_deg"] = math.degrees(departure)
     write_json(out / "report.json", report)
     ref.write_map(out / "map.png", run.track, hz)
@@ -610,15 +627,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # the reader went away (| head): nothing more to say
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - the interpreter flushes it at exit
         return 0
-    except (ValueError, OSError, MemoryError, LookupError) as e:
+    except Exception as e:  # bad input, a bus error and the like: one line
         if os.environ.get("ROTMOD_DEBUG"):
             raise
-        print(f"{name}: {_one_line(e)}", file=sys.stderr)
-        return 1
-    except Exception as e:  # a bus error and the like: still one line
-        if os.environ.get("ROTMOD_DEBUG"):
-            raise
-        print(f"{name}: {type(e).__name__}: {_one_line(e)}", file=sys.stderr)
+        named = isinstance(e, (ValueError, OSError, MemoryError, LookupError))  # their text says what
+        print(f"{name}: {'' if named else type(e).__name__ + ': '}{_one_line(e)}", file=sys.stderr)
         return 1
 
 

@@ -37,6 +37,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import zlib
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -150,12 +151,11 @@ def _bare_kernel(bzimage: Path, out: Path) -> Path:
                 if method == "xz":
                     elf = lzma.LZMADecompressor().decompress(data[at:])
                 else:
-                    import zlib
                     elf = zlib.decompressobj(31).decompress(data[at:])
                 if elf[:4] == b"\x7fELF":
                     out.write_bytes(elf)
                     return out
-            except (lzma.LZMAError, Exception):
+            except (lzma.LZMAError, zlib.error):  # the magic bytes by chance: try the next
                 pass
             at = data.find(magic, at + 1)
     return bzimage
@@ -206,7 +206,10 @@ def prepare(cache: Path) -> tuple[Path, Path]:
                              capture_output=True).stdout
     (cache / "initrd.cpio.tmp").write_bytes(archive)
     (cache / "initrd.cpio.tmp").replace(initrd)
-    Path(built).replace(kernel) if built.name == "vmlinux.tmp" else shutil.copy(built, kernel)
+    if built == cache / "vmlinux.tmp":
+        built.replace(kernel)
+    else:  # no bare ELF found: boot the bzImage itself (slower under emulation)
+        shutil.copy(built, kernel)
     shutil.rmtree(work, ignore_errors=True)
     print(f"guest.py: kernel and initramfs ready in {cache} (modules: {' '.join(order)})", flush=True)
     return kernel, initrd

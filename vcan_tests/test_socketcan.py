@@ -129,7 +129,7 @@ def test_live_ecu_paced_in_real_time_equals_offline_navigation(drive):
     assert np.array_equal(_positions(run), _positions(_offline(part, sc.nav)))
 
 
-def test_a_candump_capture_decodes_with_cantools_every_frame(drive, tmp_path):
+def test_a_candump_capture_decodes_with_cantools_every_frame(drive):
     _, frames = drive
     capture = Path(os.environ.get("TMPDIR", "/tmp")) / "capture.log"
     dump = subprocess.Popen(["candump", "-L", CHANNEL], stdout=capture.open("w"))
@@ -148,7 +148,7 @@ def test_a_candump_capture_decodes_with_cantools_every_frame(drive, tmp_path):
     assert len(decoded) == len(frames) and "Unknown frame id" not in out
 
 
-def test_a_canplayer_replay_navigates_as_the_log_does(drive, tmp_path):
+def test_a_canplayer_replay_navigates_as_the_log_does(drive):
     """canplayer paces a log by its time stamps (with -t it floods, and loses most frames at its
     own socket: the kernel's transmit queue is full): the log's time runs ten times fast here,
     the frames carry their module time, so the navigation is the log's."""

@@ -25,6 +25,15 @@ from rotmod.nav.ekf import ATT, BG, POS, RADIUS, SPIN, VEL, FilterSettings, N, s
 DOWN = np.array([0.0, 0.0, 1.0])
 
 
+def vehicle_forward(c_nb: NDArray, axle_b: NDArray | None = None) -> NDArray:
+    """The vehicle's forward axis in NED (unit vector): the body's x, or with ``axle_b`` the
+    level direction across the axle (as in :func:`vehicle_velocity`)."""
+    if axle_b is None:
+        return c_nb[:, 0].copy()
+    ad = cross3(c_nb @ axle_b, DOWN)
+    return ad / float(np.linalg.norm(ad))
+
+
 def vehicle_velocity(c_nb: NDArray, v_n: NDArray, axle_b: NDArray | None = None) -> tuple[NDArray, NDArray]:
     """The velocity in the vehicle frame (forward, right, down; m/s) and its rows of ``H`` (3 x N).
 

@@ -255,8 +255,7 @@ class RevolutionNavigator:
         the displacement is that arc's chord, along the mean of the two headings.
         """
         sd = self.sins
-        f0 = aiding.vehicle_velocity(c0, np.array([1.0, 0.0, 0.0]), self._axle_b)[1][0, VEL]
-        f1 = aiding.vehicle_velocity(sd.C, np.array([1.0, 0.0, 0.0]), self._axle_b)[1][0, VEL]
+        f0, f1 = aiding.vehicle_forward(c0, self._axle_b), aiding.vehicle_forward(sd.C, self._axle_b)
         h0, h1 = np.arctan2(f0[1], f0[0]), np.arctan2(f1[1], f1[0])
         dpsi = (h1 - h0 + np.pi) % (2.0 * np.pi) - np.pi
         mean = h0 + 0.5 * dpsi
