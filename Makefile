@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup demo test lint bench static-test field-test clean
+.PHONY: setup demo test lint bench static-test field-test resync-figures clean
 
 setup: $(STAMP)
 
@@ -26,6 +26,9 @@ test: setup lint
 
 lint: setup
 	$(BIN)/ruff check rotmod module_fw host_stack dbc rotmod_cli tests vcan_tests bench
+
+resync-figures: setup
+	$(BIN)/python bench/resync_figures.py
 
 bench: setup
 	$(BIN)/python bench/bench_core.py
