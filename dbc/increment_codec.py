@@ -53,6 +53,7 @@ class Totals:
     flags: dict[str, int]
     sums: NDArray | None = None  #: sensor-frame sums (rot x, y in rad; vel x, y in m/s) when received
     boot: int = 0  #: the module's boot count, modulo 8
+    position: int = 0  #: the main IMU's position (quarter turns) at the end
 
 
 def _total_signal(frame: str) -> str:
@@ -99,6 +100,7 @@ class IncrementCodec:
         out = [(name, {"RevSeq": seq, _total_signal(name): int(raw[i]) % self.total_modulo}, False)
                for i, name in enumerate(TOTAL_FRAMES)]
         out[0][1]["RevSeqHigh"] = whole // KEY_MODULO
+        out[1][1]["Position"] = inc.position
         out.append(("ROTMOD_SUM_ROT", {"RevSeq": seq, "SumThetaX": inc.sum_dtheta_s[0],
                                        "SumThetaY": inc.sum_dtheta_s[1]}, True))
         out.append(("ROTMOD_SUM_VEL", {"RevSeq": seq, "SumDvX": inc.sum_dv_s[0], "SumDvY": inc.sum_dv_s[1]},
@@ -108,8 +110,8 @@ class IncrementCodec:
                                         "Turns": inc.turns}, False))
         angle = int(np.round(inc.angle1 / self.angle_lsb)) % self.angle_modulo
         flags = {"Full": inc.full, "EndPulse": inc.end_pulse, "Saturated": inc.saturated,
-                 "Stopped": inc.stopped, "Reverse": inc.full and inc.turn < 0, "Reorientation": False,
-                 "AuxImu": False}
+                 "Stopped": inc.stopped, "Reverse": inc.full and inc.turn < 0,
+                 "Reorientation": inc.reoriented, "AuxImu": inc.aux}
         low = (1 << self._angle_low_bits) - 1
         out.append(("ROTMOD_REV_STATE", {"RevSeq": seq, "AngleTotal": angle & low,
                                          "AngleTotalHigh": angle >> self._angle_low_bits,
@@ -134,7 +136,7 @@ class IncrementCodec:
                              sv["SumDvX"] * dv.scale + dv.offset, sv["SumDvY"] * dv.scale + dv.offset])
         angle = (st.get("AngleTotalHigh", 0) << self._angle_low_bits) | st["AngleTotal"]
         return Totals(seq, totals, angle, raw["ROTMOD_REV_TIME"]["EndTime"], {k: st[k] for k in FLAGS},
-                      sums, st.get("BootCount", 0))
+                      sums, st.get("BootCount", 0), raw["ROTMOD_ROT_Y"].get("Position", 0))
 
     def difference(self, new: Totals, old: Totals) -> tuple[NDArray, NDArray, float, float, int]:
         """``(dtheta_m, dv_m, turn, duration, increments)`` from ``old`` to ``new``.

@@ -193,7 +193,10 @@ class IncrementAssembler:
                         dv_m=dv, sum_dtheta_s=sums_dtheta, sum_dv_s=sums_dv, n_samples=n_samples,
                         full=bool(flags["Full"]) and d == 1, end_pulse=bool(flags["EndPulse"]),
                         saturated=bool(flags["Saturated"]), stopped=bool(flags["Stopped"]) and d == 1,
-                        merged=d)
+                        merged=d, position=new.position,
+                        # a turn may hide in lost increments: a changed position says so
+                        reoriented=bool(flags["Reorientation"]) or new.position != last.totals.position,
+                        aux=bool(flags["AuxImu"]))
         self._last = _State(new, t1, last.angle + turn, rx)
         self.counts["increments"] += 1
         return [inc]

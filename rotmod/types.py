@@ -87,6 +87,9 @@ class Increment:
     saturated: bool = False  #: a sample in it saturated or was corrupt
     stopped: bool = False  #: the module held the angle (no rotation within it)
     merged: int = 1  #: increments it stands for (more than 1 after a loss on the bus)
+    position: int = 0  #: the main IMU's position at t1, quarter turns (:mod:`rotmod.reorientation`)
+    reoriented: bool = False  #: the main IMU was turned within it
+    aux: bool = False  #: the auxiliary IMU stood in for part of it
 
     @property
     def duration(self) -> float:
@@ -120,6 +123,18 @@ class Increments:
     saturated: NDArray
     stopped: NDArray
     merged: NDArray
+    position: NDArray | None = None  #: zeros when not given (no reorientation)
+    reoriented: NDArray | None = None
+    aux: NDArray | None = None
+
+    def __post_init__(self) -> None:
+        n = len(self.t0)
+        if self.position is None:
+            self.position = np.zeros(n, dtype=int)
+        if self.reoriented is None:
+            self.reoriented = np.zeros(n, dtype=bool)
+        if self.aux is None:
+            self.aux = np.zeros(n, dtype=bool)
 
     def __len__(self) -> int:
         return len(self.t0)

@@ -31,7 +31,9 @@ def _cmd_static_test(args: argparse.Namespace) -> int:
     from rotmod.protocols import static_test
 
     st = static_test.StaticTestSettings(duration_s=args.duration, rotation_hz=args.rotation_hz,
-                                        preset=args.preset)
+                                        preset=args.preset, reorientation_s=args.reorientation_s,
+                                        sequence=args.sequence, aux_preset=args.aux_preset,
+                                        use_aux=not args.no_aux)
     result = static_test.run_static_test(args.seeds, st, progress=None if args.quiet else _progress)
     print(static_test.format_tables(result))
     for p in static_test.write_outputs(result, Path(args.out)):
@@ -526,6 +528,7 @@ def _add_bus_args(p: argparse.ArgumentParser, default_interface: str = "virtual"
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from rotmod.reorientation import SEQUENCES
     from rotmod.sim.imu_errors import PRESETS
 
     parser = argparse.ArgumentParser(prog="rotmod", description="Rotation-modulated MEMS IMU tools")
@@ -537,6 +540,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rotation-hz", type=_number(float, 0.0, 50.0, lo_open=True), default=0.5,
                    help="rotation rate, rev/s")
     p.add_argument("--preset", default="mti1", choices=sorted(PRESETS), help="IMU preset")
+    p.add_argument("--reorientation-s", type=_number(float, 1.0, 3600.0), default=20.0,
+                   help="reoriented: seconds in each position of the two-position mechanism")
+    p.add_argument("--sequence", default="four", choices=sorted(SEQUENCES),
+                   help="reoriented: positions 0/90 deg (two) or 0/90/180/270 deg (four)")
+    p.add_argument("--aux-preset", default="lsm9ds1", choices=sorted(PRESETS),
+                   help="reoriented: the auxiliary IMU standing in over the turns")
+    p.add_argument("--no-aux", action="store_true",
+                   help="reoriented: the main IMU through the turns (mapped by the commanded servo angle)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(func=_cmd_static_test)
     p = sub.add_parser("field-test", help="the field protocol: 2 km route, four mounts (DESIGN §6)")

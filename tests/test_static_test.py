@@ -39,7 +39,7 @@ def test_rotation_axis_is_not_reduced(result):
 @pytest.mark.slow
 def test_magnitudes_are_the_papers(result):
     """Within a factor of four of the paper's single run, configuration by configuration."""
-    for config in static_test.CONFIGS:
+    for config in static_test.PAPER:
         for f in static_test.FIGURES:
             ours = np.mean([result["figures"][config][a][f] for a in ("x", "y")])
             paper = np.mean([abs(static_test.PAPER[config][a][f]) for a in ("x", "y")])
@@ -67,12 +67,40 @@ def test_closure_removes_the_rotation_axis_error(result):
         assert _fig(result, "closure", rotated, "z", "e_deg") * 20 < plain
 
 
+@pytest.mark.slow
+def test_reorientation_reduces_every_axis_tenfold_the_rotation_axis_included(result):
+    """The two-position mechanism with closure: all three axes, every figure, ten times
+    below the unrotated IMU (the paper's Z figures are no better than unrotated)."""
+    for axis in static_test.AXES:
+        for f in static_test.FIGURES:
+            ours = _fig(result, "closure", "reoriented", axis, f)
+            assert ours * 10 <= _fig(result, "closure", "static", axis, f), (axis, f)
+
+
+@pytest.mark.slow
+def test_reorientation_removes_the_along_axis_accelerometer_bias(result):
+    """What closure cannot reach: the accelerometer along the axis. Reoriented, its residual is
+    a tenth of the single-axis horizontal turntable's (the bias estimated while it lay across)."""
+    def da_z(config):
+        return np.median([abs(r["da_mps2"][2]) for r in result["per_seed"]["integral"][config]])
+
+    assert da_z("reoriented") * 10 < da_z("horizontal")
+
+
+@pytest.mark.slow
+def test_reorientation_keeps_the_scale_factor_times_the_modulation_rate_for_closure(result):
+    """Without closure the axis gyro's scale-factor error times the modulation rate stays (no
+    reorientation turns it: the rate is along the axis whichever sensor lies there)."""
+    plain, closed = (_fig(result, m, "reoriented", "z", "e_deg") for m in ("integral", "closure"))
+    assert plain > 20 * closed
+
+
 def test_cli_writes_json_table_and_plot(tmp_path, capsys):
     assert main(["static-test", "--seeds", "2", "--duration", "60", "--out", str(tmp_path), "--quiet"]) == 0
     out = capsys.readouterr().out
     assert "paper" in out and "point-sample" in out
     data = json.loads((tmp_path / "static_test.json").read_text())
-    for config in ("static", "vertical", "horizontal"):
+    for config in ("static", "vertical", "horizontal", "reoriented"):
         for axis in ("x", "y", "z"):
             assert set(data["figures"][config][axis]) == {"e_deg", "dV_mps", "dS_km"}
     assert (tmp_path / "static_test.png").stat().st_size > 10000

@@ -23,6 +23,7 @@ Units: s, rad, m/s. Frames: m mount, b body FRD, n NED.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 from collections import deque
 
@@ -138,6 +139,13 @@ class RevolutionNavigator:
         self._chain = np.zeros(4)
         self._chain_ok = True
         self._chain_started = False  # the record may open between pulses
+        #: a reoriented module: closure starts again at each new position of the main IMU (another
+        #: sensor lies along the axis, and the module's correction of it may have moved since that
+        #: position was last held); the estimates of the positions held before, with their start times
+        self.position = 0
+        self._closure_prior = copy.deepcopy(self.closure)
+        self._position_start = state.t
+        self.closures: list[tuple[float, ClosureCalibrator]] = []
 
     def frame_rotation_m(self) -> NDArray:
         """Rotation rate of the navigation frame (Earth + transport) in the mount frame, rad/s."""
@@ -175,6 +183,8 @@ class RevolutionNavigator:
         """
         if inc.t0 - self.sins.t > COAST_TOLERANCE_S:
             self.coast(inc.t0 - self.sins.t)
+        if inc.position != self.position:
+            self._reposition(inc.position, inc.t0)
         duration, turn = inc.duration, inc.turn
         dtheta = np.array(inc.dtheta_m, dtype=float)
         dv = np.array(inc.dv_m, dtype=float)
@@ -266,6 +276,35 @@ class RevolutionNavigator:
         d = earth.lla_difference_ned(sd.lat, sd.lon, 0.0, lat0, lon0, 0.0)
         d[2] = 0.0
         sd.correct(d - want, np.zeros(3), np.zeros(3))
+
+    def _reposition(self, position: int, t: float) -> None:
+        """The main IMU holds ``position`` from ``t``: another sensor lies along the axis, so
+        closure starts again from its prior (the earlier revolutions keep the estimate they
+        ended with), the chain in progress ends unused, and the filter's rotating-frame y and
+        z biases (other sensors now) start again from their prior."""
+        if self.closure is not None:
+            self.closures.append((self._position_start, self.closure))
+            self.closure = copy.deepcopy(self._closure_prior)
+            self._raw_sum, self._time_sum, self._applied_sum = np.zeros(3), np.zeros(3), np.zeros(3)
+            self._chain[:] = 0.0
+            self._chain_ok = False
+        self._position_start = t
+        if self.filter is not None:
+            s, P = self.aiding.settings, self.filter.P
+            for states, values, sigma in ((BG, self.gyro_bias, (s.gyro_bias, s.axis_gyro_bias)),
+                                          (BA, self.accel_bias, (s.accel_bias, s.accel_bias))):
+                idx = np.arange(states.start, states.stop)[1:]
+                P[idx, :] = 0.0
+                P[:, idx] = 0.0
+                P[idx, idx] = np.square(sigma)
+                values[1:] = 0.0
+        self.position = position
+
+    def closure_estimates(self) -> list[tuple[float, ClosureCalibrator]]:
+        """``(start time, estimate)`` of every position held so far, the present one last (one
+        entry without reorientation)."""
+        assert self.closure is not None
+        return [*self.closures, (self._position_start, self.closure)]
 
     def coast(self, gap: float) -> None:
         """Cross ``gap`` s with no increments (a module restart: the motion is unknown).

@@ -11,7 +11,8 @@ and static protocols) asks it; nothing else restates these rules.
   vertical axis on the move, which calibrates only when the vehicle is known to be
   at rest (``stationary``, a turntable test) or the module reports the rotation
   stopped.
-- An increment holding a saturated sample never calibrates. One merged across a
+- An increment holding a saturated sample never calibrates, nor one in which the main
+  IMU was turned (a reoriented module: its axis component is then no one sensor's). One merged across a
   loss on the bus does: its totals are exact sums, so a pulse-to-pulse chain through
   it measures the axis gyro as well as any (skipping them biased closure towards the
   increments that survive a lossy bus).
@@ -77,7 +78,7 @@ class MountPolicy:
 
     def may_calibrate(self, inc: Increment) -> bool:
         """True when ``inc`` may update the closure estimate."""
-        if not self.closure or inc.saturated:
+        if not self.closure or inc.saturated or inc.reoriented:
             return False
         return not self.calibrate_at_rest_only or self.stationary or inc.stopped
 

@@ -8,7 +8,12 @@ residual sensor errors of a run under each processing mode
 :func:`write_outputs`).
 
 Protocol: an IMU at rest for 300 s, not rotating, rotating at 0.5 Hz about a
-vertical axis, or about a horizontal (longitudinal) axis. The rotation comes from
+vertical axis, or about a horizontal (longitudinal) axis, or ``reoriented``: about
+the horizontal axis with the main IMU turned 90 deg every ``reorientation_s`` by the
+two-position mechanism (:mod:`rotmod.reorientation`; the servo's timing errors
+from :class:`rotmod.sim.servo.Servo`), the auxiliary IMU (LSM9DS1) standing in over
+each turn and every sensor's bias estimated while it lies across the axis
+(:mod:`rotmod.revolution.reoriented`). The paper has no such run. The rotation comes from
 a laboratory turntable: 0.01 % once-per-revolution rate ripple and 0.01 % rate
 jitter, the index pulse with 20 us timing jitter. The residual gyro and accelerometer errors in the
 mount frame (z = rotation axis; for the unrotated IMU the sensor axes) are the
@@ -48,17 +53,20 @@ from rotmod.mount import Mount
 from rotmod.nav.navigator import RevolutionNavigator
 from rotmod.nav.policy import MountPolicy
 from rotmod.protocols.metrics import asymptotic
+from rotmod.reorientation import Reorientation
 from rotmod.revolution.comparison import point_sample_increments
 from rotmod.revolution.cuts import Cuts, make_cuts
 from rotmod.revolution.demodulation import revolution_increments
+from rotmod.revolution.reoriented import increment_flags, rotor_samples
 from rotmod.sim.imu_errors import ImuErrorState, ImuSpec, corrupt, preset
 from rotmod.sim.imu_sim import sample_times, simulate_imu
 from rotmod.sim.rotation import index_pulses
 from rotmod.sim.scenario import turntable
+from rotmod.sim.servo import Servo
 from rotmod.sim.trajectory import static
 from rotmod.types import ImuSamples, Increments, NavState
 
-CONFIGS = ("static", "vertical", "horizontal")
+CONFIGS = ("static", "vertical", "horizontal", "reoriented")
 AXES = ("x", "y", "z")
 FIGURES = ("e_deg", "dV_mps", "dS_km")
 MODES = ("integral", "point", "closure", "integral_white", "point_white")
@@ -89,6 +97,16 @@ class StaticTestSettings:
     rate_jitter: float = 1e-4
     pulse_jitter_s: float = 20e-6
     heading_deg: float = 30.0
+    reorientation_s: float = 20.0  #: ``reoriented``: dwell in each position, s
+    turn_s: float = 0.5  #: ``reoriented``: the servo's transit, s
+    sequence: str = "four"  #: ``reoriented``: the position sequence (:data:`rotmod.reorientation.SEQUENCES`)
+    aux_preset: str = "lsm9ds1"  #: ``reoriented``: the auxiliary IMU standing in over the turns
+    use_aux: bool = True  #: ``reoriented``: False maps the main IMU through the commanded servo angle
+
+    @property
+    def schedule(self) -> Reorientation:
+        """The ``reoriented`` configuration's schedule."""
+        return Reorientation(self.reorientation_s, self.turn_s, self.sequence, use_aux=self.use_aux)
 
 
 @dataclass
@@ -103,15 +121,25 @@ class Run:
     c_bm: Rotation
     start: NavState  #: the true navigation state at the start
     truth: Increments  #: the exact samples through the same cuts
+    #: ``reoriented``: the main IMU's exact samples as it is turned (``exact`` is then the rotating
+    #: frame's, which the auxiliary IMU reads), its schedule and the index pulses
+    main_exact: ImuSamples | None = None
+    schedule: Reorientation | None = None
+    pulse_t: NDArray | None = None
 
 
 def simulate_run(config: str, seed: int, st: StaticTestSettings) -> Run:
     """Simulate the exact IMU samples and index pulses of one configuration and seed."""
     traj = static(st.duration_s + 1.0, heading=np.deg2rad(st.heading_deg))
     t = sample_times(st.duration_s, st.imu_rate_hz)
-    rig = {"static": "none", "vertical": "vertical", "horizontal": "horizontal"}[config]
+    rig = {"static": "none", "vertical": "vertical", "horizontal": "horizontal",
+           "reoriented": "horizontal"}[config]
     mount, prof = turntable(rig, st.duration_s + 1.0, seed, st.rotation_hz, st.ripple, st.rate_jitter)
     exact = simulate_imu(traj, mount, prof, t)
+    main_exact, schedule = None, None
+    if config == "reoriented":
+        schedule = st.schedule
+        main_exact = simulate_imu(traj, mount, prof, t, Servo(schedule, seed + 3000).sensor_turn)
     if mount.rotating:
         pulses = index_pulses(prof, st.duration_s, jitter_s=st.pulse_jitter_s, seed=seed + 2000)
         cuts = make_cuts(exact, pulses)
@@ -120,7 +148,8 @@ def simulate_run(config: str, seed: int, st: StaticTestSettings) -> Run:
         cuts = Cuts(ct, np.zeros_like(ct), np.zeros(len(ct), dtype=bool), rotating=False)
     s0 = traj.state([0.0])
     start = NavState(0.0, float(s0.lat[0]), float(s0.lon[0]), float(s0.alt[0]), np.zeros(3), s0.c_nb[0])
-    return Run(config, seed, exact, cuts, mount.kind, mount.c_bm, start, revolution_increments(exact, cuts))
+    return Run(config, seed, exact, cuts, mount.kind, mount.c_bm, start, revolution_increments(exact, cuts),
+               main_exact, schedule, pulses.t if mount.rotating else None)
 
 
 def _closure_axis(run: Run, inc: Increments) -> NDArray:
@@ -129,20 +158,36 @@ def _closure_axis(run: Run, inc: Increments) -> NDArray:
     nav = RevolutionNavigator(run.start, run.c_bm, policy)
     for x in inc:
         nav.feed(x)
-    assert nav.closure is not None
-    return (inc.dtheta_m[:, 2] - nav.closure.bias * inc.duration) / (1.0 + nav.closure.scale)
+    est = nav.closure_estimates()
+    held = np.searchsorted([t for t, _ in est], inc.t0, side="right") - 1
+    bias = np.array([est[max(k, 0)][1].bias for k in held])
+    scale = np.array([est[max(k, 0)][1].scale for k in held])
+    return (inc.dtheta_m[:, 2] - bias * inc.duration) / (1.0 + scale)
 
 
-def run_residuals(run: Run, spec: ImuSpec, mode: str) -> tuple[NDArray, NDArray]:
+def measured(run: Run, spec: ImuSpec, aux_spec: ImuSpec | None = None) -> ImuSamples:
+    """The run's samples as the IMU ``spec`` measures them; for ``reoriented`` the main IMU's
+    (and the auxiliary's, ``aux_spec``) through :func:`rotor_samples` into the rotating frame."""
+    exact = run.exact if run.main_exact is None else run.main_exact
+    dth, dv, sat = corrupt(ImuErrorState.draw(spec, run.seed), exact.dt, exact.dtheta, exact.dv)
+    meas = ImuSamples(exact.t, dth, dv, sat)
+    if run.schedule is None:
+        return meas
+    assert aux_spec is not None and run.pulse_t is not None
+    a = corrupt(ImuErrorState.draw(aux_spec, run.seed + 4000), run.exact.dt, run.exact.dtheta, run.exact.dv)
+    return rotor_samples(meas, ImuSamples(exact.t, *a), run.pulse_t, run.schedule)[0]
+
+
+def run_residuals(run: Run, spec: ImuSpec, mode: str, aux_spec: ImuSpec | None = None
+                  ) -> tuple[NDArray, NDArray]:
     """Residual gyro (rad/s) and accelerometer (m/s^2) errors, mount frame, of one mode."""
-    state = ImuErrorState.draw(spec, run.seed)
-    dth, dv, sat = corrupt(state, run.exact.dt, run.exact.dtheta, run.exact.dv)
-    meas = ImuSamples(run.exact.t, dth, dv, sat)
+    meas = measured(run, spec, aux_spec)
     truth = run.truth
     if mode.startswith("point") and run.config != "static":
         inc = point_sample_increments(meas, run.cuts)
     else:
         inc = revolution_increments(meas, run.cuts)
+    inc.position, inc.reoriented, inc.aux = increment_flags(run.schedule, inc.t0, inc.t1)
     dth_m = inc.dtheta_m.copy()
     if mode == "closure" and run.config != "static":
         dth_m[:, 2] = _closure_axis(run, inc)
@@ -155,8 +200,8 @@ def run_residuals(run: Run, spec: ImuSpec, mode: str) -> tuple[NDArray, NDArray]
 def run_static_test(seeds: int, st: StaticTestSettings = StaticTestSettings(),
                     progress: Callable[[str], None] | None = None) -> dict:
     """The whole experiment over ``seeds`` seeds; returns the result dictionary (JSON-able)."""
-    spec = preset(st.preset)
-    white = spec.white_noise_only()
+    spec, aux = preset(st.preset), preset(st.aux_preset)
+    white, aux_white = spec.white_noise_only(), aux.white_noise_only()
     per_seed: dict[str, dict[str, list[dict]]] = {m: {c: [] for c in CONFIGS} for m in MODES}
     total = seeds * len(CONFIGS)
     done = 0
@@ -164,7 +209,8 @@ def run_static_test(seeds: int, st: StaticTestSettings = StaticTestSettings(),
         for seed in range(seeds):
             run = simulate_run(config, seed, st)
             for mode in MODES:
-                dw, da = run_residuals(run, white if mode.endswith("white") else spec, mode)
+                w = mode.endswith("white")
+                dw, da = run_residuals(run, white if w else spec, mode, aux_white if w else aux)
                 fig = asymptotic(dw, da, st.duration_s)
                 per_seed[mode][config].append({
                     "seed": seed, "dw_dps": np.rad2deg(dw).tolist(), "da_mps2": da.tolist(),
@@ -190,10 +236,15 @@ def format_tables(result: dict) -> str:
     """The paper's table with ours beside it (paper's method and ours), then all modes, as text."""
     st = result["settings"]
     lines = [f"Static test, {st['preset']}, {st['duration_s']:.0f} s, rotation {st['rotation_hz']} Hz; "
-             f"ours: median |figure| over {result['seeds']} seeds; paper: its single run"]
+             f"ours: median |figure| over {result['seeds']} seeds; paper: its single run",
+             f"reoriented: the horizontal axis, the main IMU turned 90 deg every {st['reorientation_s']:g} s "
+             f"({st['sequence']}-position sequence, {st['turn_s']:g} s turns, {st['aux_preset']} "
+             "standing in); "
+             "the paper has no such run"]
     units = {"e_deg": "attitude e, deg", "dV_mps": "velocity dV, m/s", "dS_km": "position dS, km"}
     for mode, title in (("point", "the paper's point-sample method"),
-                        ("integral", "revolution integrals (exact composition)")):
+                        ("integral", "revolution integrals (exact composition)"),
+                        ("closure", "revolution integrals, axis gyro calibrated by closure (the host's)")):
         lines += ["", f"-- {title} ({mode}) --",
                   f"{'figure at 300 s':18s}{'axis':>5s}" + "".join(f"{c:>22s}" for c in CONFIGS),
                   f"{'':18s}{'':>5s}" + "".join(f"{'paper':>11s}{'ours':>11s}" for _ in CONFIGS)]
@@ -201,7 +252,8 @@ def format_tables(result: dict) -> str:
             for axis in AXES:
                 row = f"{units[f] if axis == 'x' else '':18s}{axis.upper():>5s}"
                 for c in CONFIGS:
-                    row += f"{PAPER[c][axis][f]:11.2f}{result['modes'][mode][c][axis][f]:11.2f}"
+                    paper = f"{PAPER[c][axis][f]:11.2f}" if c in PAPER else f"{'-':>11s}"
+                    row += f"{paper}{result['modes'][mode][c][axis][f]:11.2f}"
                 lines.append(row)
     lines += ["", "All modes, attitude figure e at 300 s (deg), median |e|:",
               f"{'config':12s}{'axis':>5s}" + "".join(f"{m:>16s}" for m in MODES)]
@@ -238,7 +290,8 @@ def plot_growth(result: dict, path: Path) -> None:
     T = result["settings"]["duration_s"]
     t = np.linspace(1.0, T, 300)
     fig, axs = plt.subplots(2, 3, figsize=(16, 9), sharex=True)
-    colours = {"static": "tab:red", "vertical": "tab:blue", "horizontal": "tab:green"}
+    colours = {"static": "tab:red", "vertical": "tab:blue", "horizontal": "tab:green",
+               "reoriented": "tab:purple"}
     styles = {"x": "-", "y": "--", "z": ":"}
     titles = {"e_deg": "attitude e (deg)", "dV_mps": "velocity dV (m/s)", "dS_km": "position dS (km)"}
     for row, mode in enumerate(("point", "integral")):
@@ -252,7 +305,8 @@ def plot_growth(result: dict, path: Path) -> None:
                                               for k in range(len(rows))]))
                     ax.plot(t, np.median(curves, axis=0), styles[axis], color=colours[config],
                             label=f"{config} {axis.upper()}")
-                    ax.plot([T], [abs(PAPER[config][axis][f])], "o", color=colours[config], mfc="none")
+                    if config in PAPER:
+                        ax.plot([T], [abs(PAPER[config][axis][f])], "o", color=colours[config], mfc="none")
         for ax, f in zip(axs[row], FIGURES):
             ax.set_yscale("log")
             ax.set_title(f"{titles[f]}, {mode} mode")

@@ -22,6 +22,7 @@ m = mount, s = sensor. SI units.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +35,8 @@ from rotmod.mount import Mount
 from rotmod.sim.rotation import RotationProfile
 from rotmod.sim.trajectory import GroundTrajectory
 from rotmod.types import ImuSamples, NavTrack
+
+SensorTurn = Callable[[NDArray], Rotation]  #: ``t -> C_rp``: the IMU turned in the rotating frame
 
 
 def sample_times(duration: float, rate_hz: float, t0: float = 0.0) -> NDArray:
@@ -51,7 +54,7 @@ class _Kinematics:
 
 
 def _sensor_kinematics(traj: GroundTrajectory, mount: Mount, profile: RotationProfile,
-                       t: NDArray) -> _Kinematics:
+                       t: NDArray, sensor_turn: SensorTurn | None = None) -> _Kinematics:
     st = traj.state(t)
     phi = profile.angle(t)
     rate = profile.rate(t)
@@ -69,15 +72,21 @@ def _sensor_kinematics(traj: GroundTrajectory, mount: Mount, profile: RotationPr
     c_ie = rotation_z(earth.RATE * t)
     w_ie = np.array([0.0, 0.0, earth.RATE])
     v_i = c_ie.apply(v_e + np.cross(w_ie, r_e))
+    c_mr = c_mr if sensor_turn is None else c_mr * sensor_turn(t)
     c_is = c_ie * c_eb * c_bm * c_mr * mount.c_rs
     return _Kinematics(c_is, r_e, v_i, c_ie)
 
 
 def simulate_imu(traj: GroundTrajectory, mount: Mount, profile: RotationProfile,
-                 t: ArrayLike) -> ImuSamples:
-    """Exact (error-free) increments of the IMU on ``mount`` between boundaries ``t`` (s)."""
+                 t: ArrayLike, sensor_turn: SensorTurn | None = None) -> ImuSamples:
+    """Exact (error-free) increments of the IMU on ``mount`` between boundaries ``t`` (s).
+
+    ``sensor_turn`` (``t -> C_rp``), where given, turns the IMU relative to the rotating
+    frame (the two-position mechanism, :class:`rotmod.sim.servo.Servo`); the IMU sits on
+    the mechanism's axis.
+    """
     t = np.asarray(t, dtype=float)
-    k = _sensor_kinematics(traj, mount, profile, t)
+    k = _sensor_kinematics(traj, mount, profile, t, sensor_turn)
     dtheta = (k.c_is[:-1].inv() * k.c_is[1:]).as_rotvec()
     g_i = k.c_ie.apply(earth.gravitation_ecef(k.r_e))
     t_mid = 0.5 * (t[:-1] + t[1:])

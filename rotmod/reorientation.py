@@ -1,0 +1,126 @@
+"""The two-position mechanism: when the main IMU is turned, and where each sensor then points.
+
+Holds :data:`SEQUENCES`, :class:`Reorientation` (the schedule the module commands and
+everyone else reads: dwell, turn time, position sequence), and the axis maps of the
+positions (:func:`position_rotation`, :func:`along_axis`). The simulator's servo
+(:mod:`rotmod.sim.servo`), the module's processing (:mod:`rotmod.revolution.reoriented`)
+and the host (through the frames' ``Position`` signal) share it, so it lives here.
+
+Geometry (DESIGN §2): the mechanism turns the main IMU about the rotating frame's x
+axis, which lies in the rotation plane. At servo angle ``a`` the sensor frame is
+``C_rp = Rx(a)`` from the rotating frame: at 0 deg sensor z is the rotation axis, at
+90 deg sensor y is, at 180 deg sensor z again but pointing the other way, at 270 deg
+sensor y the other way. Sensor x always lies in the rotation plane (always modulated).
+
+Sequences: ``two`` alternates 0 and 90 deg (the paper's two-position mechanism);
+``four`` steps through 0, 90, 180, 270 deg (a servo that keeps turning one way), so each
+along-axis sensor also changes sign. The sign change matters for the gyros: while
+sensor y lies across the axis, its cross-axis misalignment ``m_yz`` couples the
+modulation rate ``W`` into it, a constant ``m_yz W`` its revolution sums take for bias
+(0.05 deg of misalignment at 0.5 rev/s is 0.16 deg/s, above the MTi-1's bias); with the
+rotation axis along +z and then -z that coupling changes sign and averages out of the
+estimate, with the two-position sequence it does not.
+
+Timeline: the main IMU holds position ``k`` from ``start + k (dwell + turn)`` for
+``dwell`` s, then turns for ``turn`` s. Units: s, rad.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
+
+SEQUENCES = {"two": (0, 1), "four": (0, 1, 2, 3)}  #: servo angles, in quarter turns, per step
+QUARTER = np.pi / 2
+
+
+@dataclass(frozen=True)
+class Reorientation:
+    """The main IMU's reorientation schedule.
+
+    ``dwell_s`` (s) in each position, ``turn_s`` (s) the servo's transit, ``sequence``
+    one of :data:`SEQUENCES`, ``start_s`` (s, module time) when position 0 begins;
+    ``guard_s`` (s) either side of a transit where the main IMU is not trusted (servo
+    settling, timing); ``use_aux``: the auxiliary IMU stands in over the transit
+    (otherwise the main IMU's samples are mapped through the commanded servo angle).
+    """
+
+    dwell_s: float = 20.0
+    turn_s: float = 0.5
+    sequence: str = "four"
+    start_s: float = 0.0
+    guard_s: float = 0.05
+    use_aux: bool = True
+
+    def __post_init__(self) -> None:
+        if self.sequence not in SEQUENCES:
+            raise ValueError(f"reorientation sequence must be one of {sorted(SEQUENCES)}, "
+                             f"not {self.sequence!r}")
+        if not (self.dwell_s > 0.0 and self.turn_s > 0.0 and np.isfinite(self.dwell_s)):
+            raise ValueError(f"reorientation needs a dwell and a turn time above 0 s, not "
+                             f"{self.dwell_s:g} and {self.turn_s:g}")
+
+    @property
+    def period(self) -> float:
+        """Seconds from one position's start to the next one's."""
+        return self.dwell_s + self.turn_s
+
+    def step(self, t: ArrayLike) -> NDArray:
+        """The index of the position held (or being left) at ``t``: 0 before the start."""
+        return np.maximum(np.floor((np.asarray(t, dtype=float) - self.start_s) / self.period), 0).astype(int)
+
+    def position(self, t: ArrayLike) -> NDArray:
+        """The sequence entry (quarter turns, 0-3) of the position held or being left at ``t``."""
+        seq = np.array(SEQUENCES[self.sequence])
+        return seq[self.step(t) % len(seq)]
+
+    def turn_window(self, step: ArrayLike) -> tuple[NDArray, NDArray]:
+        """Start and end (s) of the transit that ends position step ``step``."""
+        s = self.start_s + (np.asarray(step) + 1) * self.period - self.turn_s
+        return s, s + self.turn_s
+
+    def in_transit(self, t0: ArrayLike, t1: ArrayLike, guard: bool = True) -> NDArray:
+        """True where ``[t0, t1]`` overlaps a transit (widened by the guard, if asked)."""
+        t0, t1 = np.asarray(t0, dtype=float), np.asarray(t1, dtype=float)
+        g = self.guard_s if guard else 0.0
+        out = np.zeros(np.broadcast(t0, t1).shape, dtype=bool)
+        # the transits that can meet the interval: those of the steps at its ends and between
+        first, last = self.step(t0 - self.turn_s - g), self.step(t1 + g)
+        for k in range(int(np.min(first, initial=0)), int(np.max(last, initial=0)) + 1):
+            a, b = self.turn_window(k)
+            out |= (t1 > a - g) & (t0 < b + g)
+        return out
+
+    def commanded_angle(self, t: ArrayLike) -> NDArray:
+        """The servo angle the module commands at ``t`` (rad, about the rotating x axis): the
+        position's, and within a transit a raised-cosine move to the next (unwrapped for
+        ``four``: 0 -> 90 -> 180 -> 270 -> 360)."""
+        t = np.asarray(t, dtype=float)
+        k = self.step(t)
+        seq = SEQUENCES[self.sequence]
+        here = np.array(seq)[k % len(seq)]
+        nxt = np.array(seq)[(k + 1) % len(seq)]
+        step = np.where(self.sequence == "four", 1, nxt - here)
+        a, _ = self.turn_window(k)
+        u = np.clip((t - a) / self.turn_s, 0.0, 1.0)
+        return QUARTER * (here + step * 0.5 * (1.0 - np.cos(np.pi * u)))
+
+
+def position_rotation(quarter_turns: int) -> Rotation:
+    """``C_rp`` of a position: sensor frame to rotating frame, ``Rx(quarter_turns * 90 deg)``."""
+    return Rotation.from_rotvec([QUARTER * quarter_turns, 0.0, 0.0])
+
+
+def position_matrix(quarter_turns: int) -> NDArray:
+    """:func:`position_rotation` as an exact signed permutation matrix (no rounding residue)."""
+    return np.rint(position_rotation(quarter_turns).as_matrix())
+
+
+def along_axis(quarter_turns: int) -> tuple[int, float]:
+    """The sensor axis (0 x, 1 y, 2 z) along the rotation axis in a position, and its sign."""
+    col = position_matrix(quarter_turns)[2]  # the rotating z axis in sensor axes
+    j = int(np.argmax(np.abs(col)))
+    return j, float(col[j])
