@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup demo test lint bench static-test field-test resync-figures clean
+.PHONY: setup demo test lint bench static-test field-test resync-figures reorientation-sweep clean
 
 setup: $(STAMP)
 
@@ -29,6 +29,9 @@ lint: setup
 
 resync-figures: setup
 	$(BIN)/python bench/resync_figures.py
+
+reorientation-sweep: setup
+	$(BIN)/python bench/reorientation_sweep.py --seeds 10
 
 bench: setup
 	$(BIN)/python bench/bench_core.py

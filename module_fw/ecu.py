@@ -24,7 +24,9 @@ import numpy as np
 import dbc
 from module_fw.encoder import FrameEncoder
 from module_fw.sources import Event, Pulse
+from rotmod.reorientation import Reorientation
 from rotmod.revolution.cuts import STANDSTILL_RATE, AxisGyroIndex
+from rotmod.revolution.reoriented import ReorientedStream, SampleTags, increment_flags
 from rotmod.revolution.stream import RevolutionStream
 from rotmod.sim.scenario import Scenario
 from rotmod.types import Increment
@@ -45,16 +47,21 @@ class EcuConfig:
     start_angle: float | None = None  #: known angle at the first sample (e.g. from gravity), rad
     rotating: bool = True  #: False: a fixed (chassis) IMU, increments every stall_timeout
     sensor_sums: bool = True  #: send the sensor-frame sum frames (ROTMOD_SUM_ROT/VEL)
+    #: the two-position mechanism's schedule (None: the main IMU stays in position 0)
+    reorientation: Reorientation | None = None
 
     def __post_init__(self) -> None:
         if self.index not in INDEX_MODES:
             raise ValueError(f"index must be one of {INDEX_MODES}, not {self.index!r}")
+        if self.reorientation is not None and (self.index != "sensor" or not self.rotating):
+            raise ValueError("reorientation needs a rotating module with an index sensor")
 
     @classmethod
     def for_scenario(cls, sc: Scenario, **changes: object) -> EcuConfig:
         """The module's configuration for a simulated scenario (its rate, stall timeout, start)."""
         return replace(cls(sample_rate_hz=sc.sample_rate_hz, stall_timeout=sc.stall_timeout,
-                           start_angle=sc.start_angle, rotating=sc.mount.rotating), **changes)
+                           start_angle=sc.start_angle, rotating=sc.mount.rotating,
+                           reorientation=sc.reorientation), **changes)
 
 
 class ModuleEcu:
@@ -64,6 +71,10 @@ class ModuleEcu:
         self.cfg = config
         self.encoder = FrameEncoder(boot)
         self.stream: RevolutionStream | None = None
+        #: the main IMU into the rotating frame across its turns (a reoriented module)
+        self.front = None if config.reorientation is None else ReorientedStream(config.reorientation)
+        self.aux_samples = 0  #: samples the auxiliary IMU gave
+        self._tags: list[tuple[float, float, tuple[int, bool, bool]]] = []  #: samples since the last cut
         self.indexer = AxisGyroIndex(config.start_angle or 0.0, config.index_angle) \
             if config.index == "axis_gyro" else None
         self.last: Increment | None = None  #: the last increment sent
@@ -124,7 +135,20 @@ class ModuleEcu:
         self.pulses += 1
         assert self.stream is not None
         self.stream.add_pulse(t, direction)
+        if self.front is not None:
+            self.front.add_pulse(t)
         return self.encoder.pulse(t, direction, period, from_gyro)
+
+    def _flag(self, inc: Increment) -> None:
+        """The increment's position, turn and auxiliary flags from its samples' tags."""
+        tg = self._tags
+        t = np.array([tg[0][0]] + [x[1] for x in tg])
+        tags = SampleTags(np.array([x[2][0] for x in tg]), np.array([x[2][1] for x in tg]),
+                          np.array([x[2][2] for x in tg]))
+        q, turned, aux = increment_flags(t, tags, inc.t0, inc.t1)
+        inc.position, inc.reoriented, inc.aux = int(q[0]), bool(turned[0]), bool(aux[0])
+        while tg and tg[0][1] <= inc.t1:  # the sample holding the cut stays for the next increment
+            tg.pop(0)
 
     def _increment_frames(self, inc: Increment, t: float) -> Iterator[can.Message]:
         for msg in self.encoder.increment(inc, t):
@@ -143,12 +167,19 @@ class ModuleEcu:
             if self.stream is None:
                 self.stream = self._make_stream(ev.t0)
                 self._next_status = ev.t0 + self.cfg.status_period
-            self.saturations += int(ev.saturated)
+            dtheta, dv, saturated = ev.dtheta, ev.dv, ev.saturated
+            if self.front is not None:
+                dtheta, dv, tag = self.front.add_sample(ev.t0, ev.t1, dtheta, dv, ev.aux_dtheta, ev.aux_dv)
+                self._tags.append((ev.t0, ev.t1, tag))
+                if tag[2]:
+                    saturated = ev.aux_saturated
+                    self.aux_samples += 1
+            self.saturations += int(saturated)
             self.corrupt_samples += int(getattr(ev, "corrupt", False))
             if self.indexer is not None:
-                for tp, d in self.indexer.add_sample(ev.t0, ev.t1, ev.dtheta[2]):
+                for tp, d in self.indexer.add_sample(ev.t0, ev.t1, dtheta[2]):
                     yield self._pulse_frame(tp, d, True)
-            new = self.stream.add_sample(ev.t0, ev.t1, ev.dtheta, ev.dv, ev.saturated)
+            new = self.stream.add_sample(ev.t0, ev.t1, dtheta, dv, saturated)
             first = self.stream.first_cut
             if not self._opened and first is not None:
                 # increment 0: zero totals at the first cut, so the host knows where they start
@@ -164,6 +195,8 @@ class ModuleEcu:
                     self.indexer.g -= float(inc.dtheta_m[2])
                 if not inc.end_pulse:
                     self.stalls += 1
+                if self._tags:
+                    self._flag(inc)
                 self.last = inc
                 yield from self._increment_frames(inc, ev.t1)
             while self._next_status is not None and ev.t1 >= self._next_status:

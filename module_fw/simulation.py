@@ -20,7 +20,7 @@ from rotmod.sim.scenario import Scenario, write_reference_files, write_scenario_
 
 def ecu_frames(sc: Scenario) -> Iterator[can.Message]:
     """The module's traffic for the scenario, stamped in module time."""
-    return ModuleEcu(EcuConfig.for_scenario(sc)).run(simulated(sc.samples, sc.pulses))
+    return ModuleEcu(EcuConfig.for_scenario(sc)).run(simulated(sc.samples, sc.pulses, sc.aux_samples))
 
 
 def write(sc: Scenario, out_dir: str | Path, channel: str = "can0") -> dict[str, Path]:

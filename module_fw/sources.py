@@ -24,9 +24,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rotmod.rate_integration import from_rates
+from rotmod.reorientation import Reorientation
 from rotmod.sim.imu_errors import ImuErrorState, preset
 from rotmod.sim.live import LivePlatform, SetpointMotor
-from rotmod.sim.scenario import Scenario
+from rotmod.sim.scenario import AUX_PRESET, Scenario
+from rotmod.sim.servo import Servo
 from rotmod.types import TWO_PI, ImuSamples, IndexPulses
 
 MOTOR_ACCEL_REV_S2 = 4.0  #: the platform motor's acceleration, rev/s^2
@@ -42,6 +44,10 @@ class Sample:
     dv: NDArray
     saturated: bool = False
     corrupt: bool = False
+    #: the auxiliary IMU's sample over the same interval, rotating frame (a reoriented module)
+    aux_dtheta: NDArray | None = None
+    aux_dv: NDArray | None = None
+    aux_saturated: bool = False
 
 
 @dataclass
@@ -55,8 +61,10 @@ class Pulse:
 Event = Sample | Pulse
 
 
-def simulated(samples: ImuSamples, pulses: IndexPulses | None) -> Iterator[Event]:
-    """Events from simulated samples and index pulses, a pulse before the sample holding it."""
+def simulated(samples: ImuSamples, pulses: IndexPulses | None, aux: ImuSamples | None = None
+              ) -> Iterator[Event]:
+    """Events from simulated samples and index pulses, a pulse before the sample holding it;
+    ``aux``: the auxiliary IMU's samples at the same instants."""
     pt = np.array([]) if pulses is None else pulses.t
     pd = np.array([], dtype=int) if pulses is None else pulses.direction
     j = 0
@@ -66,8 +74,13 @@ def simulated(samples: ImuSamples, pulses: IndexPulses | None) -> Iterator[Event
             if pt[j] >= samples.t[0]:
                 yield Pulse(float(pt[j]), int(pd[j]))
             j += 1
-        yield Sample(float(samples.t[k]), float(t1), samples.dtheta[k], samples.dv[k],
-                     bool(samples.saturated[k]))
+        if aux is None:
+            yield Sample(float(samples.t[k]), float(t1), samples.dtheta[k], samples.dv[k],
+                         bool(samples.saturated[k]))
+        else:
+            yield Sample(float(samples.t[k]), float(t1), samples.dtheta[k], samples.dv[k],
+                         bool(samples.saturated[k]), aux_dtheta=aux.dtheta[k], aux_dv=aux.dv[k],
+                         aux_saturated=bool(aux.saturated[k]))
 
 
 @dataclass
@@ -178,6 +191,9 @@ class ReplaySource:
     def set_preset(self, name: str) -> bool:
         return False
 
+    def set_reorientation(self, schedule: Reorientation | None) -> bool:
+        return False
+
 
 class PlatformSource:
     """A powered platform simulated as time passes: its motor follows the rate setpoint."""
@@ -188,7 +204,7 @@ class PlatformSource:
 
     def advance(self, t: float) -> list[Event]:
         samples, pulses = self.platform.advance(min(t, self.end))
-        return list(simulated(samples, pulses)) if len(samples) else []
+        return list(simulated(samples, pulses, self.platform.aux)) if len(samples) else []
 
     def set_rate(self, t: float, rev_s: float) -> bool:
         """A new setpoint (rev/s) from module time ``t`` (s) on."""
@@ -198,6 +214,15 @@ class PlatformSource:
     def set_preset(self, name: str) -> bool:
         """Another IMU model from now on (its errors drawn anew, seeded by the preset's name)."""
         self.platform.errors = ImuErrorState.draw(preset(name), sum(map(ord, name)))
+        return True
+
+    def set_reorientation(self, schedule: Reorientation | None) -> bool:
+        """The module commands the two-position mechanism to ``schedule`` (None: it stays in
+        position 0); the auxiliary IMU (:data:`AUX_PRESET`) reads along."""
+        if schedule is None:
+            self.platform.reorient(None, None)
+        else:
+            self.platform.reorient(Servo(schedule, 3000), ImuErrorState.draw(preset(AUX_PRESET), 4000))
         return True
 
 
@@ -217,7 +242,7 @@ def platform_source(sc: Scenario, rev_s: float | None = None) -> PlatformSource:
 
 def replay_source(sc: Scenario) -> ReplaySource:
     """The scenario's precomputed samples and pulses, served as module time passes."""
-    return ReplaySource(simulated(sc.samples, sc.pulses), float(sc.samples.t[-1]))
+    return ReplaySource(simulated(sc.samples, sc.pulses, sc.aux_samples), float(sc.samples.t[-1]))
 
 
 def wheel_distance(rec: WidRecord, radius: float) -> NDArray:

@@ -43,6 +43,9 @@ class Reorientation:
 
     ``dwell_s`` (s) in each position, ``turn_s`` (s) the servo's transit, ``sequence``
     one of :data:`SEQUENCES`, ``start_s`` (s, module time) when position 0 begins;
+    ``startup_s`` (s) the dwell of the first pass through the sequence (0: none), short, so
+    that every sensor has lain across the axis (both ways, with ``four``) before the
+    vehicle moves: until then the sensor along the axis keeps its bias;
     ``guard_s`` (s) either side of a transit where the main IMU is not trusted (servo
     settling, timing); ``use_aux``: the auxiliary IMU stands in over the transit
     (otherwise the main IMU's samples are mapped through the commanded servo angle).
@@ -54,23 +57,41 @@ class Reorientation:
     start_s: float = 0.0
     guard_s: float = 0.05
     use_aux: bool = True
+    startup_s: float = 2.0
 
     def __post_init__(self) -> None:
         if self.sequence not in SEQUENCES:
             raise ValueError(f"reorientation sequence must be one of {sorted(SEQUENCES)}, "
                              f"not {self.sequence!r}")
-        if not (self.dwell_s > 0.0 and self.turn_s > 0.0 and np.isfinite(self.dwell_s)):
+        if not (self.dwell_s > 0.0 and self.turn_s > 0.0 and np.isfinite(self.dwell_s)
+                and self.startup_s >= 0.0):
             raise ValueError(f"reorientation needs a dwell and a turn time above 0 s, not "
                              f"{self.dwell_s:g} and {self.turn_s:g}")
 
     @property
     def period(self) -> float:
-        """Seconds from one position's start to the next one's."""
+        """Seconds from one position's start to the next one's (after the start-up pass)."""
         return self.dwell_s + self.turn_s
+
+    @property
+    def _startup_steps(self) -> int:
+        return len(SEQUENCES[self.sequence]) if self.startup_s > 0.0 else 0
+
+    def step_start(self, step: ArrayLike) -> NDArray:
+        """When position step ``step`` begins (s)."""
+        k = np.asarray(step)
+        n0 = self._startup_steps
+        return (self.start_s + np.minimum(k, n0) * (self.startup_s + self.turn_s)
+                + np.maximum(k - n0, 0) * self.period)
 
     def step(self, t: ArrayLike) -> NDArray:
         """The index of the position held (or being left) at ``t``: 0 before the start."""
-        return np.maximum(np.floor((np.asarray(t, dtype=float) - self.start_s) / self.period), 0).astype(int)
+        tau = np.asarray(t, dtype=float) - self.start_s
+        n0 = self._startup_steps
+        first = n0 * (self.startup_s + self.turn_s)
+        k = np.where(tau < first, np.floor(tau / (self.startup_s + self.turn_s + (n0 == 0))),
+                     n0 + np.floor((tau - first) / self.period))
+        return np.maximum(k, 0).astype(int)
 
     def position(self, t: ArrayLike) -> NDArray:
         """The sequence entry (quarter turns, 0-3) of the position held or being left at ``t``."""
@@ -79,7 +100,7 @@ class Reorientation:
 
     def turn_window(self, step: ArrayLike) -> tuple[NDArray, NDArray]:
         """Start and end (s) of the transit that ends position step ``step``."""
-        s = self.start_s + (np.asarray(step) + 1) * self.period - self.turn_s
+        s = self.step_start(np.asarray(step) + 1) - self.turn_s
         return s, s + self.turn_s
 
     def in_transit(self, t0: ArrayLike, t1: ArrayLike, guard: bool = True) -> NDArray:

@@ -544,7 +544,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="reoriented: seconds in each position of the two-position mechanism")
     p.add_argument("--sequence", default="four", choices=sorted(SEQUENCES),
                    help="reoriented: positions 0/90 deg (two) or 0/90/180/270 deg (four)")
-    p.add_argument("--aux-preset", default="lsm9ds1", choices=sorted(PRESETS),
+    p.add_argument("--aux-preset", default="lsm9ds1-2000dps", choices=sorted(PRESETS),
                    help="reoriented: the auxiliary IMU standing in over the turns")
     p.add_argument("--no-aux", action="store_true",
                    help="reoriented: the main IMU through the turns (mapped by the commanded servo angle)")

@@ -54,7 +54,8 @@ def _attitude_errors(run, track):
     return np.rad2deg((q * track.c_nb[1:n + 1].inv()).magnitude())
 
 
-@pytest.mark.parametrize("kind,mount", [("field", "wheel"), ("static", "vertical"), ("field", "chassis")])
+@pytest.mark.parametrize("kind,mount", [("field", "wheel"), ("static", "vertical"), ("field", "chassis"),
+                                        ("field", "reoriented")])
 def test_can_path_equals_core_pipeline_to_quantisation(kind, mount, wheel):
     sc, frames = wheel if (kind, mount) == ("field", "wheel") else \
         (lambda s: (s, list(simulation.ecu_frames(s))))(scenario.build(kind, mount, seed=1))

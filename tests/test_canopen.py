@@ -264,3 +264,28 @@ def test_watching_starts_clean_and_refuses_a_disabled_heartbeat(link):
     master.set("Producer heartbeat time", 0)
     with pytest.raises(ConfigError, match="disabled"):
         master.watch_heartbeat(0.5)
+
+
+def test_reorientation_is_configured_over_canopen_and_the_frames_say_where_the_imu_is(link):
+    """0x2004/0x2007/0x2008 set before start: the module restarts (a new boot count) and turns
+    its main IMU through the four positions; the frames carry the position and the turn flags.
+    In OPERATIONAL the schedule cannot change (0x08000022)."""
+    device, master, spy, *_ = link
+    master.set("Reorientation interval", 2)
+    master.set("Reorientation sequence", 1)
+    master.set("Auxiliary IMU over turns", 1)
+    master.nmt("start")
+    db = dbc.database()
+    rot_y, state = db.get_message_by_name("ROTMOD_ROT_Y"), db.get_message_by_name("ROTMOD_REV_STATE")
+    frames = _frames(spy, 9.0)
+    positions = {rot_y.decode(m.data)["Position"] for m in frames if m.arbitration_id == rot_y.frame_id}
+    flags = [state.decode(m.data, decode_choices=False) for m in frames if m.arbitration_id == state.frame_id]
+    assert positions == {0, 1, 2, 3}
+    assert any(f["Reorientation"] and f["AuxImu"] for f in flags)
+    assert sum(f["Reorientation"] for f in flags) < 0.5 * len(flags)
+    assert device.ecu.cfg.reorientation is not None and device.ecu.cfg.reorientation.dwell_s == 2.0
+    assert device.ecu.aux_samples > 0
+    assert {f["BootCount"] for f in flags} == {2}  # booted at start, restarted by the new schedule
+    with pytest.raises(ConfigError, match="0x08000022"):
+        master.set("Reorientation interval", 10)
+    assert master.get("Reorientation interval") == 2

@@ -19,11 +19,23 @@ def test_error_free_sensors_navigate_every_mount_to_centimetres(perfect, mode):
     """Zero-error sensors. Aided, the filter can only add what the 0.5 m GNSS noise and the wheel
     radius, 1 % off, teach it wrongly: half a percent of the distance at most."""
     for name in scenario.FIELD_MOUNTS:
+        if name == "reoriented":
+            continue
         r = field_test.run_mount(name, mode, preset_name=perfect, closure=False)
         if mode == "paper":
             assert r.figures["final_m"] < 0.5, name
         else:
             assert r.figures["max_pct"] < 0.5, name
+
+
+def test_error_free_sensors_on_the_reoriented_platform(perfect):
+    """Both IMUs error-free. Each turn of the main IMU leaves its closure chain unused and starts
+    the next position's anew, which costs about 1e-5 rad of tilt a turn: metres, not centimetres,
+    over the lap (noted in the README). With the position flags ignored it is centimetres."""
+    r = field_test.run_mount("reoriented", "paper", preset_name=perfect, aux_preset=perfect)
+    assert r.figures["final_pct"] < 0.7
+    assert field_test.run_mount("reoriented", "aided", preset_name=perfect, aux_preset=perfect).figures[
+        "max_pct"] < 0.5
 
 
 def test_rotation_and_closure_beat_the_chassis_imu():
@@ -61,7 +73,8 @@ def test_the_wheel_aided_and_unaided_against_the_issue_targets():
 def test_field_test_cli_outputs(tmp_path, capsys):
     assert main(["field-test", "--seeds", "1", "--out", str(tmp_path), "--quiet"]) == 0
     data = json.loads((tmp_path / "field_test.json").read_text())
-    assert set(data["medians"]) == {"chassis", "vertical", "longitudinal", "wheel", "wheel-encoderless"}
+    assert set(data["medians"]) == {"chassis", "vertical", "longitudinal", "wheel", "wheel-encoderless",
+                                    "reoriented"}
     for mount in data["medians"].values():
         assert {"unaided", "aided"} <= set(mount)
         for f in mount.values():

@@ -19,6 +19,11 @@ chunks of samples):
 - 0x2005 wheel radius: the standstill threshold is a rolling speed
   (:data:`STANDSTILL_SPEED`), so the rate threshold is that speed over the radius;
 - 0x2006 IMU preset: the simulated IMU's model (a live platform only);
+- 0x2004 reorientation interval, 0x2007 sequence and 0x2008 auxiliary IMU use (only
+  outside OPERATIONAL, else 0x08000022): the two-position mechanism's schedule
+  (:mod:`rotmod.reorientation`), with an index sensor only; a new schedule restarts the
+  module (a new boot count; on a live platform the servo homes and follows it, a
+  replayed record keeps its own);
 - 0x1017 heartbeat period (canopen's own handler); 0x1010/0x1011 store and restore.
 
 Limits come from the EDS (:mod:`module_fw.canopen.limits`); EMCY is sent on
@@ -49,6 +54,7 @@ from module_fw.ecu import EcuConfig, ModuleEcu
 from module_fw.encoder import STATE
 from module_fw.sources import LiveSource, PlatformSource
 from rotmod.mount import platform_mount
+from rotmod.reorientation import Reorientation
 from rotmod.sim.imu_errors import ImuErrorState, preset
 from rotmod.sim.live import LivePlatform, SetpointMotor
 from rotmod.sim.scenario import Scenario
@@ -58,6 +64,11 @@ from rotmod.types import TWO_PI
 STANDSTILL_SPEED = 0.3 * TWO_PI / 360.0 * 0.3  #: m/s: 0.3 deg/s on a 0.3 m wheel
 FAST_CHUNK_S = 1.0  #: module time per loop pass when running as fast as possible
 DEFAULT_DAY = 24 * 3600.0  #: how long the default turntable runs, s
+
+
+def _schedule_key(s: Reorientation | None) -> tuple | None:
+    """What of a schedule a change of the dictionary can change (its start is the module's)."""
+    return None if s is None else (s.dwell_s, s.sequence, s.use_aux)
 
 
 def default_source(rev_s: float = 4.0) -> PlatformSource:
@@ -100,6 +111,7 @@ class ModuleDevice:
         self.source = source or default_source()
         self.base = base or EcuConfig()
         self.realtime, self.tick = realtime, tick
+        self._schedule = self.base.reorientation  #: the reorientation the next boot runs
         self.ecu = ModuleEcu(self.ecu_config())
         self._reboot = True  #: the next step boots the ECU (a new boot count)
         self.node.add_write_callback(self._on_write)
@@ -134,11 +146,27 @@ class ModuleDevice:
         d[(objects.OPERATING_MODE, 0)] = int(OperatingMode.INDEX_SENSOR if sc.mount.rotating
                                             else OperatingMode.FIXED)
         d[(objects.STALL_TIMEOUT_MS, 0)] = round(sc.stall_timeout * 1000)
+        if sc.reorientation is not None:  # the record's own: a replay cannot change it
+            d[(objects.REORIENTATION_S, 0)] = round(sc.reorientation.dwell_s)
+            sequence = objects.REORIENTATION_SEQUENCES.index(sc.reorientation.sequence)
+            d[(objects.REORIENTATION_SEQUENCE, 0)] = sequence
+            d[(objects.AUX_IMU, 0)] = int(sc.reorientation.use_aux)
         for (index, sub), value in d.items():
             limits.check(self.limits.get((index, sub), (float("-inf"), float("inf"))), value)
 
+    def reorientation(self, start: float) -> Reorientation | None:
+        """The two-position mechanism's schedule the dictionary asks for, from module time
+        ``start`` (s); None without one (0x2004 zero, or not an index-sensor mode)."""
+        dwell = float(self._raw(objects.REORIENTATION_S))
+        if dwell <= 0.0 or OperatingMode(self._raw(objects.OPERATING_MODE)) != OperatingMode.INDEX_SENSOR:
+            return None
+        return Reorientation(dwell_s=dwell, start_s=start,
+                             sequence=objects.REORIENTATION_SEQUENCES[int(self._raw(objects.REORIENTATION_SEQUENCE))],
+                             use_aux=bool(self._raw(objects.AUX_IMU)))
+
     def ecu_config(self, **fixed: object) -> EcuConfig:
-        """The ECU's configuration as the dictionary now holds it, over ``base`` (and ``fixed``)."""
+        """The ECU's configuration as the dictionary now holds it, over ``base`` (and ``fixed``);
+        the reorientation schedule is the running ECU's (a new one takes a restart)."""
         mode = OperatingMode(self._raw(objects.OPERATING_MODE))
         radius = float(self._raw(objects.WHEEL_RADIUS_M))
         cfg = replace(self.base,
@@ -147,8 +175,13 @@ class ModuleDevice:
                       sensor_sums=bool(self._raw(objects.OUTPUT_OPTIONS, objects.SENSOR_SUMS_ON)),
                       rotating=mode != OperatingMode.FIXED,
                       index="axis_gyro" if mode == OperatingMode.AXIS_GYRO else "sensor",
-                      standstill_rate=STANDSTILL_SPEED / radius)
+                      standstill_rate=STANDSTILL_SPEED / radius,
+                      reorientation=self._running_reorientation())
         return replace(cfg, **fixed)
+
+    def _running_reorientation(self) -> Reorientation | None:
+        """The running ECU's schedule (the base's before the first boot)."""
+        return self.ecu.cfg.reorientation if hasattr(self, "ecu") else self.base.reorientation
 
     def _on_read(self, index: int, subindex: int, od, **kwargs):
         ecu = self.ecu
@@ -173,7 +206,7 @@ class ModuleDevice:
         try:
             if bounds is not None:
                 limits.check(bounds, value)
-            if index == objects.OPERATING_MODE and self.nmt.operational:
+            if index in objects.NOT_WHILE_OPERATIONAL and self.nmt.operational:
                 raise SdoAbortedError(SdoAbort.NOT_IN_THIS_STATE)
         except SdoAbortedError:
             self.rejected += 1
@@ -220,13 +253,20 @@ class ModuleDevice:
 
     # -- the loop ------------------------------------------------------------------------
     def _apply(self) -> None:
-        """Bring the running ECU and the source in line with the dictionary."""
+        """Bring the running ECU and the source in line with the dictionary. A new reorientation
+        schedule restarts the module (its servo homes to position 0, the host sees a new boot)."""
         with self._lock:
             self._dirty = False
             cfg = self.ecu_config()
-            t = self.module_time if self.module_time == self.module_time else 0.0
+            t = self.module_time if self.module_time == self.module_time else self._first_time()
             self.source.set_rate(t, float(self._raw(objects.RATE_SETPOINT)))
             self.source.set_preset(objects.IMU_PRESETS[int(self._raw(objects.IMU_PRESET))])
+            schedule = self.reorientation(t)
+            if _schedule_key(schedule) != _schedule_key(self.ecu.cfg.reorientation) and \
+                    self.source.set_reorientation(schedule):
+                self._reboot = True
+                self._schedule = schedule
+                return
         self.ecu.apply(cfg)
 
     def _supervise(self) -> None:
@@ -247,7 +287,7 @@ class ModuleDevice:
         if self._reboot:
             self._reboot = False
             with self._lock:
-                self.ecu = ModuleEcu(self.ecu_config(), self.storage.count_boot())
+                self.ecu = ModuleEcu(self.ecu_config(reorientation=self._schedule), self.storage.count_boot())
         if self._dirty:
             self._apply()
         self.module_time = t

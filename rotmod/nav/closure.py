@@ -64,6 +64,13 @@ class ClosureCalibrator:
     def bias(self) -> float:
         return float(self.x[1])
 
+    def restart(self, sigma_bias: float) -> None:
+        """Go on after the axis gyro's error may have moved (by ``sigma_bias`` rad/s, 1 sigma):
+        the estimate is kept, its bias uncertainty grown, and the running totals start again
+        (they assume one constant error)."""
+        self.P = self.P + np.diag([0.0, sigma_bias**2 if self.estimate_bias else 0.0])
+        self._totals = np.zeros(3)
+
     def correct(self, dtheta_z: float, duration: float) -> float:
         """The axis component with the current estimate removed: ``(dtheta_z - b T) / (1 + s)``."""
         return (dtheta_z - self.x[1] * duration) / (1.0 + self.x[0])

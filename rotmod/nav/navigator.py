@@ -63,6 +63,10 @@ MERGED_ACCEL = 1.0  #: m/s^2: what the speed may have changed by across lost inc
 COAST_TOLERANCE_S = 1e-3  #: s: an increment starting later than the solution's time follows a restart
 COURSE_DISTANCE_M = 5.0  #: m of GNSS track the heading is found over (``heading_from_gnss``)
 COURSE_SIGMA = np.deg2rad(5.0)  #: rad, the heading's uncertainty once found from the course
+#: rad/s: how far a reoriented module's correction of the sensor along the axis may have moved
+#: between two stays in a position (its first estimates hold the modulation rate coupled in
+#: through the misalignment, 0.16 deg/s at 0.5 rev/s for 0.05 deg)
+REPOSITION_BIAS_SIGMA = np.deg2rad(0.3)
 GATE_CHI2 = 100.0  #: a GNSS fix with its horizontal innovation beyond this (chi-square, 2 dof) jumped
 
 
@@ -139,11 +143,12 @@ class RevolutionNavigator:
         self._chain = np.zeros(4)
         self._chain_ok = True
         self._chain_started = False  # the record may open between pulses
-        #: a reoriented module: closure starts again at each new position of the main IMU (another
-        #: sensor lies along the axis, and the module's correction of it may have moved since that
-        #: position was last held); the estimates of the positions held before, with their start times
+        #: a reoriented module: closure for each position (another sensor, or the same reversed, lies
+        #: along the axis), restarted at each return (the module's correction of that sensor may have
+        #: moved since); the estimate each position held ended with, with its start time
         self.position = 0
         self._closure_prior = copy.deepcopy(self.closure)
+        self._closure_of: dict[int, ClosureCalibrator] = {}
         self._position_start = state.t
         self.closures: list[tuple[float, ClosureCalibrator]] = []
 
@@ -279,12 +284,15 @@ class RevolutionNavigator:
 
     def _reposition(self, position: int, t: float) -> None:
         """The main IMU holds ``position`` from ``t``: another sensor lies along the axis, so
-        closure starts again from its prior (the earlier revolutions keep the estimate they
-        ended with), the chain in progress ends unused, and the filter's rotating-frame y and
-        z biases (other sensors now) start again from their prior."""
+        closure goes on with that position's estimate (its prior the first time), restarted with
+        :data:`REPOSITION_BIAS_SIGMA` (the earlier revolutions keep the estimate they ended
+        with), the chain in progress ends unused, and the filter's rotating-frame y and z
+        biases (other sensors now) start again from their prior."""
         if self.closure is not None:
-            self.closures.append((self._position_start, self.closure))
-            self.closure = copy.deepcopy(self._closure_prior)
+            self.closures.append((self._position_start, copy.deepcopy(self.closure)))
+            self._closure_of[self.position] = self.closure
+            self.closure = self._closure_of.get(position) or copy.deepcopy(self._closure_prior)
+            self.closure.restart(REPOSITION_BIAS_SIGMA)
             self._raw_sum, self._time_sum, self._applied_sum = np.zeros(3), np.zeros(3), np.zeros(3)
             self._chain[:] = 0.0
             self._chain_ok = False

@@ -42,10 +42,11 @@ from rotmod.nav.policy import AIDING_MODES
 from rotmod.protocols.metrics import autonomy_time, navigation_errors, path_length
 from rotmod.revolution.cuts import make_cuts
 from rotmod.revolution.demodulation import revolution_increments
+from rotmod.revolution.reoriented import increment_flags, rotor_samples
 from rotmod.sim.imu_errors import PRESETS
 from rotmod.sim.imu_errors import preset as imu_preset
 from rotmod.sim.imu_sim import axis_point_truth
-from rotmod.sim.scenario import FIELD_MOUNTS, Scenario, build, gnss_fixes
+from rotmod.sim.scenario import AUX_PRESET, FIELD_MOUNTS, Scenario, build, gnss_fixes
 from rotmod.sim.trajectory import field_route
 from rotmod.types import NavTrack
 
@@ -69,9 +70,13 @@ def core_navigation(sc: Scenario, angle_quantum: float = 0.0) -> NavTrack:
     """
     t0 = float(sc.samples.t[0])
     start = (t0, sc.start_angle) if sc.start_angle is not None else (None if sc.mount.rotating else (t0, 0.0))
-    cuts = make_cuts(sc.samples, sc.pulses, sc.mount.index_angle, sc.stall_timeout, start=start,
+    samples, tags = sc.samples, None
+    if sc.reorientation is not None:
+        samples, tags = rotor_samples(samples, sc.aux_samples, sc.pulses.t, sc.reorientation)
+    cuts = make_cuts(samples, sc.pulses, sc.mount.index_angle, sc.stall_timeout, start=start,
                      angle_quantum=angle_quantum, rotating=sc.mount.rotating)
-    inc = revolution_increments(sc.samples, cuts)
+    inc = revolution_increments(samples, cuts)
+    inc.position, inc.reoriented, inc.aux = increment_flags(samples.t, tags, inc.t0, inc.t1)
     nav = LevelledNavigator(sc.nav)
     if "gnss" in sc.nav.updates:
         for fix in gnss_fixes(sc):
@@ -107,10 +112,11 @@ def score(sc: Scenario, nav: NavTrack) -> tuple[dict, NDArray]:
 
 
 def run_mount(name: str, mode: str = "paper", laps: int = 1, preset_name: str = "mti1", seed: int = 0,
-              closure: bool = True, wheel_range: bool = True, scenario: Scenario | None = None
-              ) -> MountResult:
+              closure: bool = True, wheel_range: bool = True, scenario: Scenario | None = None,
+              aux_preset: str = AUX_PRESET) -> MountResult:
     """One field mount in one mode: simulate (or take ``scenario``), navigate, score against truth."""
-    sc = scenario or build("field", name, seed, preset_name, laps, closure=closure, wheel_range=wheel_range)
+    sc = scenario or build("field", name, seed, preset_name, laps, closure=closure, wheel_range=wheel_range,
+                           aux_preset=aux_preset)
     nav_cfg = dataclasses.replace(sc.nav, updates=MODE_UPDATES[mode], gnss_until=GNSS_S)
     sc = dataclasses.replace(sc, nav=nav_cfg)
     nav = core_navigation(sc)
@@ -155,7 +161,7 @@ def run_field_test(seeds: int = 1, laps: int = 1, preset: str = "mti1",
 
 ERROR_STEP_S = 0.5  #: s, the grid on which the median error growth is drawn
 COLOURS = {"chassis": "tab:red", "vertical": "tab:blue", "longitudinal": "tab:green", "wheel": "tab:purple",
-           "wheel-encoderless": "tab:orange"}
+           "wheel-encoderless": "tab:orange", "reoriented": "tab:brown"}
 STYLES = {"paper": ":", "unaided": "--", "aided": "-"}
 
 

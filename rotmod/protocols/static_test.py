@@ -57,7 +57,7 @@ from rotmod.reorientation import Reorientation
 from rotmod.revolution.comparison import point_sample_increments
 from rotmod.revolution.cuts import Cuts, make_cuts
 from rotmod.revolution.demodulation import revolution_increments
-from rotmod.revolution.reoriented import increment_flags, rotor_samples
+from rotmod.revolution.reoriented import SampleTags, increment_flags, rotor_samples
 from rotmod.sim.imu_errors import ImuErrorState, ImuSpec, corrupt, preset
 from rotmod.sim.imu_sim import sample_times, simulate_imu
 from rotmod.sim.rotation import index_pulses
@@ -98,15 +98,17 @@ class StaticTestSettings:
     pulse_jitter_s: float = 20e-6
     heading_deg: float = 30.0
     reorientation_s: float = 20.0  #: ``reoriented``: dwell in each position, s
+    startup_s: float = 6.0  #: ``reoriented``: dwell of the first pass (three revolutions at 0.5 Hz), s
     turn_s: float = 0.5  #: ``reoriented``: the servo's transit, s
     sequence: str = "four"  #: ``reoriented``: the position sequence (:data:`rotmod.reorientation.SEQUENCES`)
-    aux_preset: str = "lsm9ds1"  #: ``reoriented``: the auxiliary IMU standing in over the turns
+    aux_preset: str = "lsm9ds1-2000dps"  #: ``reoriented``: the auxiliary IMU standing in over the turns
     use_aux: bool = True  #: ``reoriented``: False maps the main IMU through the commanded servo angle
 
     @property
     def schedule(self) -> Reorientation:
         """The ``reoriented`` configuration's schedule."""
-        return Reorientation(self.reorientation_s, self.turn_s, self.sequence, use_aux=self.use_aux)
+        return Reorientation(self.reorientation_s, self.turn_s, self.sequence, use_aux=self.use_aux,
+                             startup_s=self.startup_s)
 
 
 @dataclass
@@ -165,29 +167,31 @@ def _closure_axis(run: Run, inc: Increments) -> NDArray:
     return (inc.dtheta_m[:, 2] - bias * inc.duration) / (1.0 + scale)
 
 
-def measured(run: Run, spec: ImuSpec, aux_spec: ImuSpec | None = None) -> ImuSamples:
+def measured(run: Run, spec: ImuSpec, aux_spec: ImuSpec | None = None
+             ) -> tuple[ImuSamples, SampleTags | None]:
     """The run's samples as the IMU ``spec`` measures them; for ``reoriented`` the main IMU's
-    (and the auxiliary's, ``aux_spec``) through :func:`rotor_samples` into the rotating frame."""
+    (and the auxiliary's, ``aux_spec``) through :func:`rotor_samples` into the rotating frame,
+    with their tags."""
     exact = run.exact if run.main_exact is None else run.main_exact
     dth, dv, sat = corrupt(ImuErrorState.draw(spec, run.seed), exact.dt, exact.dtheta, exact.dv)
     meas = ImuSamples(exact.t, dth, dv, sat)
     if run.schedule is None:
-        return meas
+        return meas, None
     assert aux_spec is not None and run.pulse_t is not None
     a = corrupt(ImuErrorState.draw(aux_spec, run.seed + 4000), run.exact.dt, run.exact.dtheta, run.exact.dv)
-    return rotor_samples(meas, ImuSamples(exact.t, *a), run.pulse_t, run.schedule)[0]
+    return rotor_samples(meas, ImuSamples(exact.t, *a), run.pulse_t, run.schedule)
 
 
 def run_residuals(run: Run, spec: ImuSpec, mode: str, aux_spec: ImuSpec | None = None
                   ) -> tuple[NDArray, NDArray]:
     """Residual gyro (rad/s) and accelerometer (m/s^2) errors, mount frame, of one mode."""
-    meas = measured(run, spec, aux_spec)
+    meas, tags = measured(run, spec, aux_spec)
     truth = run.truth
     if mode.startswith("point") and run.config != "static":
         inc = point_sample_increments(meas, run.cuts)
     else:
         inc = revolution_increments(meas, run.cuts)
-    inc.position, inc.reoriented, inc.aux = increment_flags(run.schedule, inc.t0, inc.t1)
+    inc.position, inc.reoriented, inc.aux = increment_flags(meas.t, tags, inc.t0, inc.t1)
     dth_m = inc.dtheta_m.copy()
     if mode == "closure" and run.config != "static":
         dth_m[:, 2] = _closure_axis(run, inc)

@@ -2,7 +2,8 @@
 
 Holds :class:`SensorSpec` (the error figures of one triad), :class:`ImuSpec`
 (gyro and accelerometer triads plus sample rate), the presets ``mti1``,
-``lsm9ds1``, ``xsens-dot`` and ``tactical`` with their sources, a drawn
+``lsm9ds1`` (and ``lsm9ds1-2000dps``, its widest ranges), ``xsens-dot`` and
+``tactical`` with their sources, a drawn
 realisation of the per-run errors (:class:`ImuErrorState`) and
 :func:`corrupt`, which turns exact sample increments into measured ones.
 
@@ -118,6 +119,19 @@ PRESETS: dict[str, ImuSpec] = {
                          resolution=0.122 * MG),
         rate_hz=100.0,
         source="ST LSM9DS1 datasheet; noise densities and in-run figures assumed",
+    ),
+    # The same LSM9DS1 at its +-2000 dps setting (70 mdps/LSB), as a reoriented module's
+    # auxiliary IMU runs it: a 4 Hz platform alone turns at 1440 deg/s.
+    "lsm9ds1-2000dps": ImuSpec(
+        name="lsm9ds1-2000dps",
+        gyro=SensorSpec(range=2000 * DEG, noise_density=0.015 * DEG, bias_repeatability=10 * DEG,
+                        bias_instability=30 * DPH, scale_factor=1e-2, misalignment=0.5 * DEG,
+                        resolution=70e-3 * DEG),
+        accel=SensorSpec(range=16 * G0, noise_density=200 * UG, bias_repeatability=30 * MG,
+                         bias_instability=0.1 * MG, scale_factor=1e-2, misalignment=0.5 * DEG,
+                         resolution=0.732 * MG),
+        rate_hz=100.0,
+        source="ST LSM9DS1 datasheet at +-2000 dps and +-16 g; noise densities and in-run figures assumed",
     ),
     # Xsens DOT (the sensor of the WID recordings) user manual / datasheet: gyro
     # +-2000 dps, 0.007 dps/sqrt(Hz), 10 deg/h in-run; accel +-16 g, 120 ug/sqrt(Hz);

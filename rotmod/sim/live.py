@@ -20,6 +20,7 @@ from rotmod.mount import Mount
 from rotmod.sim.imu_errors import ImuErrorState, corrupt
 from rotmod.sim.imu_sim import simulate_imu
 from rotmod.sim.rotation import RotationProfile, index_pulses
+from rotmod.sim.servo import Servo
 from rotmod.sim.trajectory import GroundTrajectory
 from rotmod.types import ImuSamples, IndexPulses
 
@@ -85,7 +86,9 @@ class LivePlatform:
 
     :meth:`advance` simulates the samples up to a time and returns them with the
     index pulses that fell in them; the IMU's errors (``errors``) continue from chunk
-    to chunk. The trajectory must cover the times asked for.
+    to chunk. The trajectory must cover the times asked for. With a :attr:`servo` (the
+    two-position mechanism, set by :meth:`reorient`) the IMU is turned by it and the
+    auxiliary IMU's samples (:attr:`aux`) come too.
     """
 
     def __init__(self, traj: GroundTrajectory, mount: Mount, motor: SetpointMotor, errors: ImuErrorState,
@@ -93,6 +96,14 @@ class LivePlatform:
         self.traj, self.mount, self.motor, self.errors = traj, mount, motor, errors
         self.dt = 1.0 / rate_hz
         self.t = t0  #: simulated up to here, s
+        self.servo: Servo | None = None
+        self.aux_errors: ImuErrorState | None = None
+        self.aux: ImuSamples | None = None  #: the auxiliary IMU's samples of the last chunk
+
+    def reorient(self, servo: Servo | None, aux_errors: ImuErrorState | None) -> None:
+        """The two-position mechanism from now on (None: the IMU stays where it is) and the
+        auxiliary IMU's errors."""
+        self.servo, self.aux_errors = servo, aux_errors
 
     def advance(self, t_end: float) -> tuple[ImuSamples, IndexPulses]:
         """Samples from the current time to ``t_end`` (whole samples), and their index pulses."""
@@ -102,6 +113,10 @@ class LivePlatform:
             return ImuSamples(t, np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, dtype=bool)), \
                 IndexPulses(np.zeros(0), np.zeros(0, dtype=int), np.zeros(0, dtype=int))
         exact = simulate_imu(self.traj, self.mount, self.motor, t)
+        self.aux = None
+        if self.servo is not None and self.aux_errors is not None:
+            self.aux = ImuSamples(t, *corrupt(self.aux_errors, exact.dt, exact.dtheta, exact.dv))
+            exact = simulate_imu(self.traj, self.mount, self.motor, t, self.servo.sensor_turn)
         dth, dv, sat = corrupt(self.errors, exact.dt, exact.dtheta, exact.dv)
         # searched with a sample's overlap on both sides, so that no crossing near a chunk edge is missed
         all_pulses = index_pulses(self.motor, t[-1] + self.dt, self.mount.index_angle, search_dt=self.dt / 4,

@@ -8,7 +8,9 @@ truth), and the file format of a reference track: :func:`write_track_csv` (truth
 GNSS, ``t_s,lat_deg,lon_deg,h_m`` first) and :func:`read_track_csv`.
 
 Field mounts: the IMU on the chassis (no rotation), a 4 Hz platform with a vertical
-or a longitudinal axis, the rear right wheel with an index sensor (``wheel``) and
+or a longitudinal axis, the longitudinal platform with the two-position mechanism
+(``reoriented``: the main IMU turned 90 deg every 20 s, an LSM9DS1 standing in over the
+turns, :mod:`rotmod.reorientation`), the rear right wheel with an index sensor (``wheel``) and
 without one (``wheel-encoderless``: the module indexes on its own integrated axis gyro,
 so its angle drifts with the gyro's bias and scale factor). Static mounts: ``none`` (no rotation),
 ``vertical`` and ``horizontal`` (a longitudinal axis) turning at 0.5 Hz on a
@@ -36,15 +38,20 @@ from rotmod import earth
 from rotmod.frames import euler_from_attitude
 from rotmod.mount import Mount, fixed_mount, platform_mount, wheel_mount
 from rotmod.nav.config import NavConfig
+from rotmod.reorientation import Reorientation
 from rotmod.revolution.cuts import encoderless_pulses
 from rotmod.revolution.demodulation import start_angle_from_gravity
 from rotmod.sim.imu_errors import ImuErrorState, ImuSpec, corrupt, preset
 from rotmod.sim.imu_sim import PointTruth, axis_point_truth, sample_times, simulate_imu
 from rotmod.sim.rotation import FixedProfile, RotationProfile, WheelProfile, constant_rate, index_pulses
+from rotmod.sim.servo import Servo
 from rotmod.sim.trajectory import GroundTrajectory, field_route, simulate_gnss, static
 from rotmod.types import ImuSamples, IndexPulses, PositionFix
 
-FIELD_MOUNTS = ("chassis", "vertical", "longitudinal", "wheel", "wheel-encoderless")
+FIELD_MOUNTS = ("chassis", "vertical", "longitudinal", "wheel", "wheel-encoderless", "reoriented")
+#: the reoriented platform: the longitudinal one with the two-position mechanism and the auxiliary IMU
+REORIENTED = Reorientation(dwell_s=20.0, turn_s=0.5, sequence="four", startup_s=2.0)
+AUX_PRESET = "lsm9ds1-2000dps"  #: the auxiliary IMU of a reoriented module
 #: field mounts without an index sensor: the module indexes on its own integrated axis gyro
 ENCODERLESS = ("wheel-encoderless",)
 GNSS_SIGMA_H, GNSS_SIGMA_V = 0.5, 1.0  #: simulated GNSS noise, m (1 sigma)
@@ -81,6 +88,10 @@ class Scenario:
     nav: NavConfig  #: the navigation's start and settings
     spec: ImuSpec  #: the IMU model the samples were corrupted with
     rotation_hz: float | None  #: a platform's rate setpoint, rev/s (None: wheel or fixed)
+    #: a reoriented module: the two-position mechanism's schedule, and the auxiliary IMU's samples
+    #: (rotating frame, the main IMU's instants); ``samples`` are then the main IMU's as it turns
+    reorientation: Reorientation | None = None
+    aux_samples: ImuSamples | None = None
 
     @property
     def stationary(self) -> bool:
@@ -111,16 +122,20 @@ def _mount_and_profile(kind: str, mount: str, traj: GroundTrajectory, seed: int,
     if mount in ("wheel", *ENCODERLESS):
         m = wheel_mount("right")
         return m, WheelProfile(traj, m, WHEEL_RADIUS_TRUE)
+    if mount == "reoriented":
+        mount = "longitudinal"
     return platform_mount(mount), constant_rate(PLATFORM_HZ, duration, ripple=1e-3, jitter=1e-3, seed=seed)
 
 
 def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps: int = 1,
           duration: float = 300.0, closure: bool = True, wheel_range: bool = True,
-          updates: tuple[str, ...] = (), gnss_until: float = float("inf")) -> Scenario:
+          updates: tuple[str, ...] = (), gnss_until: float = float("inf"), aux_preset: str = AUX_PRESET
+          ) -> Scenario:
     """The ``static`` (``none|vertical|horizontal``) or ``field`` (``chassis|vertical|
     longitudinal|wheel``) scenario, seeded; ``duration`` (s) is the static record's length;
     ``wheel_range=False`` keeps the preset's own gyro range on the wheel; ``updates`` and
-    ``gnss_until`` configure the navigation's aiding filter (:class:`NavConfig`).
+    ``gnss_until`` configure the navigation's aiding filter (:class:`NavConfig`); ``aux_preset``
+    is the auxiliary IMU of the ``reoriented`` mount.
 
     Raises ``ValueError`` for an unknown kind, mount or preset, or a length out of range.
     """
@@ -146,6 +161,11 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
         raise ValueError(f"scenario must be 'static' or 'field', not {kind!r}")
     m, prof = _mount_and_profile(kind, mount, traj, seed, traj.duration)
     exact = simulate_imu(traj, m, prof, t)
+    schedule, aux = (REORIENTED, exact) if mount == "reoriented" else (None, None)
+    if schedule is not None:  # the main IMU turned by the servo; the auxiliary one reads the rotating frame
+        exact = simulate_imu(traj, m, prof, t, Servo(schedule, seed + 3000).sensor_turn)
+        a = corrupt(ImuErrorState.draw(preset(aux_preset), seed + 4000), aux.dt, aux.dtheta, aux.dv)
+        aux = ImuSamples(t, *a)
     dth, dv, sat = corrupt(ImuErrorState.draw(spec, seed), exact.dt, exact.dtheta, exact.dv)
     samples = ImuSamples(t, dth, dv, sat)
     g = float(earth.gravity(traj.lat0, traj.alt0))
@@ -167,7 +187,7 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
                     gnss_until=gnss_until, gnss_lever_b=tuple(-np.asarray(m.axis_position_b)))
     rate = None if not m.rotating or m.is_wheel else (STATIC_HZ if kind == "static" else PLATFORM_HZ)
     return Scenario(f"{kind}-{mount}", traj, m, prof, samples, pulses, seed, spec.rate_hz,
-                    STALL_S if m.rotating else FIXED_STEP_S, start_angle, nav, spec, rate)
+                    STALL_S if m.rotating else FIXED_STEP_S, start_angle, nav, spec, rate, schedule, aux)
 
 
 def truth(sc: Scenario, rate_hz: float = 10.0) -> PointTruth:
