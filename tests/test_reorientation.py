@@ -107,25 +107,35 @@ def test_the_modules_stream_equals_the_batch_form(run, use_aux):
 
 def _along_axis_residual(run, spec, schedule):
     """Mean error of the rotating frame's axis component (rad/s, m/s^2) once every sensor has
-    lain across the axis both ways (after the first pass)."""
+    lain across the axis both ways (after the first pass), and the estimator."""
     main = _with_errors(run, spec, 7, run.main_exact)
-    rotor, tags = rotor_samples(main, run.exact, run.pulse_t, schedule)
+    est = SensorBiasEstimator(balanced=schedule.sequence == "four")
+    rotor, tags = rotor_samples(main, run.exact, run.pulse_t, schedule, estimator=est)
     keep = (rotor.t[:-1] > float(schedule.step_start(4))) & ~tags.standin
     dt = rotor.dt[keep].sum()
     return ((rotor.dtheta - run.exact.dtheta)[keep, 2].sum() / dt,
-            (rotor.dv - run.exact.dv)[keep, 2].sum() / dt)
+            (rotor.dv - run.exact.dv)[keep, 2].sum() / dt, est)
 
 
-def test_the_sensor_along_the_axis_loses_its_bias(run):
-    """Turn-on biases only: along the axis the error is that of the estimate from the sensor's
-    revolution sums while it lay across, a few per cent of the bias (without: all of it)."""
+def test_the_accelerometer_along_the_axis_loses_its_bias_the_gyro_keeps_it_for_closure(run):
+    """Turn-on biases only: along the axis the accelerometer's error is that of the estimate from
+    its revolution sums while it lay across, a few per cent of the bias (without: all of it). The
+    gyro's is estimated as well but left for the host's closure, which sees its whole error."""
     m = preset("mti1")
     spec = dataclasses.replace(m, gyro=SensorSpec(bias_repeatability=m.gyro.bias_repeatability),
                                accel=SensorSpec(bias_repeatability=m.accel.bias_repeatability))
     bias = ImuErrorState.draw(spec, 7)
-    g, a = _along_axis_residual(run, spec, run.schedule)
-    assert abs(g) < 0.03 * np.abs(bias.gyro.bias[1:]).min()
+    _g, a, est = _along_axis_residual(run, spec, run.schedule)
     assert abs(a) < 0.05 * np.abs(bias.accel.bias[1:]).min()
+    # left as it is: position 0 holds sensor z's bias
+    main = _with_errors(run, spec, 7, run.main_exact)
+    rotor, tags = rotor_samples(main, run.exact, run.pulse_t, run.schedule)
+    held = (tags.position == 0) & ~tags.standin & (rotor.t[:-1] > float(run.schedule.step_start(4)))
+    in_0 = (rotor.dtheta - run.exact.dtheta)[held, 2].sum() / rotor.dt[held].sum()
+    assert abs(in_0 - bias.gyro.bias[2]) < 0.02 * abs(bias.gyro.bias[2])
+    for j in (1, 2):
+        assert abs(est.along(j)[0] - bias.gyro.bias[j]) < 0.03 * abs(bias.gyro.bias[j])
+        assert abs(est.along(j)[1] - bias.accel.bias[j]) < 0.05 * abs(bias.accel.bias[j])
     main = _with_errors(run, spec, 7, run.main_exact)
     raw, tags = rotor_samples(main, run.exact, run.pulse_t, run.schedule, correct=False)
     keep = ~tags.standin
@@ -138,13 +148,14 @@ def test_four_positions_cancel_the_misalignment_coupling_two_do_not(run):
     the two-position sequence takes for bias; with the axis along +z and -z it averages out."""
     m = preset("mti1")
     spec = dataclasses.replace(m, gyro=SensorSpec(misalignment=m.gyro.misalignment), accel=SensorSpec())
-    four, _ = _along_axis_residual(run, spec, run.schedule)
-    two_schedule = dataclasses.replace(run.schedule, sequence="two")
-    rotmod_run = static_test.simulate_run("reoriented", 3, static_test.StaticTestSettings(
+    _, _, four = _along_axis_residual(run, spec, run.schedule)
+    two_run = static_test.simulate_run("reoriented", 3, static_test.StaticTestSettings(
         duration_s=80.0, reorientation_s=15.0, sequence="two"))
-    two, _ = _along_axis_residual(rotmod_run, spec, two_schedule)
+    _, _, two = _along_axis_residual(two_run, spec, two_run.schedule)
     coupling = m.gyro.misalignment * 2 * np.pi * 0.5  # m W at 0.5 rev/s, one sigma
-    assert abs(four) < 0.05 * coupling < abs(two)
+    for j in (1, 2):  # the true bias is zero: what the estimate holds is the coupling
+        assert abs(four.along(j)[0]) < 0.05 * coupling
+    assert max(abs(two.along(j)[0]) for j in (1, 2)) > 0.3 * coupling
 
 
 def test_estimator_takes_off_what_a_changing_vehicle_motion_leaves():

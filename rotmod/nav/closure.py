@@ -35,13 +35,18 @@ class ClosureCalibrator:
     rad/s); each full revolution gives ``y = dtheta_z - turn - r = s (turn + r) + b T``.
     With ``cumulative=True`` (the default) the observation is the running total of
     these since the first revolution: the error a revolution inherits from the
-    attitude estimated at its two index instants (sub-sample interpolation) then
-    cancels between neighbours instead of adding up, so it stays bounded instead of
-    biasing the estimate; ``sigma_revolution`` (rad) is the noise of one
-    observation (the vehicle's unmodelled rotation about the axis belongs here).
-    With ``estimate_bias=False`` only ``s`` is estimated. With a constant rotation
-    rate ``s`` and ``b`` are not separable, but their sum at that rate is, which is
-    what the correction needs.
+    attitude estimated at its two index instants (sub-sample interpolation), and the
+    vehicle's own rotation about the axis that ``r`` leaves out (a body's roll in a
+    corner), then cancel between neighbours instead of adding up, so they stay bounded
+    instead of biasing the estimate; ``sigma_revolution`` (rad) is the noise of one
+    observation. With ``estimate_bias=False`` only ``s`` is estimated. With a constant
+    rotation rate ``s`` and ``b`` are not separable, but their sum at that rate is, which
+    is what the correction needs.
+
+    ``slots`` (a reoriented module: one per position of the main IMU, another sensor along
+    the axis in each) gives each slot its own ``(s, b)``, all observed through the one
+    running total, so the cancellation between neighbours holds across the changes of
+    position; ``slot`` picks the one an increment belongs to.
     """
 
     sigma_scale: float = 1e-3
@@ -49,12 +54,17 @@ class ClosureCalibrator:
     sigma_revolution: float = 1e-3
     estimate_bias: bool = True
     cumulative: bool = True
-    x: NDArray = field(default_factory=lambda: np.zeros(2))
-    _totals: NDArray = field(default_factory=lambda: np.zeros(3), repr=False)  # y, h1, h2
+    slots: int = 1
+    x: NDArray = field(init=False)
+    _totals: NDArray = field(init=False, repr=False)  # y, then h per slot (turn, T)
     P: NDArray = field(init=False)
 
     def __post_init__(self) -> None:
-        self.P = np.diag([self.sigma_scale**2, self.sigma_bias**2 if self.estimate_bias else 0.0])
+        n = 2 * self.slots
+        self.x = np.zeros(n)
+        self._totals = np.zeros(1 + n)
+        prior = [self.sigma_scale**2, self.sigma_bias**2 if self.estimate_bias else 0.0]
+        self.P = np.diag(prior * self.slots)
 
     @property
     def scale(self) -> float:
@@ -64,23 +74,23 @@ class ClosureCalibrator:
     def bias(self) -> float:
         return float(self.x[1])
 
-    def restart(self, sigma_bias: float) -> None:
-        """Go on after the axis gyro's error may have moved (by ``sigma_bias`` rad/s, 1 sigma):
-        the estimate is kept, its bias uncertainty grown, and the running totals start again
-        (they assume one constant error)."""
-        self.P = self.P + np.diag([0.0, sigma_bias**2 if self.estimate_bias else 0.0])
-        self._totals = np.zeros(3)
+    def of(self, slot: int) -> tuple[float, float]:
+        """``(s, b)`` of ``slot``."""
+        return float(self.x[2 * slot]), float(self.x[2 * slot + 1])
 
-    def correct(self, dtheta_z: float, duration: float) -> float:
+    def correct(self, dtheta_z: float, duration: float, slot: int = 0) -> float:
         """The axis component with the current estimate removed: ``(dtheta_z - b T) / (1 + s)``."""
-        return (dtheta_z - self.x[1] * duration) / (1.0 + self.x[0])
+        s, b = self.of(slot)
+        return (dtheta_z - b * duration) / (1.0 + s)
 
-    def update(self, dtheta_z: float, turn: float, duration: float, vehicle_rotation: float = 0.0) -> None:
+    def update(self, dtheta_z: float, turn: float, duration: float, vehicle_rotation: float = 0.0,
+               slot: int = 0) -> None:
         """Add one full revolution: measured axis component, exact turn, duration, known ``r``."""
-        h = np.array([turn + vehicle_rotation, duration])
+        h = np.zeros(2 * self.slots)
+        h[2 * slot:2 * slot + 2] = turn + vehicle_rotation, duration
         y = dtheta_z - turn - vehicle_rotation
         if self.cumulative:
-            self._totals += np.array([y, h[0], h[1]])
+            self._totals += np.concatenate([[y], h])
             y, h = self._totals[0], self._totals[1:].copy()
         ph = self.P @ h
         k = ph / (h @ ph + self.sigma_revolution**2)

@@ -23,7 +23,6 @@ Units: s, rad, m/s. Frames: m mount, b body FRD, n NED.
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 from collections import deque
 
@@ -63,10 +62,6 @@ MERGED_ACCEL = 1.0  #: m/s^2: what the speed may have changed by across lost inc
 COAST_TOLERANCE_S = 1e-3  #: s: an increment starting later than the solution's time follows a restart
 COURSE_DISTANCE_M = 5.0  #: m of GNSS track the heading is found over (``heading_from_gnss``)
 COURSE_SIGMA = np.deg2rad(5.0)  #: rad, the heading's uncertainty once found from the course
-#: rad/s: how far a reoriented module's correction of the sensor along the axis may have moved
-#: between two stays in a position (its first estimates hold the modulation rate coupled in
-#: through the misalignment, 0.16 deg/s at 0.5 rev/s for 0.05 deg)
-REPOSITION_BIAS_SIGMA = np.deg2rad(0.3)
 GATE_CHI2 = 100.0  #: a GNSS fix with its horizontal innovation beyond this (chi-square, 2 dof) jumped
 
 
@@ -133,24 +128,19 @@ class RevolutionNavigator:
         #: is not the vehicle's (the left wheel's axis points left)
         self._axle_b = np.copysign(1.0, self._axis_b[1]) * self._axis_b if policy.vehicle_from_axle else None
         self.policy = policy
-        self.closure = (closure or ClosureCalibrator()) if policy.closure else None
+        #: one slot per position of a reoriented module's main IMU (:mod:`rotmod.reorientation`)
+        self.closure = (closure or ClosureCalibrator(slots=4)) if policy.closure else None
         # closure bookkeeping, in the navigation frame: sums of the axis direction times
         # the measured axis component, the duration and the component as corrected
-        self._raw_sum = np.zeros(3)
-        self._time_sum = np.zeros(3)
+        # (per position of a reoriented module's main IMU, whose own estimate applies)
+        self._raw_sum = np.zeros((4, 3))
+        self._time_sum = np.zeros((4, 3))
         self._applied_sum = np.zeros(3)
         # the chain since the last index pulse: raw axis component, turn, duration, r
         self._chain = np.zeros(4)
         self._chain_ok = True
         self._chain_started = False  # the record may open between pulses
-        #: a reoriented module: closure for each position (another sensor, or the same reversed, lies
-        #: along the axis), restarted at each return (the module's correction of that sensor may have
-        #: moved since); the estimate each position held ended with, with its start time
-        self.position = 0
-        self._closure_prior = copy.deepcopy(self.closure)
-        self._closure_of: dict[int, ClosureCalibrator] = {}
-        self._position_start = state.t
-        self.closures: list[tuple[float, ClosureCalibrator]] = []
+        self.position = 0  #: the main IMU's position (a reoriented module), the closure slot in use
 
     def frame_rotation_m(self) -> NDArray:
         """Rotation rate of the navigation frame (Earth + transport) in the mount frame, rad/s."""
@@ -202,10 +192,10 @@ class RevolutionNavigator:
             dv -= bias_h @ self.accel_bias * duration
         if self.closure is not None:
             raw = dtheta[2]
-            dtheta[2] = self.closure.correct(raw, duration)
+            dtheta[2] = self.closure.correct(raw, duration, self.position)
             axis_n = self.sins.C @ self._axis_b
-            self._raw_sum += axis_n * raw
-            self._time_sum += axis_n * duration
+            self._raw_sum[self.position] += axis_n * raw
+            self._time_sum[self.position] += axis_n * duration
             self._applied_sum += axis_n * dtheta[2]
             self._chain += np.array([raw, turn, duration,
                                      self.expected_axis_rotation(duration, dtheta, turn, w_frame)])
@@ -251,7 +241,7 @@ class RevolutionNavigator:
             raw_c, turn_c, dur_c, r_c = self._chain
             # a chain that made no net turn (a reversal through the mark) measures nothing
             if self._chain_ok and self._chain_started and abs(turn_c) > np.pi:
-                self.closure.update(raw_c, turn_c, dur_c, r_c)
+                self.closure.update(raw_c, turn_c, dur_c, r_c, self.position)
                 self._retro_correct()
             self._chain[:] = 0.0
             self._chain_ok = True
@@ -283,20 +273,21 @@ class RevolutionNavigator:
         sd.correct(d - want, np.zeros(3), np.zeros(3))
 
     def _reposition(self, position: int, t: float) -> None:
-        """The main IMU holds ``position`` from ``t``: another sensor lies along the axis, so
-        closure goes on with that position's estimate (its prior the first time), restarted with
-        :data:`REPOSITION_BIAS_SIGMA` (the earlier revolutions keep the estimate they ended
-        with), the chain in progress ends unused, and the filter's rotating-frame y and z
-        biases (other sensors now) start again from their prior."""
+        """The main IMU holds ``position`` from ``t`` (s): another sensor (or the same, reversed)
+        lies along the axis, so closure goes on in that position's slot of the one calibrator
+        (each position's error is constant: the module leaves the axis gyro as it is; the one
+        running total keeps the vehicle's own roll or pitch cancelling between neighbours
+        across the changes, which separate estimates per stay would take for bias). A chain in
+        progress ends unused (the module changes position at an index pulse, so there is
+        none); the filter's rotating-frame y and z biases (other sensors now) start again from
+        their prior."""
         if self.closure is not None:
-            self.closures.append((self._position_start, copy.deepcopy(self.closure)))
-            self._closure_of[self.position] = self.closure
-            self.closure = self._closure_of.get(position) or copy.deepcopy(self._closure_prior)
-            self.closure.restart(REPOSITION_BIAS_SIGMA)
-            self._raw_sum, self._time_sum, self._applied_sum = np.zeros(3), np.zeros(3), np.zeros(3)
-            self._chain[:] = 0.0
-            self._chain_ok = False
-        self._position_start = t
+            if position >= self.closure.slots:
+                raise ValueError(f"increment at {t:.3f} s in position {position}: closure has "
+                                 f"{self.closure.slots} slot(s)")
+            if self._chain[2] > 0.0:
+                self._chain[:] = 0.0
+                self._chain_ok = False
         if self.filter is not None:
             s, P = self.aiding.settings, self.filter.P
             for states, values, sigma in ((BG, self.gyro_bias, (s.gyro_bias, s.axis_gyro_bias)),
@@ -308,11 +299,11 @@ class RevolutionNavigator:
                 values[1:] = 0.0
         self.position = position
 
-    def closure_estimates(self) -> list[tuple[float, ClosureCalibrator]]:
-        """``(start time, estimate)`` of every position held so far, the present one last (one
-        entry without reorientation)."""
+    def closure_estimates(self) -> list[tuple[float, float]]:
+        """``(scale, bias)`` of closure's estimate for each position of the main IMU (without
+        reorientation all is in position 0's; the others stay at zero)."""
         assert self.closure is not None
-        return [*self.closures, (self._position_start, self.closure)]
+        return [self.closure.of(q) for q in range(self.closure.slots)]
 
     def coast(self, gap: float) -> None:
         """Cross ``gap`` s with no increments (a module restart: the motion is unknown).
@@ -488,7 +479,9 @@ class RevolutionNavigator:
         standstill, before the estimate settles, would otherwise leave a permanent
         tilt (0.08 deg/s of axle-gyro bias over a 10 s stop is 0.8 deg).
         """
-        ideal = (self._raw_sum - self.closure.bias * self._time_sum) / (1.0 + self.closure.scale)
+        est = np.array(self.closure_estimates())[:, :, None]  # (slots, scale and bias, 1)
+        n = len(est)
+        ideal = np.sum((self._raw_sum[:n] - est[:, 1] * self._time_sum[:n]) / (1.0 + est[:, 0]), axis=0)
         delta_n = self._applied_sum - ideal
         self.sins.C = rotvec_matrix(-delta_n) @ self.sins.C
         self._applied_sum = ideal

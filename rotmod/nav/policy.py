@@ -12,7 +12,9 @@ and static protocols) asks it; nothing else restates these rules.
   at rest (``stationary``, a turntable test) or the module reports the rotation
   stopped.
 - An increment holding a saturated sample never calibrates, nor one in which the main
-  IMU was turned (a reoriented module: its axis component is then no one sensor's). One merged across a
+  IMU was turned through its own samples (a reoriented module without its auxiliary IMU:
+  the axis component is then no one sensor's). With the auxiliary IMU, calibrated on the
+  position the turn leaves, it does, as that position's. One merged across a
   loss on the bus does: its totals are exact sums, so a pulse-to-pulse chain through
   it measures the axis gyro as well as any (skipping them biased closure towards the
   increments that survive a lossy bus).
@@ -78,7 +80,7 @@ class MountPolicy:
 
     def may_calibrate(self, inc: Increment) -> bool:
         """True when ``inc`` may update the closure estimate."""
-        if not self.closure or inc.saturated or inc.reoriented:
+        if not self.closure or inc.saturated or (inc.reoriented and not inc.aux):
             return False
         return not self.calibrate_at_rest_only or self.stationary or inc.stopped
 

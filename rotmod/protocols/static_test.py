@@ -160,10 +160,8 @@ def _closure_axis(run: Run, inc: Increments) -> NDArray:
     nav = RevolutionNavigator(run.start, run.c_bm, policy)
     for x in inc:
         nav.feed(x)
-    est = nav.closure_estimates()
-    held = np.searchsorted([t for t, _ in est], inc.t0, side="right") - 1
-    bias = np.array([est[max(k, 0)][1].bias for k in held])
-    scale = np.array([est[max(k, 0)][1].scale for k in held])
+    est = np.array(nav.closure_estimates())
+    scale, bias = est[inc.position, 0], est[inc.position, 1]
     return (inc.dtheta_m[:, 2] - bias * inc.duration) / (1.0 + scale)
 
 

@@ -2,23 +2,26 @@
 
 Holds :class:`SensorBiasEstimator` (each sensor's bias from its revolution sums while it
 lay across the axis), :func:`rotor_samples` (a whole record: the main IMU's samples
-mapped into the rotating frame for each position, the along-axis sensor corrected, the
-auxiliary IMU standing in over each turn), :class:`ReorientedStream` (the same one
+mapped into the rotating frame for each position, the sensors corrected, the auxiliary
+IMU standing in over each turn), :class:`ReorientedStream` (the same one
 sample at a time, the module's form) and :func:`increment_flags` (what the frames say
 of an increment: the position, a turn in it, auxiliary samples in it).
 
 Along the axis a sensor is not modulated (DESIGN §2); across it, its integral over a
-full revolution isolates its own error. So each sensor's bias is estimated while it lies
+full revolution isolates its own error. So each sensor's error is estimated while it lies
 across the axis (revolution sums of clean revolutions: one position throughout, no
-turn) and taken off while it lies along it. Per position only the latest dwell counts
-(the in-run bias wanders); a sensor across the axis in two positions (``four``: +z and
--z along the axis) gets the mean of both, which cancels the modulation rate coupled in
-through its misalignment (see :mod:`rotmod.reorientation`).
+turn) and taken off: across, its own stay's mean; along, for the accelerometer, the mean
+of its stays across (the gyro along the axis is left for the host's closure, see
+:meth:`SensorBiasEstimator.corrections`). Per position only the latest stay counts (the
+in-run bias wanders); with ``four`` an accelerometer's along-axis estimate waits until it
+has lain across both ways, whose mean cancels what is fixed in the rotating frame (see
+:mod:`rotmod.reorientation`).
 
-The auxiliary IMU is calibrated against the main one in the rotating frame over the
-``calibration_s`` before each turn (both turn with the rotating part; their
-difference is constant there at a steady rate), then stands in for the main IMU from
-the guard before the turn to the guard after it. The revolution processing downstream
+The auxiliary IMU is calibrated against the main one in the rotating frame over the last
+:data:`CALIBRATION_S` of the stay a turn ends (both turn with the rotating part; their
+difference is constant there at a steady rate), then stands in for the main IMU from the
+guard before the move until the first index pulse after the guard that follows it. The
+revolution processing downstream
 (:mod:`rotmod.revolution.demodulation`, :mod:`rotmod.revolution.stream`) then sees one
 rotating-frame IMU and needs no change.
 
@@ -126,7 +129,12 @@ class SensorBiasEstimator:
 
     def corrections(self) -> NDArray:
         """What to take off each sensor in each position: (4 positions, 3 axes, gyro and
-        accelerometer), rad/s and m/s^2; zero where nothing is known yet."""
+        accelerometer), rad/s and m/s^2; zero where nothing is known yet. The gyro along the
+        axis is left as it is: revolution closure in the host measures its whole error there
+        (scale factor times the modulation rate included, which no across estimate sees), and
+        an estimate taken off would only move it by the estimate's noise at every update (2e-5
+        rad/s from a 20 s stay of an MTi-1; on a longitudinal axis 1e-6 rad/s of roll is already
+        0.1 km over the lap)."""
         out = np.zeros((4, 3, 2))
         for q in range(4):
             j_along = along_axis(q)[0]
@@ -134,6 +142,7 @@ class SensorBiasEstimator:
                 b = self.along(j) if j == j_along else self.across(q, j)
                 if b is not None:
                     out[q, j] = b
+            out[q, j_along, 0] = 0.0
         return out
 
 
@@ -207,12 +216,13 @@ def _revolution_sums(t: NDArray, values: NDArray, t_a: NDArray, t_b: NDArray) ->
 
 
 def rotor_samples(main: ImuSamples, aux: ImuSamples | None, pulse_t: NDArray, schedule: Reorientation,
-                  correct: bool = True, index_angle: float = 0.0) -> tuple[ImuSamples, SampleTags]:
+                  correct: bool = True, index_angle: float = 0.0,
+                  estimator: SensorBiasEstimator | None = None) -> tuple[ImuSamples, SampleTags]:
     """The main IMU's record in the rotating frame (see the module docstring).
 
     ``aux``: the auxiliary IMU's samples at the same instants (rotating frame); ``pulse_t``
     the index pulses (s) at ``index_angle`` (rad); ``correct=False`` leaves the sensors as
-    measured.
+    measured; ``estimator``, where given, is the one filled (to look at afterwards).
     Returns the rotating-frame samples and their :class:`SampleTags`. The auxiliary IMU
     stands in from the guard before a turn until the first index pulse after the guard that
     follows it, so that every increment's axis component is one position's sensor's (the
@@ -245,7 +255,7 @@ def rotor_samples(main: ImuSamples, aux: ImuSamples | None, pulse_t: NDArray, sc
         ok &= (cum_trans[kb + 1] - cum_trans[ka] == 0) & (step[ka] == step[kb])
         sums_th = _revolution_sums(t, main.dtheta, pulse_t[:-1], pulse_t[1:])
         sums_dv = _revolution_sums(t, main.dv, pulse_t[:-1], pulse_t[1:])
-        est = SensorBiasEstimator(index_angle, schedule.sequence == "four")
+        est = estimator or SensorBiasEstimator(index_angle, schedule.sequence == "four")
         rows = np.nonzero(ok)[0]
         series = np.zeros((len(rows) + 1, 4, 3, 2))  # the corrections after each clean revolution
         t_mid = 0.5 * (t[:-1] + t[1:])
