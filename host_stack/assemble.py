@@ -188,14 +188,15 @@ class IncrementAssembler:
         if d == 1 and new.sums is not None:
             sums_dtheta[:2], sums_dv[:2] = new.sums[:2], new.sums[2:]
         flags = new.flags
+        hidden_turn = d > 1 and new.position != last.totals.position
         t1 = last.t + duration
         inc = Increment(seq=new.seq, t0=last.t, t1=t1, turn=turn, angle1=last.angle + turn, dtheta_m=dtheta,
                         dv_m=dv, sum_dtheta_s=sums_dtheta, sum_dv_s=sums_dv, n_samples=n_samples,
                         full=bool(flags["Full"]) and d == 1, end_pulse=bool(flags["EndPulse"]),
                         saturated=bool(flags["Saturated"]), stopped=bool(flags["Stopped"]) and d == 1,
                         merged=d, position=new.position,
-                        # a turn may hide in lost increments: a changed position says so
-                        reoriented=bool(flags["Reorientation"]) or new.position != last.totals.position,
+                        # a turn may hide in lost increments: a changed position across them says so
+                        reoriented=bool(flags["Reorientation"]) or hidden_turn,
                         aux=bool(flags["AuxImu"]))
         self._last = _State(new, t1, last.angle + turn, rx)
         self.counts["increments"] += 1

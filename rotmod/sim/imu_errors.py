@@ -120,19 +120,6 @@ PRESETS: dict[str, ImuSpec] = {
         rate_hz=100.0,
         source="ST LSM9DS1 datasheet; noise densities and in-run figures assumed",
     ),
-    # The same LSM9DS1 at its +-2000 dps setting (70 mdps/LSB), as a reoriented module's
-    # auxiliary IMU runs it: a 4 Hz platform alone turns at 1440 deg/s.
-    "lsm9ds1-2000dps": ImuSpec(
-        name="lsm9ds1-2000dps",
-        gyro=SensorSpec(range=2000 * DEG, noise_density=0.015 * DEG, bias_repeatability=10 * DEG,
-                        bias_instability=30 * DPH, scale_factor=1e-2, misalignment=0.5 * DEG,
-                        resolution=70e-3 * DEG),
-        accel=SensorSpec(range=16 * G0, noise_density=200 * UG, bias_repeatability=30 * MG,
-                         bias_instability=0.1 * MG, scale_factor=1e-2, misalignment=0.5 * DEG,
-                         resolution=0.732 * MG),
-        rate_hz=100.0,
-        source="ST LSM9DS1 datasheet at +-2000 dps and +-16 g; noise densities and in-run figures assumed",
-    ),
     # Xsens DOT (the sensor of the WID recordings) user manual / datasheet: gyro
     # +-2000 dps, 0.007 dps/sqrt(Hz), 10 deg/h in-run; accel +-16 g, 120 ug/sqrt(Hz);
     # 120 Hz as recorded in WID. Turn-on figures as for the MTi-1 (same sensor class).
@@ -161,6 +148,16 @@ PRESETS: dict[str, ImuSpec] = {
         source="HG1700-AG58 class public figures",
     ),
 }
+
+
+# The same LSM9DS1 at its +-2000 dps and +-16 g settings (70 mdps/LSB, 0.732 mg/LSB), as a
+# reoriented module's auxiliary IMU runs it: a 4 Hz platform alone turns at 1440 deg/s.
+_LSM = PRESETS["lsm9ds1"]
+PRESETS["lsm9ds1-2000dps"] = dataclasses.replace(
+    _LSM, name="lsm9ds1-2000dps",
+    gyro=dataclasses.replace(_LSM.gyro, range=2000 * DEG, resolution=70e-3 * DEG),
+    accel=dataclasses.replace(_LSM.accel, range=16 * G0, resolution=0.732 * MG),
+    source="ST LSM9DS1 datasheet at +-2000 dps and +-16 g; noise densities and in-run figures assumed")
 
 
 def preset(name: str) -> ImuSpec:
