@@ -29,9 +29,10 @@ def test_error_free_sensors_navigate_every_mount_to_centimetres(perfect, mode):
 
 
 def test_error_free_sensors_on_the_reoriented_platform(perfect):
-    """Both IMUs error-free. Each turn of the main IMU leaves its closure chain unused and starts
-    the next position's anew, which costs about 1e-5 rad of tilt a turn: metres, not centimetres,
-    over the lap (noted in the README). With the position flags ignored it is centimetres."""
+    """Both IMUs error-free. What remains is the module's own estimate of the accelerometer along
+    the axis, from 20 s stays of vehicle dynamics (1e-5 m/s^2 along the track): 0.1-0.3 % of the
+    distance, not centimetres (noted in the README); with the estimates switched off it is
+    centimetres."""
     r = field_test.run_mount("reoriented", "paper", preset_name=perfect, aux_preset=perfect)
     assert r.figures["final_pct"] < 0.7
     assert field_test.run_mount("reoriented", "aided", preset_name=perfect, aux_preset=perfect).figures[
