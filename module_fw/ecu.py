@@ -102,7 +102,11 @@ class ModuleEcu:
     def apply(self, config: EcuConfig) -> None:
         """A new configuration while running: stall timeout, status period and output
         options take effect at once; the index mode from the next sample (an encoder-less
-        index starts counting turns from the angle the stream last cut at)."""
+        index starts counting turns from the angle the stream last cut at). A new
+        reorientation schedule takes a new ECU (a restart: the servo homes), so it raises
+        ``ValueError`` here."""
+        if config.reorientation != self.cfg.reorientation:
+            raise ValueError("a new reorientation schedule needs a restart of the module, not apply()")
         if config.index != self.cfg.index:
             start = self.stream.schedule.last.angle if self.stream and self.stream.schedule.last else 0.0
             self.indexer = AxisGyroIndex(start, config.index_angle) if config.index == "axis_gyro" else None

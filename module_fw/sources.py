@@ -237,6 +237,9 @@ def platform_source(sc: Scenario, rev_s: float | None = None) -> PlatformSource:
     motor = SetpointMotor(TWO_PI * rate, TWO_PI * MOTOR_ACCEL_REV_S2)
     live = LivePlatform(sc.traj, sc.mount, motor, ImuErrorState.draw(sc.spec, sc.seed), sc.sample_rate_hz,
                         float(sc.samples.t[0]))
+    if sc.reorientation is not None:  # the scenario's mechanism, as the module commands it
+        aux = ImuErrorState.draw(preset(AUX_PRESET), sc.seed + 4000)
+        live.reorient(Servo(sc.reorientation, sc.seed + 3000), aux)
     return PlatformSource(live, float(sc.samples.t[-1]))
 
 

@@ -204,3 +204,45 @@ def test_reorientation_needs_an_index_sensor():
         EcuConfig(index="axis_gyro", reorientation=Reorientation())
     with pytest.raises(ValueError, match="index sensor"):
         EcuConfig(rotating=False, reorientation=Reorientation())
+
+
+def test_a_live_reoriented_platform_module_turns_its_imu_and_the_host_navigates(tmp_path):
+    """The module on a live platform (``rotmod ecu field --mount reoriented``): its servo follows
+    the module's schedule, the auxiliary IMU reads along, every position and the turn flags go
+    out, and the host takes every frame and navigates them."""
+    import can
+
+    from host_stack.pipeline import run_host
+    from host_stack.receive import Received
+    from module_fw.canopen.device import ModuleDevice
+    from module_fw.sources import platform_source
+    from rotmod.sim import scenario
+
+    sc = scenario.build("field", "reoriented", seed=0)
+    channel = "live-reoriented"
+    dev_bus, spy = (can.Bus(interface="virtual", channel=channel) for _ in range(2))
+    device = ModuleDevice(dev_bus, tmp_path / "store.json", source=platform_source(sc),
+                          base=EcuConfig.for_scenario(sc), realtime=False, self_start=True)
+    device.set_scenario_defaults(sc)
+    try:
+        device.boot()
+        for t in np.arange(1.0, 41.0):
+            device.step(float(t))
+        frames = []
+        while (m := spy.recv(0)) is not None:
+            frames.append(m)
+    finally:
+        device.network.notifier.stop()
+        device.node.nmt.stop_heartbeat()
+        dev_bus.shutdown()
+        spy.shutdown()
+    from dbc import database
+
+    rot_y = database().get_message_by_name("ROTMOD_ROT_Y")
+    positions = {rot_y.decode(m.data)["Position"] for m in frames if m.arbitration_id == rot_y.frame_id}
+    assert positions == {0, 1, 2, 3} and device.ecu.aux_samples > 0
+    module = [m for m in frames if 0x110 <= m.arbitration_id <= 0x11F]
+    run = run_host([Received(m, f"frame {i}") for i, m in enumerate(module)], sc.nav)
+    rep = run.report()
+    assert rep["frames_rejected_total"] == 0 and rep["increments"] > 100
+    assert np.isfinite(run.records[-1].state.lat)

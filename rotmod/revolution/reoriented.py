@@ -40,6 +40,7 @@ from rotmod.reorientation import Reorientation, along_axis, position_matrix
 from rotmod.types import ImuSamples
 
 CALIBRATION_S = 5.0  #: s of both IMUs before a turn that calibrate the auxiliary one
+MIN_SAMPLES = 4  #: a revolution with fewer samples centred in it does not estimate
 
 
 @dataclass
@@ -256,10 +257,11 @@ def rotor_samples(main: ImuSamples, aux: ImuSamples | None, pulse_t: NDArray, sc
         sums_th = _revolution_sums(t, main.dtheta, pulse_t[:-1], pulse_t[1:])
         sums_dv = _revolution_sums(t, main.dv, pulse_t[:-1], pulse_t[1:])
         est = estimator or SensorBiasEstimator(index_angle, schedule.sequence == "four")
-        rows = np.nonzero(ok)[0]
-        series = np.zeros((len(rows) + 1, 4, 3, 2))  # the corrections after each clean revolution
         t_mid = 0.5 * (t[:-1] + t[1:])
         lo, hi = np.searchsorted(t_mid, pulse_t[:-1]), np.searchsorted(t_mid, pulse_t[1:])
+        ok &= hi - lo >= MIN_SAMPLES
+        rows = np.nonzero(ok)[0]
+        series = np.zeros((len(rows) + 1, 4, 3, 2))  # the corrections after each clean revolution
         for i, r in enumerate(rows):
             q = int(pos[ka[r]])
             m = position_matrix(q)
@@ -346,8 +348,8 @@ class ReorientedStream:
             part = values * (max(p, t0) - start) / (t1 - t0)
             if self._open is not None:
                 ts, st, pos = self._open
-                if self._clean and not transit and st == step:
-                    inside = [w for w in self._window if ts <= w[0] < p]
+                inside = [w for w in self._window if ts <= w[0] < p]
+                if self._clean and not transit and st == step and len(inside) >= MIN_SAMPLES:
                     mean_m, rate = mount_means(np.array([w[0] for w in inside]),
                                                np.array([w[1] for w in inside]), ts, p, self.index_angle)
                     self.estimator.add_revolution(st, pos, p - ts, self._sums + part, mean_m, rate)
