@@ -89,7 +89,7 @@ class Reorientation:
         tau = np.asarray(t, dtype=float) - self.start_s
         n0 = self._startup_steps
         first = n0 * (self.startup_s + self.turn_s)
-        k = np.where(tau < first, np.floor(tau / (self.startup_s + self.turn_s + (n0 == 0))),
+        k = np.where(tau < first, np.floor(tau / (self.startup_s + self.turn_s)),
                      n0 + np.floor((tau - first) / self.period))
         return np.maximum(k, 0).astype(int)
 
@@ -108,26 +108,33 @@ class Reorientation:
         t0, t1 = np.asarray(t0, dtype=float), np.asarray(t1, dtype=float)
         g = self.guard_s if guard else 0.0
         out = np.zeros(np.broadcast(t0, t1).shape, dtype=bool)
-        # the transits that can meet the interval: those of the steps at its ends and between
-        first, last = self.step(t0 - self.turn_s - g), self.step(t1 + g)
-        for k in range(int(np.min(first, initial=0)), int(np.max(last, initial=0)) + 1):
+        # the transits that can meet an interval: those of the steps at its ends and between
+        first, last = np.broadcast_arrays(self.step(t0 - self.turn_s - g), self.step(t1 + g))
+        for offset in range(int(np.max(last - first, initial=0)) + 1):
+            k = first + offset
             a, b = self.turn_window(k)
-            out |= (t1 > a - g) & (t0 < b + g)
+            out |= (k <= last) & (t1 > a - g) & (t0 < b + g)
         return out
+
+    def move(self, step: ArrayLike, t: ArrayLike, delay: ArrayLike = 0.0, duration: ArrayLike | None = None
+             ) -> tuple[NDArray, NDArray]:
+        """The servo angle (rad about the rotating x axis, unwrapped for ``four``: 0 -> 90 ->
+        180 -> 270 -> 360) along the raised-cosine move that ends position step ``step``, at
+        ``t``, the move starting ``delay`` s after its window and taking ``duration`` s (the
+        turn time by default); and its progress, 0 to 1."""
+        k = np.maximum(np.asarray(step), 0)
+        seq = np.array(SEQUENCES[self.sequence])
+        here, nxt = seq[k % len(seq)], seq[(k + 1) % len(seq)]
+        delta = np.ones_like(here) if self.sequence == "four" else nxt - here
+        a, _ = self.turn_window(k)
+        length = self.turn_s if duration is None else duration
+        u = np.clip((np.asarray(t, dtype=float) - a - delay) / length, 0.0, 1.0)
+        return QUARTER * (here + delta * 0.5 * (1.0 - np.cos(np.pi * u))), u
 
     def commanded_angle(self, t: ArrayLike) -> NDArray:
         """The servo angle the module commands at ``t`` (rad, about the rotating x axis): the
-        position's, and within a transit a raised-cosine move to the next (unwrapped for
-        ``four``: 0 -> 90 -> 180 -> 270 -> 360)."""
-        t = np.asarray(t, dtype=float)
-        k = self.step(t)
-        seq = SEQUENCES[self.sequence]
-        here = np.array(seq)[k % len(seq)]
-        nxt = np.array(seq)[(k + 1) % len(seq)]
-        step = np.where(self.sequence == "four", 1, nxt - here)
-        a, _ = self.turn_window(k)
-        u = np.clip((t - a) / self.turn_s, 0.0, 1.0)
-        return QUARTER * (here + step * 0.5 * (1.0 - np.cos(np.pi * u)))
+        position's, and within a transit the move to the next (:meth:`move`)."""
+        return self.move(self.step(t), t)[0]
 
 
 def position_rotation(quarter_turns: int) -> Rotation:

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
-from rotmod.reorientation import QUARTER, SEQUENCES, Reorientation
+from rotmod.reorientation import Reorientation
 
 TIMING_SIGMA_S = 0.01  #: the move's start against the command, s (1 sigma)
 DURATION_SIGMA = 0.03  #: the move's duration against the command, fraction (1 sigma)
@@ -33,14 +33,8 @@ class Servo:
 
     def _move(self, step: NDArray, t: NDArray) -> tuple[NDArray, NDArray]:
         """Angle (rad, unwrapped) along the move that ends ``step``, and its progress 0-1."""
-        s = self.schedule
-        seq = np.array(SEQUENCES[s.sequence])
         k = np.maximum(step, 0)
-        here, nxt = seq[k % len(seq)], seq[(k + 1) % len(seq)]
-        delta = np.ones_like(here) if s.sequence == "four" else nxt - here
-        a, _ = s.turn_window(k)
-        u = np.clip((t - a - self._delay[k]) / self._duration[k], 0.0, 1.0)
-        return QUARTER * (here + delta * 0.5 * (1.0 - np.cos(np.pi * u))), u
+        return self.schedule.move(k, t, self._delay[k], self._duration[k])
 
     def angle(self, t: ArrayLike) -> NDArray:
         """The servo's angle at ``t`` (rad about the rotating x axis)."""
