@@ -27,8 +27,7 @@ from rotmod.rate_integration import from_rates
 from rotmod.reorientation import Reorientation
 from rotmod.sim.imu_errors import ImuErrorState, preset
 from rotmod.sim.live import LivePlatform, SetpointMotor
-from rotmod.sim.scenario import AUX_PRESET, Scenario
-from rotmod.sim.servo import Servo
+from rotmod.sim.scenario import AUX_PRESET, Scenario, aux_imu_errors, run_servo
 from rotmod.types import TWO_PI, ImuSamples, IndexPulses
 
 MOTOR_ACCEL_REV_S2 = 4.0  #: the platform motor's acceleration, rev/s^2
@@ -216,13 +215,14 @@ class PlatformSource:
         self.platform.errors = ImuErrorState.draw(preset(name), sum(map(ord, name)))
         return True
 
-    def set_reorientation(self, schedule: Reorientation | None) -> bool:
+    def set_reorientation(self, schedule: Reorientation | None, seed: int = 0) -> bool:
         """The module commands the two-position mechanism to ``schedule`` (None: it stays in
-        position 0); the auxiliary IMU (:data:`AUX_PRESET`) reads along."""
+        position 0); the auxiliary IMU (:data:`AUX_PRESET`) reads along; ``seed`` draws the
+        servo's timing and the auxiliary IMU's errors."""
         if schedule is None:
             self.platform.reorient(None, None)
         else:
-            self.platform.reorient(Servo(schedule, 3000), ImuErrorState.draw(preset(AUX_PRESET), 4000))
+            self.platform.reorient(run_servo(schedule, seed), aux_imu_errors(preset(AUX_PRESET), seed))
         return True
 
 
@@ -237,10 +237,10 @@ def platform_source(sc: Scenario, rev_s: float | None = None) -> PlatformSource:
     motor = SetpointMotor(TWO_PI * rate, TWO_PI * MOTOR_ACCEL_REV_S2)
     live = LivePlatform(sc.traj, sc.mount, motor, ImuErrorState.draw(sc.spec, sc.seed), sc.sample_rate_hz,
                         float(sc.samples.t[0]))
+    source = PlatformSource(live, float(sc.samples.t[-1]))
     if sc.reorientation is not None:  # the scenario's mechanism, as the module commands it
-        aux = ImuErrorState.draw(preset(AUX_PRESET), sc.seed + 4000)
-        live.reorient(Servo(sc.reorientation, sc.seed + 3000), aux)
-    return PlatformSource(live, float(sc.samples.t[-1]))
+        source.set_reorientation(sc.reorientation, sc.seed)
+    return source
 
 
 def replay_source(sc: Scenario) -> ReplaySource:

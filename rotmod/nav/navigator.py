@@ -479,7 +479,7 @@ class RevolutionNavigator:
         standstill, before the estimate settles, would otherwise leave a permanent
         tilt (0.08 deg/s of axle-gyro bias over a 10 s stop is 0.8 deg).
         """
-        est = np.array(self.closure_estimates())[:, :, None]  # (slots, scale and bias, 1)
+        est = self.closure.x.reshape(-1, 2, 1)  # per slot: scale, bias
         n = len(est)
         ideal = np.sum((self._raw_sum[:n] - est[:, 1] * self._time_sum[:n]) / (1.0 + est[:, 0]), axis=0)
         delta_n = self._applied_sum - ideal

@@ -61,8 +61,7 @@ from rotmod.revolution.reoriented import SampleTags, increment_flags, rotor_samp
 from rotmod.sim.imu_errors import ImuErrorState, ImuSpec, corrupt, preset
 from rotmod.sim.imu_sim import sample_times, simulate_imu
 from rotmod.sim.rotation import index_pulses
-from rotmod.sim.scenario import turntable
-from rotmod.sim.servo import Servo
+from rotmod.sim.scenario import aux_imu_errors, run_servo, turntable
 from rotmod.sim.trajectory import static
 from rotmod.types import ImuSamples, Increments, NavState
 
@@ -141,7 +140,7 @@ def simulate_run(config: str, seed: int, st: StaticTestSettings) -> Run:
     main_exact, schedule = None, None
     if config == "reoriented":
         schedule = st.schedule
-        main_exact = simulate_imu(traj, mount, prof, t, Servo(schedule, seed + 3000).sensor_turn)
+        main_exact = simulate_imu(traj, mount, prof, t, run_servo(schedule, seed).sensor_turn)
     if mount.rotating:
         pulses = index_pulses(prof, st.duration_s, jitter_s=st.pulse_jitter_s, seed=seed + 2000)
         cuts = make_cuts(exact, pulses)
@@ -176,7 +175,7 @@ def measured(run: Run, spec: ImuSpec, aux_spec: ImuSpec | None = None
     if run.schedule is None:
         return meas, None
     assert aux_spec is not None and run.pulse_t is not None
-    a = corrupt(ImuErrorState.draw(aux_spec, run.seed + 4000), run.exact.dt, run.exact.dtheta, run.exact.dv)
+    a = corrupt(aux_imu_errors(aux_spec, run.seed), run.exact.dt, run.exact.dtheta, run.exact.dv)
     return rotor_samples(meas, ImuSamples(exact.t, *a), run.pulse_t, run.schedule)
 
 

@@ -52,6 +52,7 @@ FIELD_MOUNTS = ("chassis", "vertical", "longitudinal", "wheel", "wheel-encoderle
 #: the reoriented platform: the longitudinal one with the two-position mechanism and the auxiliary IMU
 REORIENTED = Reorientation(dwell_s=20.0, turn_s=0.5, sequence="four", startup_s=2.0)
 AUX_PRESET = "lsm9ds1-2000dps"  #: the auxiliary IMU of a reoriented module
+SERVO_SEED, AUX_SEED = 3000, 4000  #: a run's servo timing and auxiliary IMU errors: its seed plus these
 #: field mounts without an index sensor: the module indexes on its own integrated axis gyro
 ENCODERLESS = ("wheel-encoderless",)
 GNSS_SIGMA_H, GNSS_SIGMA_V = 0.5, 1.0  #: simulated GNSS noise, m (1 sigma)
@@ -113,6 +114,16 @@ def turntable(mount: str, duration: float, seed: int, rotation_hz: float = STATI
         rotation_hz, duration, ripple=ripple, jitter=jitter, seed=seed + 1000)
 
 
+def run_servo(schedule: Reorientation, seed: int) -> Servo:
+    """The servo of the run seeded ``seed`` (its own timing errors, drawn apart from the IMU's)."""
+    return Servo(schedule, seed + SERVO_SEED)
+
+
+def aux_imu_errors(spec: ImuSpec, seed: int) -> ImuErrorState:
+    """The auxiliary IMU's errors in the run seeded ``seed``."""
+    return ImuErrorState.draw(spec, seed + AUX_SEED)
+
+
 def _mount_and_profile(kind: str, mount: str, traj: GroundTrajectory, seed: int, duration: float
                        ) -> tuple[Mount, RotationProfile]:
     if kind == "static":
@@ -163,8 +174,8 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
     exact = simulate_imu(traj, m, prof, t)
     schedule, aux = (REORIENTED, exact) if mount == "reoriented" else (None, None)
     if schedule is not None:  # the main IMU turned by the servo; the auxiliary one reads the rotating frame
-        exact = simulate_imu(traj, m, prof, t, Servo(schedule, seed + 3000).sensor_turn)
-        a = corrupt(ImuErrorState.draw(preset(aux_preset), seed + 4000), aux.dt, aux.dtheta, aux.dv)
+        exact = simulate_imu(traj, m, prof, t, run_servo(schedule, seed).sensor_turn)
+        a = corrupt(aux_imu_errors(preset(aux_preset), seed), aux.dt, aux.dtheta, aux.dv)
         aux = ImuSamples(t, *a)
     dth, dv, sat = corrupt(ImuErrorState.draw(spec, seed), exact.dt, exact.dtheta, exact.dv)
     samples = ImuSamples(t, dth, dv, sat)
