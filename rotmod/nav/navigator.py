@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from rotmod import earth
-from rotmod.frames import cross3, rotvec_matrix
+from rotmod.frames import cross3, rotation_z, rotvec_matrix
 from rotmod.mount import Mount
 from rotmod.nav import aiding
 from rotmod.nav.alignment import align
@@ -371,9 +371,7 @@ class RevolutionNavigator:
                                                      bias_h[:2, :2], inc.duration, inc.turn, s))
         while "gnss" in pol.updates and self.fixes and self.fixes[0].t <= sd.t + 1e-9:
             fix = self.fixes.popleft()
-            lever_n = sd.C @ self.aiding.gnss_lever_b
-            at_fix = earth.lla_difference_ned(sd.lat, sd.lon, sd.alt, fix.lat, fix.lon, fix.alt)
-            predicted_minus_fix = at_fix + lever_n - sd.v * (sd.t - fix.t)
+            predicted_minus_fix = self._predicted_minus_fix(fix)
             if not self.heading_found:
                 predicted_minus_fix = self._course(fix, predicted_minus_fix)
                 if not self.heading_found:  # a fix against a heading not yet known teaches the filter wrong
@@ -405,8 +403,7 @@ class RevolutionNavigator:
         if np.hypot(g[0], g[1]) < COURSE_DISTANCE_M or np.hypot(n[0], n[1]) < 0.5 * COURSE_DISTANCE_M:
             return predicted_minus_fix
         turn = np.arctan2(g[1], g[0]) - np.arctan2(n[1], n[0])
-        c, s = np.cos(turn), np.sin(turn)
-        rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        rz = rotation_z(turn).as_matrix()
         rel = earth.lla_difference_ned(sd.lat, sd.lon, 0.0, first.lat, first.lon, 0.0) - a1
         rel[2] = 0.0
         sd.correct(rel - rz @ rel, sd.v - rz @ sd.v, np.zeros(3))
@@ -415,6 +412,12 @@ class RevolutionNavigator:
         if self.filter is not None:
             heading = ATT.start + 2
             self.filter.P[heading, heading] = max(self.filter.P[heading, heading], COURSE_SIGMA**2)
+        return self._predicted_minus_fix(fix)
+
+    def _predicted_minus_fix(self, fix: PositionFix) -> NDArray:
+        """The antenna's predicted position (navigated point plus the lever arm, taken back to
+        the fix's time at the present velocity) less the fix, NED, m."""
+        sd = self.sins
         at_fix = earth.lla_difference_ned(sd.lat, sd.lon, sd.alt, fix.lat, fix.lon, fix.alt)
         return at_fix + sd.C @ self.aiding.gnss_lever_b - sd.v * (sd.t - fix.t)
 
