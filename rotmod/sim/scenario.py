@@ -140,13 +140,13 @@ def _mount_and_profile(kind: str, mount: str, traj: GroundTrajectory, seed: int,
 
 def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps: int = 1,
           duration: float = 300.0, closure: bool = True, wheel_range: bool = True,
-          updates: tuple[str, ...] = (), gnss_until: float = float("inf"), aux_preset: str = AUX_PRESET
-          ) -> Scenario:
+          updates: tuple[str, ...] = (), gnss_until: float = float("inf"), aux_preset: str = AUX_PRESET,
+          reorientation: Reorientation = REORIENTED) -> Scenario:
     """The ``static`` (``none|vertical|horizontal``) or ``field`` (``chassis|vertical|
     longitudinal|wheel``) scenario, seeded; ``duration`` (s) is the static record's length;
     ``wheel_range=False`` keeps the preset's own gyro range on the wheel; ``updates`` and
     ``gnss_until`` configure the navigation's aiding filter (:class:`NavConfig`); ``aux_preset``
-    is the auxiliary IMU of the ``reoriented`` mount.
+    is the auxiliary IMU of the ``reoriented`` mount and ``reorientation`` its schedule.
 
     Raises ``ValueError`` for an unknown kind, mount or preset, or a length out of range.
     """
@@ -172,7 +172,7 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
         raise ValueError(f"scenario must be 'static' or 'field', not {kind!r}")
     m, prof = _mount_and_profile(kind, mount, traj, seed, traj.duration)
     exact = simulate_imu(traj, m, prof, t)
-    schedule, aux = (REORIENTED, exact) if mount == "reoriented" else (None, None)
+    schedule, aux = (reorientation, exact) if mount == "reoriented" else (None, None)
     if schedule is not None:  # the main IMU turned by the servo; the auxiliary one reads the rotating frame
         exact = simulate_imu(traj, m, prof, t, run_servo(schedule, seed).sensor_turn)
         a = corrupt(aux_imu_errors(preset(aux_preset), seed), aux.dt, aux.dtheta, aux.dv)
