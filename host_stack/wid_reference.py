@@ -6,6 +6,10 @@ distance on its own clock, the clock offset (both at the first 0.3 m of motion,
 (the GNSS track's first metres of motion), the GNSS window (up to one second after the
 car first exceeds 2 m/s: the initialisation a wheel-odometry-plus-chassis-gyro dead
 reckoning gets on the same data), the navigation configuration and the error figures;
+the reference the figures are taken against is the fixes with their outliers taken off
+(:func:`clean_track`: the receiver's solution jumps by metres at times, trial06's
+throughout), its distance counted in steps of :data:`PATH_STEP_M` (:func:`path_length`:
+summed fix to fix, a jittering track's path is longer than the road, trial06's by a quarter);
 and which wheels steer: :func:`steering_departure` of a wheel's navigated heading from
 the chassis IMU's yaw (:func:`chassis_yaw`), :func:`rear_pair` the wheels that do not.
 Nothing in it is tuned per trial.
@@ -19,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.ndimage import uniform_filter1d
+from scipy.ndimage import median_filter, uniform_filter1d
 from scipy.spatial.transform import Rotation
 
 from host_stack.gnss_input import WID_ROW_S, read_wid_gnss
@@ -41,8 +45,41 @@ HEADING_SIGMA = np.deg2rad(15.0)
 #: s: the GNSS file's fixes appear on its 10 ms rows at an irregular ~5 Hz, their time tags uncertain
 #: by tens of milliseconds (0.2 m at 4 m/s): the fixes' sigma grows with the speed
 GNSS_TIME_SIGMA = 0.05
+#: the nominal radius's uncertainty: the car's rolling radius, measured, moves by about 1 % with
+#: pressure, load and wear (a 5 to 11 s GNSS window, a few metres of jittering fixes, cannot
+#: learn it to better than a few per cent: trial06's says 8 % less than the wheel rolled)
+RADIUS_SIGMA = 0.01
 GNSS_UNTIL_SPEED = 2.0  #: m/s: GNSS is used until one second after the car first exceeds this
 SPEED_WINDOW = 50  #: GNSS rows (0.5 s) the speed is smoothed over
+CLEAN_FIXES = 5  #: fixes (about 1 s) the reference's running median is taken over
+PATH_STEP_M = 5.0  #: m: the reference distance counts a step once the track has moved this far
+
+
+def clean_track(north: NDArray, east: NDArray) -> tuple[NDArray, NDArray]:
+    """The fixes' positions (any linear coordinates) with a running median over :data:`CLEAN_FIXES`
+    fixes: a jump of a fix or two (an RTK solution losing its fix) goes, the track along a road
+    stays (shifted by up to a fix spacing where two jumps come together)."""
+    return (median_filter(north, CLEAN_FIXES, mode="nearest"),
+            median_filter(east, CLEAN_FIXES, mode="nearest"))
+
+
+def path_length(north: NDArray, east: NDArray, step: float = PATH_STEP_M) -> NDArray:
+    """Distance along a track (m, cumulative per point), counted in steps of ``step`` m.
+
+    A step is counted once the track has moved ``step`` from the last counted point (and
+    the remainder at the end): a receiver's jitter, at rest or on the move, adds to a path
+    summed point to point (trial06's by a quarter), not to this. Points between counted
+    ones carry the last count.
+    """
+    out = np.zeros(len(north))
+    n0, e0, total = float(north[0]), float(east[0]), 0.0
+    for i in range(1, len(north)):
+        d = float(np.hypot(north[i] - n0, east[i] - e0))
+        if d >= step or i == len(north) - 1:
+            total += d
+            n0, e0 = float(north[i]), float(east[i])
+        out[i] = total
+    return out
 
 
 @dataclass
@@ -50,8 +87,8 @@ class WidReference:
     """The GNSS-RTK of a trial on the wheel IMU's (module's) clock."""
 
     fixes: list[PositionFix]
-    track: Reference  #: the fixes as a track, for interpolating
-    path_m: NDArray  #: horizontal distance along the fixes from the first, m
+    track: Reference  #: the fixes as a track, outliers off (:func:`clean_track`), for scoring
+    path_m: NDArray  #: horizontal distance along :attr:`track` from the first point (:func:`path_length`), m
     offset_s: float  #: add to the IMU clock to read the GNSS clock
     motion_s: float  #: module time of the first 0.3 m of motion
     gnss_until_s: float
@@ -75,15 +112,19 @@ class WidReference:
         moving = [f for f in fixes if f.t >= t_move - 0.5]
         heading = heading_from_track([lat0] + [f.lat for f in moving], [lon0] + [f.lon for f in moving],
                                      HEADING_DISTANCE_M)
-        track = Reference(*(np.array([getattr(f, k) for f in fixes]) for k in ("t", "lat", "lon", "alt")))
-        lat, lon = track.lat, track.lon
-        step = earth.lla_difference_ned(lat[1:], lon[1:], 0.0, lat[:-1], lon[:-1], 0.0)
-        path = np.concatenate([[0.0], np.cumsum(np.hypot(step[:, 0], step[:, 1]))])
-        grid = np.arange(track.t[0], track.t[-1], WID_ROW_S)
-        along = np.interp(grid, track.t, path)
+        t = np.array([f.t for f in fixes])
+        # the median of latitude (longitude) is that of north (east): locally linear in it
+        lat, lon = clean_track(np.array([f.lat for f in fixes]), np.array([f.lon for f in fixes]))
+        track = Reference(t, lat, lon, np.array([f.alt for f in fixes]))
+        ned = earth.lla_difference_ned(lat, lon, 0.0, lat0, lon0, 0.0)
+        north, east = ned[:, 0], ned[:, 1]
+        path = path_length(north, east)
+        grid = np.arange(t[0], t[-1], WID_ROW_S)
+        fix_to_fix = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(north), np.diff(east)))])
+        along = np.interp(grid, t, fix_to_fix)
         speed = uniform_filter1d(np.gradient(along, grid), SPEED_WINDOW)  # along the path, not displacement
         fast = np.nonzero(speed > GNSS_UNTIL_SPEED)[0]
-        t_fast = float(grid[fast[0]]) if len(fast) else float(track.t[-1])
+        t_fast = float(grid[fast[0]]) if len(fast) else float(t[-1])
         return cls(fixes, track, path, offset, t_move, t_fast + 1.0, lat0, lon0, alt0, heading)
 
     def nav_config(self, mount: str, rest_s: float, wheel_radius: float, aiding: str, sigma_h: float
@@ -93,6 +134,7 @@ class WidReference:
                          heading_sigma=HEADING_SIGMA,
                          align_s=max(min(rest_s - 0.5, 9.0), 0.5), updates=AIDING_MODES[aiding],
                          gnss_until=self.gnss_until_s, index_sensor=False, wheel_radius=wheel_radius,
+                         wheel_radius_sigma=RADIUS_SIGMA,
                          gnss_sigma_h=sigma_h, gnss_time_sigma=GNSS_TIME_SIGMA)
 
     def score(self, records: list[NavRecord] | Track) -> tuple[dict, NDArray]:

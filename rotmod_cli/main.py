@@ -458,6 +458,8 @@ def _wid_wheel(args: argparse.Namespace, out: Path, chassis: tuple | None = None
 
 
 DEMO_GNSS_S = 30.0  #: s of GNSS the demo's host gets
+#: m: the WID car's effective rolling radius as its dataset states it (1.81 m a revolution)
+WID_WHEEL_RADIUS = 0.288
 
 
 
@@ -598,7 +600,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("trial", help="the trial's folder (IMUk.csv, GNSS.csv), e.g. ../shared/data/wid/trial06")
     p.add_argument("--wheel", default="IMU1", help="the wheel IMU file's name (IMU1..IMU4), or all")
     p.add_argument("--aiding", choices=["none", "unaided", "constrained", "aided"], default="aided")
-    p.add_argument("--wheel-radius", type=RADIUS, default=0.3, help="nominal rolling radius, m")
+    p.add_argument("--wheel-radius", type=RADIUS, default=WID_WHEEL_RADIUS,
+                   help="the car's rolling radius, m (known to 1 %%; default the WID car's)")
     p.add_argument("--gnss-sigma", type=_number(float, 0.0, 100.0, lo_open=True), default=0.05,
                    help="GNSS-RTK horizontal sigma, m")
     p.add_argument("--out", default="out/wid")

@@ -9,7 +9,7 @@ from scipy.spatial.transform import Rotation
 from rotmod import earth
 from rotmod.frames import rotation_z
 from rotmod.nav import aiding
-from rotmod.nav.ekf import ATT, BG, RADIUS, VEL, ErrorStateFilter, FilterSettings, N, bias_map, skew
+from rotmod.nav.ekf import ATT, BG, RADIUS, SCALE, VEL, ErrorStateFilter, FilterSettings, N, bias_map, skew
 from rotmod.nav.strapdown import Strapdown
 from rotmod.types import NavState
 
@@ -48,6 +48,25 @@ def test_body_velocity_jacobians_by_finite_differences():
         r_odo, Ho, _ = aiding.odometry(c_est, v_est, speed, 1e-4, S)
         dx[RADIUS] = 1e-4
         assert np.allclose(r_odo, Ho @ dx, rtol=1e-3, atol=1e-8)
+
+
+def test_encoderless_odometry_takes_the_axis_gyros_scale_off_the_turn():
+    """Without an index sensor the turn is the axis gyro's, ``1 + s`` times the true one: with the
+    true radius scale ``k`` and gyro scale ``s`` the residual is zero, and an error in either is
+    what ``H`` says (finite differences, second order below 1e-9)."""
+    c = Rotation.from_euler("zyx", [0.4, 0.02, 0.01]).as_matrix()
+    v = c @ np.array([6.0, 0.0, 0.0])
+    k, s_true = 0.012, -0.008
+    gyro_speed = 6.0 / (1.0 + k) * (1.0 + s_true)  # nominal radius times the gyro's turn rate
+    r0, _, _ = aiding.odometry(c, v, gyro_speed, k, S, axis_scale=s_true)
+    assert abs(r0[0]) < 1e-12
+    for dk, ds in ((1e-5, 0.0), (0.0, 1e-5), (-2e-5, 3e-5)):
+        r, H, _ = aiding.odometry(c, v, gyro_speed, k + dk, S, axis_scale=s_true + ds)
+        dx = np.zeros(N)
+        dx[RADIUS], dx[SCALE] = dk, ds
+        assert np.isclose(r[0], H[0] @ dx, rtol=1e-3, atol=1e-9)
+    # an index sensor's turn is exact: no scale term
+    assert aiding.odometry(c, v, gyro_speed, k, S)[1][0, SCALE] == 0.0
 
 
 @pytest.mark.parametrize("pitch", [0.05, 1.3, -2.9])

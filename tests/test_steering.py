@@ -4,7 +4,14 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from host_stack.navigate import NavRecord
-from host_stack.wid_reference import axle_heading, chassis_yaw, rear_pair, steering_departure
+from host_stack.wid_reference import (
+    axle_heading,
+    chassis_yaw,
+    clean_track,
+    path_length,
+    rear_pair,
+    steering_departure,
+)
 from rotmod.types import NavState
 
 T = np.arange(0.0, 60.0, 0.1)
@@ -49,3 +56,25 @@ def test_steered_wheels_depart_from_the_chassis_and_rear_ones_do_not():
     assert rear_pair({"IMU1": d_front, "IMU2": d_rear, "IMU3": d_front, "IMU4": d_rear},
                      {"IMU1": "wheel-right", "IMU2": "wheel-right", "IMU3": "wheel-left",
                       "IMU4": "wheel-left"}) == ["IMU2", "IMU4"]
+
+
+def test_the_reference_path_is_the_roads_not_the_receivers_jitter():
+    """A straight 100 m road and a 20 m radius quarter circle, fixes at 0.5 m spacing with 0.2 m
+    jitter and a few jumps of 3 m: summed fix to fix the path is far longer; cleaned and counted in
+    5 m steps it is the road's to 1 % (closed forms: 100 m, 10 pi m)."""
+    rng = np.random.default_rng(1)
+    s = np.arange(0.0, 100.0, 0.5)
+    for north, east, length in ((s, 0.0 * s, 100.0),
+                                (20.0 * np.sin(s[s <= 10 * np.pi] / 20.0),
+                                 20.0 * (1 - np.cos(s[s <= 10 * np.pi] / 20.0)), 10 * np.pi)):
+        n = north + rng.normal(0.0, 0.2, len(north))
+        e = east + rng.normal(0.0, 0.2, len(north))
+        n[[15, 40, 41]] += 3.0
+        raw = np.sum(np.hypot(np.diff(n), np.diff(e)))
+        nc, ec = clean_track(n, e)
+        # the jumps are gone (3 m before; a pair of them shifts the median by a fix spacing)
+        assert np.max(np.abs(nc - north)[[15, 40, 41]]) < 1.5
+        got = path_length(nc, ec)
+        assert np.all(np.diff(got) >= 0.0)
+        assert raw > 1.15 * length
+        assert abs(got[-1] - length) < 0.01 * length + 0.5, (got[-1], length)

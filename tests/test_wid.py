@@ -80,7 +80,8 @@ def test_wid_command_aligns_the_clocks_reports_and_finds_the_rear_wheels(tmp_pat
     for key in ("distance_m", "horizontal_error_end_m", "horizontal_error_max_m", "horizontal_error_rms_m",
                 "error_end_pct_of_distance"):
         assert np.isfinite(rep[key])
-    assert 150.0 < rep["distance_m"] < 220.0  # the README's 184 m
+    # the road's 145 m: the fixes summed one to the next (the README's 184 m) count the receiver's jumps
+    assert 140.0 < rep["distance_m"] < 150.0
     assert abs(rep["imu_to_gnss_offset_s"]) < 2.0 and rep["gnss_until_s"] > rep["motion_start_s"]
     assert rep["mount"] == "wheel-right"  # IMU1/IMU2 turn negatively about z driving forward
     assert (tmp_path / "IMU2" / "map.png").stat().st_size > 10000
@@ -90,6 +91,7 @@ def test_wid_command_aligns_the_clocks_reports_and_finds_the_rear_wheels(tmp_pat
     assert wheels["rear"] == ["IMU2", "IMU4"]
     dep = wheels["steering_departure_deg"]
     assert max(dep["IMU2"], dep["IMU4"]) * 1.5 < min(dep["IMU1"], dep["IMU3"])
-    # encoder-less, GNSS for five seconds of driving: every wheel within 8 % of the distance (it was 75 %)
-    assert all(v < 8.0 for v in wheels["error_end_pct_of_distance"].values()), wheels
+    # encoder-less, GNSS for five seconds of driving: every wheel within 3 % of the distance (it was 75 %;
+    # 2.2 to 4.4 % before the odometry took the axis gyro's scale and the radius its 1 % prior)
+    assert all(v < 3.0 for v in wheels["error_end_pct_of_distance"].values()), wheels
     assert "rear (non-steering) wheels, from the data: IMU2, IMU4" in capsys.readouterr().out

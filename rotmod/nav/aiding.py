@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rotmod.frames import cross3
-from rotmod.nav.ekf import ATT, BG, POS, RADIUS, SPIN, VEL, FilterSettings, N, skew
+from rotmod.nav.ekf import ATT, BG, POS, RADIUS, SCALE, SPIN, VEL, FilterSettings, N, skew
 
 DOWN = np.array([0.0, 0.0, 1.0])
 
@@ -78,18 +78,27 @@ def nhc(c_nb: NDArray, v_n: NDArray, s: FilterSettings, axle_b: NDArray | None =
 
 
 def odometry(c_nb: NDArray, v_n: NDArray, rolled_speed: float, radius_scale: float, s: FilterSettings,
-             axle_b: NDArray | None = None) -> tuple[NDArray, NDArray, NDArray]:
+             axle_b: NDArray | None = None, axis_scale: float | None = None
+             ) -> tuple[NDArray, NDArray, NDArray]:
     """Forward vehicle velocity equals the wheel's rolling speed ``rolled_speed (1 + k)``.
 
     ``rolled_speed`` (m/s, forward positive) is the nominal radius times the turn over
     the increment's duration; ``v_n`` the navigation's mean velocity over it; the vehicle
-    frame as in :func:`vehicle_velocity`.
+    frame as in :func:`vehicle_velocity`. ``axis_scale`` (``s``) where the turn is the
+    module's integrated axis gyro (no index sensor), which reads ``1 + s`` times the true
+    turn: the speed is then ``rolled_speed (1 + k) / (1 + s)``, so that ``k`` is the
+    radius's alone and ``s`` what the gravity seen turning about the axle says (an index
+    sensor's turns are exact: None).
     """
     v_v, H = vehicle_velocity(c_nb, v_n, axle_b)
     H = H[:1].copy()
-    H[0, RADIUS] = -rolled_speed
+    gyro = 1.0 if axis_scale is None else 1.0 / (1.0 + axis_scale)
+    predicted = rolled_speed * (1.0 + radius_scale) * gyro
+    H[0, RADIUS] = -rolled_speed * gyro
+    if axis_scale is not None:
+        H[0, SCALE] = predicted * gyro
     sigma = s.odometry + s.odometry_share * abs(rolled_speed)
-    return np.array([v_v[0] - rolled_speed * (1.0 + radius_scale)]), H, np.array([[sigma**2]])
+    return np.array([v_v[0] - predicted]), H, np.array([[sigma**2]])
 
 
 def zupt(v_n: NDArray, s: FilterSettings) -> tuple[NDArray, NDArray, NDArray]:

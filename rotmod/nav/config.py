@@ -37,6 +37,9 @@ class NavConfig:
     #: unaided SINS, no filter)
     updates: tuple[str, ...] = ()
     wheel_radius: float = 0.3  #: nominal rolling radius, m (the filter learns its scale)
+    #: the nominal radius's relative uncertainty (the radius scale's prior): 3 % a tyre's size off
+    #: the sidewall, about 1 % a rolling radius measured for the car (pressure, load and wear move it)
+    wheel_radius_sigma: float = 0.03
     gnss_until: float = float("inf")  #: GNSS fixes are used up to this module time, s
     gnss_lever_b: tuple[float, float, float] = (0.0, 0.0, 0.0)  #: antenna from the navigated point, body, m
     #: the module cuts revolutions at an index sensor; False: at its integrated axis gyro (encoder-less),
@@ -59,6 +62,9 @@ class NavConfig:
             raise ValueError(f"GNSS time-tag sigma must be 0 to 1 s, not {self.gnss_time_sigma}")
         if not 0.05 <= self.wheel_radius <= 2.0:
             raise ValueError(f"wheel radius must be 0.05 to 2 m, not {self.wheel_radius}")
+        if not 0.0 < self.wheel_radius_sigma <= 0.2:
+            raise ValueError(f"wheel radius sigma must be above 0 and at most 0.2, "
+                             f"not {self.wheel_radius_sigma}")
 
     @property
     def c_bm(self) -> Rotation:

@@ -87,7 +87,8 @@ class Aiding:
 
     @classmethod
     def from_config(cls, cfg: NavConfig, settings: FilterSettings = DEFAULT_SETTINGS) -> Aiding:
-        settings = dataclasses.replace(settings, heading=cfg.heading_sigma)
+        settings = dataclasses.replace(settings, heading=cfg.heading_sigma,
+                                       radius_scale=cfg.wheel_radius_sigma)
         if not cfg.index_sensor:  # no closure: the axis gyro's scale factor is the filter's to find
             settings = dataclasses.replace(settings, axis_scale=ENCODERLESS_SCALE_SIGMA,
                                            axis_gyro_bias=settings.gyro_bias)
@@ -256,8 +257,9 @@ class RevolutionNavigator:
 
         Across lost increments the speed profile is unknown (a stop in the gap, a pulling
         away), the distance is not: the turn total is exact. The vehicle drove an arc of
-        ``|turn| r (1 + k)`` from its heading at the start of the span to the one at the end:
-        the displacement is that arc's chord, along the mean of the two headings.
+        ``|turn| r (1 + k)`` (without an index sensor ``/ (1 + s)``, :func:`aiding.odometry`)
+        from its heading at the start of the span to the one at the end: the displacement is
+        that arc's chord, along the mean of the two headings.
         """
         sd = self.sins
         f0, f1 = aiding.vehicle_forward(c0, self._axle_b), aiding.vehicle_forward(sd.C, self._axle_b)
@@ -265,6 +267,8 @@ class RevolutionNavigator:
         dpsi = (h1 - h0 + np.pi) % (2.0 * np.pi) - np.pi
         mean = h0 + 0.5 * dpsi
         arc = abs(turn) * self.aiding.wheel_radius * (1.0 + self.radius_scale)
+        if not self.policy.index_sensor:  # the turn is the module's axis gyro, 1 + s times the true one
+            arc /= 1.0 + self.axis_scale
         chord = arc * np.sinc(dpsi / (2.0 * np.pi))  # sin(dpsi / 2) / (dpsi / 2)
         sense = np.sign(self.aiding.rolling_sign * turn) or 1.0  # -1: the wheel rolled backwards
         want = np.array([np.cos(mean), np.sin(mean), 0.0]) * chord * sense
@@ -452,7 +456,8 @@ class RevolutionNavigator:
         if ch["ok"] and ch["started"] and 0.0 < ch["time"] <= limit:
             speed = self.aiding.rolling_sign * ch["turn"] * self.aiding.wheel_radius / ch["time"]
             sd, s = self.sins, self.aiding.settings
-            r, H, R = aiding.odometry(sd.C, sd.v, speed, self.radius_scale, s, self._axle_b)
+            r, H, R = aiding.odometry(sd.C, sd.v, speed, self.radius_scale, s, self._axle_b,
+                                      None if self.policy.index_sensor else self.axis_scale)
             if ch["merged"]:
                 # across lost increments only the mean speed is known: the present one may differ
                 # by what the vehicle can accelerate in half the span
