@@ -27,6 +27,7 @@ import numpy as np
 
 import dbc
 from dbc import candump
+from host_stack.front_end import LogFile
 from host_stack.pipeline import module_frame_ids, run_host
 from host_stack.receive import from_bus, read_log
 from module_fw import simulation
@@ -64,15 +65,21 @@ def main() -> None:
     print(f"one-hour drive: {span:.0f} s module time, {len(frames)} frames, {size:.1f} MB "
           f"(built in {time.perf_counter() - t:.0f} s)")
 
-    tn = best_of(lambda: run_host(read_log(log), sc.nav), 2)
-    to = best_of(lambda: run_host(read_log(log), sc.nav, tmp / "out"), 1)
+    # the front end (read, decode, check, assemble) in a worker process beside the navigation, as
+    # the command line runs a log; the baseline, in the same run, everything in one process
+    tn1 = best_of(lambda: run_host(LogFile(log), sc.nav, workers=1), 2)
+    tn = best_of(lambda: run_host(LogFile(log), sc.nav, workers=2), 2)
+    to = best_of(lambda: run_host(LogFile(log), sc.nav, tmp / "out", workers=2), 1)
     print(f"offline navigation of the log: {tn:.2f} s = {span / tn:.0f}x real time "
-          f"({span / to:.0f}x writing nav.csv, track.gpx, report.json, plot); target 1000x")
+          f"({span / to:.0f}x writing nav.csv, track.gpx, report.json, plot); in one process "
+          f"{span / tn1:.0f}x, ratio {tn1 / tn:.2f}; target 1000x")
     aided = dataclasses.replace(sc.nav, updates=AIDING_MODES["aided"], gnss_until=30.0)
     fixes = scenario.gnss_fixes(sc)
-    tf = best_of(lambda: run_host(read_log(log), aided, fixes=fixes), 2)
+    tf1 = best_of(lambda: run_host(LogFile(log), aided, fixes=fixes, workers=1), 2)
+    tf = best_of(lambda: run_host(LogFile(log), aided, fixes=fixes, workers=2), 2)
     print(f"offline navigation with the aiding filter (NHC, odometry, stops, GNSS for 30 s): {tf:.2f} s = "
-          f"{span / tf:.0f}x real time, {tf / tn:.2f} times the plain SINS's time; target 1000x")
+          f"{span / tf:.0f}x real time, {tf / tn:.2f} times the plain SINS's time; in one process "
+          f"{span / tf1:.0f}x, ratio {tf1 / tf:.2f}; target 1000x")
 
     from host_stack.decode import FrameDecoder
 

@@ -2,15 +2,19 @@
 
 Holds :class:`Reference` (a truth or GNSS track to score against), :class:`HostRun`
 (the counters and records of a run) and :func:`run_host`, used both offline (a log
-file) and live (a bus). Outputs go to ``out_dir``: ``nav.csv``, ``track.gpx``,
+file) and live (a bus): the front end (:mod:`host_stack.front_end`: decoding, checks,
+increments) then the navigation; given a :class:`~host_stack.front_end.LogFile` on a
+machine with two cores or more, the front end runs in a worker process beside the
+navigation (the results are the same). Outputs go to ``out_dir``: ``nav.csv``, ``track.gpx``,
 ``report.json`` (rewritten atomically every ``report_every`` records and at the
 end) and ``nav.png``.
 """
 
 from __future__ import annotations
 
+import os
 from collections import Counter
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,6 +23,7 @@ import numpy as np
 import dbc
 from host_stack.assemble import IncrementAssembler
 from host_stack.decode import FrameDecoder
+from host_stack.front_end import MODULE_FRAMES, FrontEnd, LogFile, worker_batches
 from host_stack.navigate import HostNavigator, NavRecord
 from host_stack.outputs import GpxWriter, NavCsvWriter, plot_track, write_json
 from host_stack.publish import NavPublisher
@@ -29,8 +34,6 @@ from rotmod.nav.config import NavConfig
 from rotmod.protocols.metrics import autonomy_time, path_length
 from rotmod.sim.scenario import read_track_csv
 from rotmod.types import PositionFix
-
-MODULE_FRAMES = tuple(m.name for m in dbc.database().messages if "ROTMOD" in m.senders)
 
 
 def module_frame_ids() -> list[int]:
@@ -58,7 +61,6 @@ class Reference:
 
 
 OUTPUTS = ("report.json", "nav.csv", "track.gpx", "nav.png")  #: what a run writes into its folder
-UNREADABLE_KEPT = 50  #: unreadable lines quoted in the report (all are counted)
 #: what the assembler counts and keeps out: increments (and repeated frames) it could not use
 INCREMENT_DROPS = ("duplicate_increment", "late_frame", "incomplete_increment", "implausible",
                    "duplicate_frame", "baseline_increment")
@@ -68,19 +70,39 @@ INCREMENT_DROPS = ("duplicate_increment", "late_frame", "incomplete_increment", 
 class HostRun:
     """What a run saw and produced."""
 
-    decoder: FrameDecoder
-    assembler: IncrementAssembler
+    front: FrontEnd  #: what the front end counted (in a worker process: its counters at the last batch)
     #: every navigation record, when the run keeps them (``keep_records``; tests and analysis)
     records: list[NavRecord] = field(default_factory=list)
     track: Track = field(default_factory=Track)  #: the compact track, always
-    unreadable: list[str] = field(default_factory=list)  #: the first :data:`UNREADABLE_KEPT` of them
-    unreadable_count: int = 0
     completed: bool = False  #: the input ended and everything was navigated (False: interrupted or failed)
     interrupted: bool = False  #: stopped by Ctrl-C
     live: dict = field(default_factory=dict)  #: what the receiver counts live (``kernel_drops``)
-    status_frames: int = 0
-    pulses: int = 0
     navigator: HostNavigator | None = None
+
+    @property
+    def decoder(self) -> FrameDecoder:
+        return self.front.decoder
+
+    @property
+    def assembler(self) -> IncrementAssembler:
+        return self.front.assembler
+
+    @property
+    def unreadable(self) -> list[str]:
+        """The first :data:`host_stack.front_end.UNREADABLE_KEPT` unreadable lines, quoted."""
+        return self.front.unreadable
+
+    @property
+    def unreadable_count(self) -> int:
+        return self.front.unreadable_count
+
+    @property
+    def status_frames(self) -> int:
+        return self.front.status_frames
+
+    @property
+    def pulses(self) -> int:
+        return self.front.pulses
 
     @property
     def navigated(self) -> bool:
@@ -152,7 +174,7 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
              reference: Reference | None = None, publisher: NavPublisher | None = None,
              report_every: int = 200, on_record: Callable[[NavRecord], None] | None = None,
              fixes: Iterable[PositionFix] = (), keep_records: bool = True, stop_on_interrupt: bool = False,
-             live: dict | None = None) -> HostRun:
+             live: dict | None = None, workers: int | None = None) -> HostRun:
     """Decode, check, assemble and navigate ``items``; write the outputs as it goes.
 
     ``fixes`` are GNSS positions (module time), used while ``cfg`` says (``gnss`` among
@@ -161,11 +183,21 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
     flat but for 64 bytes a record. ``stop_on_interrupt``: Ctrl-C ends the run like the end
     of its input (the outputs closed and valid, ``completed`` false, :attr:`HostRun.interrupted`).
     ``live`` is the receiver's counters (:func:`host_stack.receive.from_bus` ``stats``), reported.
+    ``items`` a :class:`~host_stack.front_end.LogFile`: with ``workers`` 2 (the default where
+    the machine has two cores) its front end runs in a worker process; 1 keeps it in this one.
     """
-    decoder = FrameDecoder(list(MODULE_FRAMES))
-    assembler = IncrementAssembler()
     navigator = HostNavigator(cfg, fixes)
-    run = HostRun(decoder, assembler, navigator=navigator, live=live if live is not None else {})
+    run = HostRun(FrontEnd(), navigator=navigator, live=live if live is not None else {})
+    if workers is None:
+        workers = 2 if (os.cpu_count() or 1) >= 2 else 1
+    if isinstance(items, LogFile) and workers > 1:
+        def batches() -> Iterator[list]:
+            for incs, counters in worker_batches(items):
+                run.front.take_counters(counters)
+                yield incs
+        source: Iterator[list] = batches()
+    else:
+        source = run.front.batches(items)
     out = Path(out_dir) if out_dir is not None else None
     csvw = gpx = None
     if out is not None:
@@ -183,35 +215,19 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
             csvw.write(rec)
             gpx.write(rec)
         if publisher is not None:
-            publisher.publish(rec, assembler.counts.get("increments", 0),
-                              int(sum(decoder.rejected.values())), assembler.counts.get("gaps", 0))
+            counts = run.assembler.counts
+            publisher.publish(rec, counts.get("increments", 0), int(sum(run.decoder.rejected.values())),
+                              counts.get("gaps", 0))
         if on_record is not None:
             on_record(rec)
         if out is not None and run.track.count % report_every == 0:
             write_json(out / "report.json", run.report())
 
     try:
-        for item in items:
-            if isinstance(item, Unreadable):
-                run.unreadable_count += 1
-                if len(run.unreadable) < UNREADABLE_KEPT:
-                    run.unreadable.append(f"{item.where}: {item.reason}")
-                continue
-            frame = decoder.decode(item.msg, item.where)
-            if frame is None:
-                continue
-            if frame.name == "ROTMOD_STATUS":
-                run.status_frames += 1
-                continue
-            if frame.name == "ROTMOD_INDEX_PULSE":
-                run.pulses += 1
-                continue
-            for inc in assembler.add(frame):
+        for incs in source:
+            for inc in incs:
                 for rec in navigator.add(inc):
                     emit(rec)
-        for inc in assembler.finish():
-            for rec in navigator.add(inc):
-                emit(rec)
         for rec in navigator.finish():
             emit(rec)
         run.completed = True
@@ -220,6 +236,7 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
             raise
         run.interrupted = True
     finally:
+        source.close()  # a worker still reading ends
         if csvw is not None:
             csvw.close()
             gpx.close()

@@ -167,8 +167,8 @@ def _reference(args: argparse.Namespace, truth: Path | None):
 
 
 def _cmd_navigate(args: argparse.Namespace) -> int:
+    from host_stack.front_end import LogFile
     from host_stack.pipeline import run_host
-    from host_stack.receive import read_log
 
     log = Path(args.log)
     if not log.exists():
@@ -176,7 +176,7 @@ def _cmd_navigate(args: argparse.Namespace) -> int:
         return 1
     cfg, truth = _host_config(args, log)
     ref = _reference(args, truth)
-    run = run_host(read_log(log), cfg, args.out, ref, fixes=_fixes(args, cfg), keep_records=False,
+    run = run_host(LogFile(Path(log)), cfg, args.out, ref, fixes=_fixes(args, cfg), keep_records=False,
                    stop_on_interrupt=True)
     rep = run.report(ref)
     _print_report(rep)
@@ -420,9 +420,9 @@ def _wid_wheel(args: argparse.Namespace, out: Path, chassis: tuple | None = None
 
     ``chassis`` is :func:`_chassis_yaw` of the trial (read here when not given)."""
     from dbc import candump
+    from host_stack.front_end import LogFile
     from host_stack.outputs import write_json
     from host_stack.pipeline import run_host
-    from host_stack.receive import read_log
     from host_stack.wid_reference import WidReference, steering_departure
     from module_fw.recording import wid_traffic
     from module_fw.sources import read_wid, rest_period, wheel_distance, wheel_side
@@ -437,7 +437,7 @@ def _wid_wheel(args: argparse.Namespace, out: Path, chassis: tuple | None = None
     out.mkdir(parents=True, exist_ok=True)
     n = candump.write_log(frames, out / "module.log")
     cfg = ref.nav_config(side, rest_period(rec), args.wheel_radius, args.aiding, args.gnss_sigma)
-    run = run_host(read_log(out / "module.log"), cfg, out / "host", fixes=ref.fixes, keep_records=False)
+    run = run_host(LogFile(out / "module.log"), cfg, out / "host", fixes=ref.fixes, keep_records=False)
     if not run.navigated:
         print(f"rotmod wid: {trial}: nothing navigated", file=sys.stderr)
         return 1, {}

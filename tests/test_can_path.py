@@ -1,5 +1,6 @@
 """The CAN path end to end: module ECU -> frames -> host, against the core pipeline alone."""
 
+import dataclasses
 import time
 import xml.etree.ElementTree as ET
 
@@ -459,3 +460,43 @@ def test_a_gnss_jump_is_rejected_counted_and_changes_nothing(wheel):
     a = score(run.records, reference)["max_horizontal_m"]
     b = score(without.records, reference)["max_horizontal_m"]
     assert abs(a - b) < 1e-6
+
+
+def test_a_log_read_in_a_worker_process_navigates_exactly_as_in_one(tmp_path, wheel):
+    """The front end in a worker process (a LogFile on two cores) hands over the same increments:
+    the track and every counter of the report equal the in-process run's, damaged lines included."""
+    from host_stack.front_end import LogFile
+    from rotmod.nav.policy import AIDING_MODES
+
+    sc, frames = wheel
+    path = tmp_path / "drive.log"
+    candump.write_log(frames[:9000], path)
+    lines = path.read_text().splitlines(keepends=True)
+    lines[500] = "garbage\n"
+    lines[4000] = lines[4000].replace("#", "#FF", 1)  # a data field of the wrong length
+    path.write_text("".join(lines))
+    cfg = dataclasses.replace(sc.nav, updates=AIDING_MODES["aided"], gnss_until=30.0)
+    fixes = scenario.gnss_fixes(sc)
+    a = run_host(LogFile(path), cfg, tmp_path / "a", fixes=fixes, workers=1)
+    b = run_host(LogFile(path), cfg, tmp_path / "b", fixes=fixes, workers=2)
+    assert a.report()["frames_rejected"]["unreadable_line"] == a.unreadable_count == 2
+    assert a.report() == b.report() and len(a.track) > 100
+    for x, y in zip(a.track.arrays(), b.track.arrays()):
+        assert np.array_equal(x, y)
+    assert (tmp_path / "a" / "nav.csv").read_text() == (tmp_path / "b" / "nav.csv").read_text()
+
+
+def test_a_failure_in_the_worker_process_is_raised_with_its_cause(tmp_path, wheel, monkeypatch):
+    from host_stack import front_end
+
+    sc, frames = wheel
+    path = tmp_path / "drive.log"
+    candump.write_log(frames[:500], path)
+
+    def broken(_path):
+        yield from ()
+        raise MemoryError("no room")  # what the front end cannot report as a bad line
+
+    monkeypatch.setattr(front_end, "read_log", broken)  # the forked worker has it too
+    with pytest.raises(RuntimeError, match="MemoryError: no room"):
+        run_host(front_end.LogFile(path), sc.nav, workers=2)

@@ -1,0 +1,152 @@
+"""The host's front end: received frames in, checked increments out, everything counted.
+
+Holds :class:`FrontEnd` (decode and check each frame, count the unreadable lines, the
+index pulses and the status frames, assemble the increments), :class:`LogFile` (a log
+file as the input of a run, which can be read in another process) and
+:func:`worker_batches` (the front end over a log in a worker process, its increments
+handed over in batches). The front end is half the host's work on a log; on a machine
+with two cores the navigation need not wait for it.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import signal
+import traceback
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import dbc
+from host_stack.assemble import IncrementAssembler
+from host_stack.decode import FrameDecoder
+from host_stack.receive import Received, Unreadable, read_log
+from rotmod.types import Increment
+
+MODULE_FRAMES = tuple(m.name for m in dbc.database().messages if "ROTMOD" in m.senders)
+UNREADABLE_KEPT = 50  #: unreadable lines quoted in the report (all are counted)
+BATCH = 256  #: increments a worker hands over at a time (about two minutes of a wheel's)
+
+
+@dataclass
+class FrontEnd:
+    """Decoder, assembler and the counters of what was not a navigation frame."""
+
+    decoder: FrameDecoder = field(default_factory=lambda: FrameDecoder(list(MODULE_FRAMES)))
+    assembler: IncrementAssembler = field(default_factory=IncrementAssembler)
+    unreadable: list[str] = field(default_factory=list)  #: the first :data:`UNREADABLE_KEPT` of them
+    unreadable_count: int = 0
+    status_frames: int = 0
+    pulses: int = 0
+
+    def take(self, item: Received | Unreadable) -> list[Increment]:
+        """One received item; the increments it completes (in order, often none)."""
+        if isinstance(item, Unreadable):
+            self.unreadable_count += 1
+            if len(self.unreadable) < UNREADABLE_KEPT:
+                self.unreadable.append(f"{item.where}: {item.reason}")
+            return []
+        frame = self.decoder.decode(item.msg, item.where)
+        if frame is None:
+            return []
+        if frame.name == "ROTMOD_STATUS":
+            self.status_frames += 1
+            return []
+        if frame.name == "ROTMOD_INDEX_PULSE":
+            self.pulses += 1
+            return []
+        return self.assembler.add(frame)
+
+    def finish(self) -> list[Increment]:
+        """The increments still held at the end of the input."""
+        return self.assembler.finish()
+
+    def counters(self) -> dict:
+        """What the front end counted (small, for handing to another process)."""
+        d = self.decoder
+        return {"seen": d.seen, "accepted": d.accepted, "rejected": d.rejected, "notes": d.notes,
+                "examples": d.examples, "counts": self.assembler.counts, "unreadable": self.unreadable,
+                "unreadable_count": self.unreadable_count, "status_frames": self.status_frames,
+                "pulses": self.pulses}
+
+    def take_counters(self, c: dict) -> None:
+        """Another front end's :meth:`counters` as this one's (the worker's, in the parent)."""
+        d = self.decoder
+        d.seen, d.accepted, d.rejected, d.notes, d.examples = (c["seen"], c["accepted"], c["rejected"],
+                                                               c["notes"], c["examples"])
+        self.assembler.counts = c["counts"]
+        self.unreadable, self.unreadable_count = c["unreadable"], c["unreadable_count"]
+        self.status_frames, self.pulses = c["status_frames"], c["pulses"]
+
+    def batches(self, items: Iterable[Received | Unreadable]) -> Iterator[list[Increment]]:
+        """``items`` through the front end, in this process: each item's increments, then the rest."""
+        for item in items:
+            incs = self.take(item)
+            if incs:
+                yield incs
+        yield self.finish()
+
+
+@dataclass(frozen=True)
+class LogFile:
+    """A log file (candump ``.log``, ``.asc``, ``.blf``) as a run's input: iterating it reads
+    it (:func:`host_stack.receive.read_log`); :func:`host_stack.pipeline.run_host` may read
+    it in a worker process instead."""
+
+    path: Path
+
+    def __iter__(self) -> Iterator[Received | Unreadable]:
+        return read_log(self.path)
+
+
+def _worker(path: Path, conn, batch: int) -> None:
+    """The front end over the log at ``path``: ``(increments, counters)`` down ``conn`` per batch
+    (:meth:`FrontEnd.counters`, for the report), then None; ``("error", text)`` on a failure."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to act on: it ends this
+    front = FrontEnd()
+    try:
+        buf: list[Increment] = []
+        size = min(16, batch)  # the first batches small: the navigation starts at once
+        for incs in front.batches(read_log(path)):
+            buf.extend(incs)
+            if len(buf) >= size:
+                conn.send((buf, front.counters()))
+                buf = []
+                size = min(2 * size, batch)
+        conn.send((buf, front.counters()))
+        conn.send(None)
+    except Exception:  # handed to the parent, which raises it
+        conn.send(("error", traceback.format_exc()))
+    finally:
+        conn.close()
+
+
+def worker_batches(log: LogFile, batch: int = BATCH) -> Iterator[tuple[list[Increment], dict]]:
+    """The front end over ``log`` in a worker process: ``(increments, its counters so far)`` per batch.
+
+    The worker reads ahead while the caller navigates. A failure in it is raised here as
+    ``RuntimeError`` with its traceback; closing the generator early (an interrupt) ends it.
+    """
+    methods = multiprocessing.get_all_start_methods()
+    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    parent, child = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_worker, args=(log.path, child, batch), daemon=True)
+    proc.start()
+    child.close()
+    try:
+        while True:
+            try:
+                msg = parent.recv()
+            except EOFError:
+                raise RuntimeError(f"{log.path}: the front-end worker ended without finishing "
+                                   f"(exit code {proc.exitcode})") from None
+            if msg is None:
+                return
+            if msg[0] == "error":
+                raise RuntimeError(f"{log.path}: the front-end worker failed:\n{msg[1]}")
+            yield msg
+    finally:
+        parent.close()
+        if proc.is_alive():
+            proc.terminate()
+        proc.join()
