@@ -65,18 +65,22 @@ def main() -> None:
     print(f"one-hour drive: {span:.0f} s module time, {len(frames)} frames, {size:.1f} MB "
           f"(built in {time.perf_counter() - t:.0f} s)")
 
-    # the front end (read, decode, check, assemble) in a worker process beside the navigation, as
-    # the command line runs a log; the baseline, in the same run, everything in one process
-    tn1 = best_of(lambda: run_host(LogFile(log), sc.nav, workers=1), 2)
-    tn = best_of(lambda: run_host(LogFile(log), sc.nav, workers=2), 2)
-    to = best_of(lambda: run_host(LogFile(log), sc.nav, tmp / "out", workers=2), 1)
+    # as `rotmod navigate` runs a log: the front end (read, decode, check, assemble) in a worker
+    # process beside the navigation, the compact track kept; the baseline, in the same run,
+    # everything in one process
+    def host(cfg, workers, out=None, **kw):
+        return run_host(LogFile(log), cfg, out, keep_records=False, workers=workers, **kw)
+
+    tn1 = best_of(lambda: host(sc.nav, 1), 2)
+    tn = best_of(lambda: host(sc.nav, 2), 2)
+    to = best_of(lambda: host(sc.nav, 2, tmp / "out"), 1)
     print(f"offline navigation of the log: {tn:.2f} s = {span / tn:.0f}x real time "
           f"({span / to:.0f}x writing nav.csv, track.gpx, report.json, plot); in one process "
           f"{span / tn1:.0f}x, ratio {tn1 / tn:.2f}; target 1000x")
     aided = dataclasses.replace(sc.nav, updates=AIDING_MODES["aided"], gnss_until=30.0)
     fixes = scenario.gnss_fixes(sc)
-    tf1 = best_of(lambda: run_host(LogFile(log), aided, fixes=fixes, workers=1), 2)
-    tf = best_of(lambda: run_host(LogFile(log), aided, fixes=fixes, workers=2), 2)
+    tf1 = best_of(lambda: host(aided, 1, fixes=fixes), 2)
+    tf = best_of(lambda: host(aided, 2, fixes=fixes), 3)
     print(f"offline navigation with the aiding filter (NHC, odometry, stops, GNSS for 30 s): {tf:.2f} s = "
           f"{span / tf:.0f}x real time, {tf / tn:.2f} times the plain SINS's time; in one process "
           f"{span / tf1:.0f}x, ratio {tf1 / tf:.2f}; target 1000x")

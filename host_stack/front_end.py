@@ -25,7 +25,7 @@ from rotmod.types import Increment
 
 MODULE_FRAMES = tuple(m.name for m in dbc.database().messages if "ROTMOD" in m.senders)
 UNREADABLE_KEPT = 50  #: unreadable lines quoted in the report (all are counted)
-BATCH = 256  #: increments a worker hands over at a time (about two minutes of a wheel's)
+BATCH = 64  #: increments a worker hands over at a time: 20 kB, so that a pipe (64 kB) takes a send at once
 
 
 @dataclass

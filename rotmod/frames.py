@@ -107,6 +107,35 @@ def rotvec_matrix(v: NDArray) -> NDArray:
     ])
 
 
+def matrix_quat(c: NDArray) -> NDArray:
+    """The unit quaternion (scipy's scalar-last order, ``w >= 0``) of one rotation matrix, for a hot loop.
+
+    Shepperd's method (the largest of the four diagonal combinations taken as the pivot).
+    Equal to ``Rotation.from_matrix(c).as_quat(canonical=True)`` for an orthonormal ``c``
+    (the tests hold them equal); ``from_matrix`` costs four times ``from_quat`` a call.
+    """
+    m00, m01, m02 = float(c[0, 0]), float(c[0, 1]), float(c[0, 2])
+    m10, m11, m12 = float(c[1, 0]), float(c[1, 1]), float(c[1, 2])
+    m20, m21, m22 = float(c[2, 0]), float(c[2, 1]), float(c[2, 2])
+    tr = m00 + m11 + m22
+    k = max(range(4), key=(tr, m00, m11, m22).__getitem__)
+    if k == 0:
+        r = math.sqrt(1.0 + tr) * 2.0
+        q = ((m21 - m12) / r, (m02 - m20) / r, (m10 - m01) / r, 0.25 * r)
+    elif k == 1:
+        r = math.sqrt(1.0 + m00 - m11 - m22) * 2.0
+        q = (0.25 * r, (m01 + m10) / r, (m02 + m20) / r, (m21 - m12) / r)
+    elif k == 2:
+        r = math.sqrt(1.0 - m00 + m11 - m22) * 2.0
+        q = ((m01 + m10) / r, 0.25 * r, (m12 + m21) / r, (m02 - m20) / r)
+    else:
+        r = math.sqrt(1.0 - m00 - m11 + m22) * 2.0
+        q = ((m02 + m20) / r, (m12 + m21) / r, 0.25 * r, (m10 - m01) / r)
+    out = np.array(q)
+    out /= math.sqrt(float(out @ out))
+    return -out if out[3] < 0.0 else out
+
+
 def cumulative_product(rotations: Rotation) -> Rotation:
     """Inclusive running product ``P_k = R_0 R_1 ... R_k`` of a stack of rotations.
 

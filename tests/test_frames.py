@@ -49,3 +49,16 @@ def test_rotvec_matrix_equals_scipy():
 def test_cross3_equals_numpy():
     a, b = np.array([1.0, 2.0, -3.0]), np.array([0.5, -4.0, 2.5])
     assert np.allclose(frames.cross3(a, b), np.cross(a, b))
+
+
+def test_matrix_quat_equals_scipy_every_pivot_and_half_turns():
+    """Shepperd's method against scipy's ``from_matrix``: random rotations (all four pivots
+    occur), half turns about each axis and a diagonal, the identity and a tiny rotation."""
+    rots = Rotation.random(5000, random_state=2)
+    special = Rotation.from_rotvec([[np.pi, 0, 0], [0, np.pi, 0], [0, 0, np.pi],
+                                    [np.pi / np.sqrt(2), np.pi / np.sqrt(2), 0], [0, 0, 0], [1e-9, 0, 0]])
+    for r in (rots, special):
+        got = np.array([frames.matrix_quat(m) for m in r.as_matrix()])
+        assert np.allclose(got, r.as_quat(canonical=True), atol=1e-14)
+    pivots = {int(np.argmax([np.trace(m), m[0, 0], m[1, 1], m[2, 2]])) for m in rots.as_matrix()}
+    assert pivots == {0, 1, 2, 3}

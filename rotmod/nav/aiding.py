@@ -16,6 +16,8 @@ wheel hub, the platform centre); body frame FRD; NED; SI units.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -23,6 +25,7 @@ from rotmod.frames import cross3
 from rotmod.nav.ekf import ATT, BG, POS, RADIUS, SCALE, SPIN, VEL, FilterSettings, N, skew
 
 DOWN = np.array([0.0, 0.0, 1.0])
+EYE2 = np.eye(2)  # made once: np.eye costs more than the arithmetic it joins, per increment
 
 
 def vehicle_forward(c_nb: NDArray, axle_b: NDArray | None = None) -> NDArray:
@@ -70,16 +73,17 @@ def vehicle_velocity(c_nb: NDArray, v_n: NDArray, axle_b: NDArray | None = None)
     return E @ v, H
 
 
-def nhc(c_nb: NDArray, v_n: NDArray, s: FilterSettings, axle_b: NDArray | None = None
-        ) -> tuple[NDArray, NDArray, NDArray]:
-    """Sideways and vertical vehicle velocity are zero (the vehicle frame of :func:`vehicle_velocity`)."""
-    v_v, H = vehicle_velocity(c_nb, v_n, axle_b)
-    return v_v[1:], H[1:], np.eye(2) * s.nhc**2
+def nhc(c_nb: NDArray, v_n: NDArray, s: FilterSettings, axle_b: NDArray | None = None,
+        vehicle: tuple[NDArray, NDArray] | None = None) -> tuple[NDArray, NDArray, NDArray]:
+    """Sideways and vertical vehicle velocity are zero (the vehicle frame of :func:`vehicle_velocity`;
+    ``vehicle`` its result where the caller has it for the same attitude and velocity)."""
+    v_v, H = vehicle or vehicle_velocity(c_nb, v_n, axle_b)
+    return v_v[1:], H[1:], EYE2 * s.nhc**2
 
 
 def odometry(c_nb: NDArray, v_n: NDArray, rolled_speed: float, radius_scale: float, s: FilterSettings,
-             axle_b: NDArray | None = None, axis_scale: float | None = None
-             ) -> tuple[NDArray, NDArray, NDArray]:
+             axle_b: NDArray | None = None, axis_scale: float | None = None,
+             vehicle: tuple[NDArray, NDArray] | None = None) -> tuple[NDArray, NDArray, NDArray]:
     """Forward vehicle velocity equals the wheel's rolling speed ``rolled_speed (1 + k)``.
 
     ``rolled_speed`` (m/s, forward positive) is the nominal radius times the turn over
@@ -88,9 +92,9 @@ def odometry(c_nb: NDArray, v_n: NDArray, rolled_speed: float, radius_scale: flo
     module's integrated axis gyro (no index sensor), which reads ``1 + s`` times the true
     turn: the speed is then ``rolled_speed (1 + k) / (1 + s)``, so that ``k`` is the
     radius's alone and ``s`` what the gravity seen turning about the axle says (an index
-    sensor's turns are exact: None).
+    sensor's turns are exact: None). ``vehicle`` as in :func:`nhc`.
     """
-    v_v, H = vehicle_velocity(c_nb, v_n, axle_b)
+    v_v, H = vehicle or vehicle_velocity(c_nb, v_n, axle_b)
     H = H[:1].copy()
     gyro = 1.0 if axis_scale is None else 1.0 / (1.0 + axis_scale)
     predicted = rolled_speed * (1.0 + radius_scale) * gyro
@@ -139,11 +143,11 @@ def sensor_sums(sums: NDArray, vehicle_m: NDArray, bias: NDArray, tilt: NDArray,
     M = bias_xy_map
     predicted = bias * duration + tilt * turn + M.T @ vehicle_m
     H = np.zeros((2, N))
-    share = np.eye(2) - M.T @ M
+    share = EYE2 - M.T @ M
     H[:, BG.start:BG.start + 2] = share * duration
     H[:, SPIN] = share * turn
-    sigma = s.sensor_sums + 0.1 * float(np.linalg.norm(vehicle_m))  # the mean-rotation model's error
-    return predicted - np.asarray(sums, dtype=float), H, np.eye(2) * sigma**2
+    sigma = s.sensor_sums + 0.1 * math.hypot(vehicle_m[0], vehicle_m[1])  # the mean-rotation model's error
+    return predicted - np.asarray(sums, dtype=float), H, EYE2 * sigma**2
 
 
 def position_fix(predicted_minus_fix_ned: NDArray, c_nb: NDArray, lever_b: NDArray, sigma_h: float,

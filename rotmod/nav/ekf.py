@@ -43,6 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.linalg import get_lapack_funcs
 
 N = 19
 POS, VEL, ATT, BG, BA = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), slice(12, 15)
@@ -50,6 +51,9 @@ SCALE, RADIUS = 15, 16
 SPIN = slice(17, 19)  #: the spin axis's tilt in the sensor frame (x, y), rad
 PINNED = [2, 5]  #: height and vertical velocity, held on a level road
 DEG = np.pi / 180.0
+#: LAPACK's symmetric positive definite solver, called directly: ``np.linalg.solve``'s overhead
+#: is twice its arithmetic on the filter's few-row systems, at every increment
+_POSV = get_lapack_funcs("posv", (np.zeros((1, 1)),))
 
 
 @dataclass(frozen=True)
@@ -117,8 +121,6 @@ class ErrorStateFilter:
                               [s.axis_scale, s.radius_scale, s.spin_tilt, s.spin_tilt]])
         self.P = np.diag(sig**2)
         self._F = np.eye(N)
-        self._eye3 = np.eye(3)
-        self._diag = np.diag_indices(N)
         q = np.zeros(N)
         q[VEL], q[ATT] = s.accel_noise**2, s.gyro_noise**2
         q[BG], q[BA] = s.gyro_bias_walk**2, s.accel_bias_walk**2
@@ -130,8 +132,10 @@ class ErrorStateFilter:
 
     def _pin(self) -> None:
         if self.hold:  # height and vertical velocity are not estimated
-            self.P[PINNED, :] = 0.0
-            self.P[:, PINNED] = 0.0
+            P = self.P
+            for k in PINNED:  # a row and a column at a time: cheaper than fancy indexing, per increment
+                P[k] = 0.0
+                P[:, k] = 0.0
 
     def predict(self, duration: float, dv_n: NDArray, c_nm: NDArray, gyro_h: NDArray, accel_h: NDArray,
                 turn: float, on_wheel: bool) -> None:
@@ -145,14 +149,16 @@ class ErrorStateFilter:
         """
         T = duration
         F = self._F
-        F[POS, VEL] = self._eye3 * T
-        F[VEL, ATT] = skew(dv_n)
+        F[0, 3] = F[1, 4] = F[2, 5] = T  # POS, VEL: the identity times T
+        x, y, z = float(dv_n[0]), float(dv_n[1]), float(dv_n[2])
+        F[3, 7], F[3, 8], F[4, 6], F[4, 8], F[5, 6], F[5, 7] = -z, y, z, -x, -y, x  # VEL, ATT: [dv_n x]
         F[VEL, BA] = -(c_nm @ accel_h) * T
-        F[ATT, BG] = (c_nm @ gyro_h) * T
+        g = c_nm @ gyro_h
+        F[ATT, BG] = g * T
         F[ATT, SCALE] = c_nm[:, 2] * turn
-        F[ATT, SPIN] = (c_nm @ gyro_h)[:, :2] * turn
+        F[ATT, SPIN] = g[:, :2] * turn
         P = F @ self.P @ F.T
-        P[self._diag] += self._q_rate * T if on_wheel else self._q_rate_fixed * T
+        P.flat[::N + 1] += self._q_rate * T if on_wheel else self._q_rate_fixed * T  # the diagonal
         self.P = P
         self._pin()
 
@@ -165,7 +171,10 @@ class ErrorStateFilter:
         """
         PHt = self.P @ H.T
         S = H @ PHt + R
-        K = np.linalg.solve(S, PHt.T).T
+        _, KT, info = _POSV(S, PHt.T)  # S is symmetric positive definite: Cholesky (LAPACK posv)
+        if info:
+            raise np.linalg.LinAlgError(f"innovation covariance not positive definite (posv info {info})")
+        K = KT.T
         dx = K @ residual
         P = self.P - K @ PHt.T
         self.P = 0.5 * (P + P.T)  # the pinned rows stay zero: their gain is zero

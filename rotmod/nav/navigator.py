@@ -24,6 +24,7 @@ Units: s, rad, m/s. Frames: m mount, b body FRD, n NED.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections import deque
 
 import numpy as np
@@ -31,7 +32,7 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from rotmod import earth
-from rotmod.frames import cross3, rotation_z, rotvec_matrix
+from rotmod.frames import rotation_z, rotvec_matrix
 from rotmod.mount import Mount
 from rotmod.nav import aiding
 from rotmod.nav.alignment import align
@@ -63,6 +64,7 @@ COAST_TOLERANCE_S = 1e-3  #: s: an increment starting later than the solution's 
 COURSE_DISTANCE_M = 5.0  #: m of GNSS track the heading is found over (``heading_from_gnss``)
 COURSE_SIGMA = np.deg2rad(5.0)  #: rad, the heading's uncertainty once found from the course
 GATE_CHI2 = 100.0  #: a GNSS fix with its horizontal innovation beyond this (chi-square, 2 dof) jumped
+EYE3 = np.eye(3)
 
 
 class Aiding:
@@ -121,6 +123,8 @@ class RevolutionNavigator:
         self._odo = {"turn": 0.0, "time": 0.0, "nav": 0.0, "ok": True, "started": False}
         self._pulse_seen = False
         self._queued: list[tuple[NDArray, NDArray, NDArray]] = []
+        #: the vehicle-frame velocity and its H at this increment's end, while its updates are made
+        self._vehicle: tuple[NDArray, NDArray] | None = None
         self.c_bm = c_bm
         self._c_mb = c_bm.inv().as_matrix()
         self._c_bm = c_bm.as_matrix()
@@ -138,7 +142,7 @@ class RevolutionNavigator:
         self._time_sum = np.zeros((4, 3))
         self._applied_sum = np.zeros(3)
         # the chain since the last index pulse: raw axis component, turn, duration, r
-        self._chain = np.zeros(4)
+        self._chain = [0.0, 0.0, 0.0, 0.0]
         self._chain_ok = True
         self._chain_started = False  # the record may open between pulses
         self.position = 0  #: the main IMU's position (a reoriented module), the closure slot in use
@@ -161,11 +165,9 @@ class RevolutionNavigator:
         bias. ``frame_rotation_m`` is :meth:`frame_rotation_m`, where the caller has it.
         """
         w = self.frame_rotation_m() if frame_rotation_m is None else frame_rotation_m
-        a = w * duration
-        c = np.array(dtheta_m, dtype=float)
-        c[2] -= turn
-        c -= a
-        return float(a[2] + 0.5 * cross3(a, c)[2])
+        ax, ay, az = float(w[0]) * duration, float(w[1]) * duration, float(w[2]) * duration
+        cx, cy = float(dtheta_m[0]) - ax, float(dtheta_m[1]) - ay  # c's z does not enter (a x c)_z
+        return az + 0.5 * (ax * cy - ay * cx)
 
     def feed(self, inc: Increment) -> NavState:
         """One increment (mount frame, axis component holding the turn); returns the new state.
@@ -188,7 +190,7 @@ class RevolutionNavigator:
         held = self.policy.holds(inc)
         w_frame = self.frame_rotation_m()  # the navigation frame's rotation, mount axes, rad/s
         if kf is not None:
-            bias_h = np.eye(3)
+            bias_h = EYE3.copy()
             bias_h[:2, :2] = bias_map(inc.angle1 - turn, turn)
             dv -= bias_h @ self.accel_bias * duration
         if self.closure is not None:
@@ -198,15 +200,19 @@ class RevolutionNavigator:
             self._raw_sum[self.position] += axis_n * raw
             self._time_sum[self.position] += axis_n * duration
             self._applied_sum += axis_n * dtheta[2]
-            self._chain += np.array([raw, turn, duration,
-                                     self.expected_axis_rotation(duration, dtheta, turn, w_frame)])
+            ch = self._chain
+            ch[0] += raw
+            ch[1] += turn
+            ch[2] += duration
+            ch[3] += self.expected_axis_rotation(duration, dtheta, turn, w_frame)
             self._chain_ok &= self.policy.may_calibrate(inc)
         if kf is not None:
             dtheta -= bias_h @ self.gyro_bias * duration
             dtheta[:2] -= bias_h[:2, :2] @ self.spin_tilt * turn
             dtheta[2] -= self.axis_scale * turn
             vehicle_xy = dtheta[:2].copy()  # the vehicle's cross-axis rotation, biases taken off
-            still_residual = dtheta - np.array([0.0, 0.0, turn]) - w_frame * duration
+            still_residual = dtheta - w_frame * duration
+            still_residual[2] -= turn
         dtheta[2] -= turn
         if held:
             # the module reports the wheel stopped: a stopped wheel is a stopped car, so
@@ -244,7 +250,7 @@ class RevolutionNavigator:
             if self._chain_ok and self._chain_started and abs(turn_c) > np.pi:
                 self.closure.update(raw_c, turn_c, dur_c, r_c, self.position)
                 self._retro_correct()
-            self._chain[:] = 0.0
+            self._chain = [0.0, 0.0, 0.0, 0.0]
             self._chain_ok = True
             self._chain_started = True
         state = self.sins.state
@@ -290,7 +296,7 @@ class RevolutionNavigator:
                 raise ValueError(f"increment at {t:.3f} s in position {position}: closure has "
                                  f"{self.closure.slots} slot(s)")
             if self._chain[2] > 0.0:
-                self._chain[:] = 0.0
+                self._chain = [0.0, 0.0, 0.0, 0.0]
                 self._chain_ok = False
         if self.filter is not None:
             s, P = self.aiding.settings, self.filter.P
@@ -366,11 +372,14 @@ class RevolutionNavigator:
             self._update(*aiding.zaru(still_residual, bias_h, inc.duration, s,
                                               axle=not pol.index_sensor))
         elif pol.constrained(inc):
-            self._update(*aiding.nhc(sd.C, sd.v, s, self._axle_b))
+            self._vehicle = aiding.vehicle_velocity(sd.C, sd.v, self._axle_b)  # odometry's too
+            self._update(*aiding.nhc(sd.C, sd.v, s, self._axle_b, self._vehicle))
         if pol.rolled(inc):
             self._odometry(inc, v0)
+        self._vehicle = None
         sums = inc.sum_dtheta_s[:2]
-        if not inc.stopped and inc.merged == 1 and not inc.saturated and np.all(np.isfinite(sums)):
+        if not inc.stopped and inc.merged == 1 and not inc.saturated and math.isfinite(sums[0]) \
+                and math.isfinite(sums[1]):
             self._update(*aiding.sensor_sums(sums, vehicle_xy, self.gyro_bias[:2], self.spin_tilt,
                                                      bias_h[:2, :2], inc.duration, inc.turn, s))
         while "gnss" in pol.updates and self.fixes and self.fixes[0].t <= sd.t + 1e-9:
@@ -444,7 +453,7 @@ class RevolutionNavigator:
         with what the speed may have changed by across it (:data:`MERGED_ACCEL`) as noise.
         """
         ch = self._odo
-        forward = aiding.vehicle_velocity(self.sins.C, 0.5 * (v0 + self.sins.v), self._axle_b)[0][0]
+        forward = float(aiding.vehicle_forward(self.sins.C, self._axle_b) @ (0.5 * (v0 + self.sins.v)))
         ch["turn"] += inc.turn
         ch["time"] += inc.duration
         ch["nav"] += forward * inc.duration
@@ -457,7 +466,7 @@ class RevolutionNavigator:
             speed = self.aiding.rolling_sign * ch["turn"] * self.aiding.wheel_radius / ch["time"]
             sd, s = self.sins, self.aiding.settings
             r, H, R = aiding.odometry(sd.C, sd.v, speed, self.radius_scale, s, self._axle_b,
-                                      None if self.policy.index_sensor else self.axis_scale)
+                                      None if self.policy.index_sensor else self.axis_scale, self._vehicle)
             if ch["merged"]:
                 # across lost increments only the mean speed is known: the present one may differ
                 # by what the vehicle can accelerate in half the span

@@ -39,7 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from rotmod import earth
-from rotmod.frames import cross3, cumulative_product, quat_multiply, rotation_z, rotvec_matrix
+from rotmod.frames import cross3, cumulative_product, matrix_quat, quat_multiply, rotation_z, rotvec_matrix
 from rotmod.types import NavState, NavTrack
 
 
@@ -61,11 +61,13 @@ class Strapdown:
             self.v[2] = 0.0
         self._accel_prev: NDArray | None = None
         self._dt_prev = 0.0
+        self._terms_key: tuple | None = None
+        self._terms: tuple = ()
 
     @property
     def c_nb(self) -> Rotation:
         """The attitude ``C_nb``."""
-        return Rotation.from_matrix(self.C, assume_valid=True)  # C is orthonormal by construction
+        return Rotation.from_quat(matrix_quat(self.C))  # C is orthonormal by construction
 
     @c_nb.setter
     def c_nb(self, value: Rotation) -> None:
@@ -77,10 +79,16 @@ class Strapdown:
 
     def earth_terms(self, lat: float, alt: float, v: NDArray
                      ) -> tuple[NDArray, NDArray, NDArray, float, float]:
+        """``(w_ie, w_en, g, R_N, R_E)`` at ``lat``, ``alt`` and NED velocity ``v`` (the last
+        call's kept: the navigator asks for the same point the next step starts from)."""
+        key = (lat, alt, float(v[0]), float(v[1]), float(v[2]))
+        if key == self._terms_key:
+            return self._terms
         rn, re, g = earth.radii_and_gravity_scalar(lat, alt)
         w_ie = np.array([earth.RATE * math.cos(lat), 0.0, -earth.RATE * math.sin(lat)])
-        w_en = np.array([v[1] / re, -v[0] / rn, -v[1] * math.tan(lat) / re])
-        return w_ie, w_en, np.array([0.0, 0.0, g]), rn, re
+        w_en = np.array([key[3] / re, -key[2] / rn, -key[3] * math.tan(lat) / re])
+        self._terms_key, self._terms = key, (w_ie, w_en, np.array([0.0, 0.0, g]), rn, re)
+        return self._terms
 
     def correct(self, d_ned: NDArray, dv_n: NDArray, phi: NDArray) -> None:
         """Take estimated errors off the solution: position (NED m), velocity (m/s), attitude.
