@@ -14,7 +14,10 @@ from collections import deque
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
+import numpy as np
+
 from rotmod.nav.config import NavConfig
+from rotmod.nav.ekf import RADIUS
 from rotmod.nav.navigator import LevelledNavigator
 from rotmod.types import Increment, NavState, PositionFix
 
@@ -83,6 +86,19 @@ class HostNavigator:
         if self.cfg.heading_from_gnss:
             out["for_heading"] = nav.fixes_for_course if nav is not None else 0
         return out
+
+    @property
+    def wheel_estimates(self) -> dict[str, float]:
+        """What the filter learnt of the wheel so far: ``rolling_radius_m`` (the nominal radius
+        times ``1 + k``) with its relative ``rolling_radius_sigma``, ``axis_gyro_scale`` (the axle
+        gyro's scale-factor error ``s``, what closure left or, without an index sensor, all of
+        it); empty without a filter."""
+        nav = self.nav.nav
+        if nav is None or nav.filter is None:
+            return {}
+        return {"rolling_radius_m": nav.aiding.wheel_radius * (1.0 + nav.radius_scale),
+                "rolling_radius_sigma": float(np.sqrt(nav.filter.P[RADIUS, RADIUS])),
+                "axis_gyro_scale": float(nav.axis_scale)}
 
     def finish(self) -> Iterator[NavRecord]:
         """Flush a record too short to finish levelling: level on what there is."""

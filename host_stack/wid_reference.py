@@ -52,7 +52,7 @@ RADIUS_SIGMA = 0.01
 GNSS_UNTIL_SPEED = 2.0  #: m/s: GNSS is used until one second after the car first exceeds this
 SPEED_WINDOW = 50  #: GNSS rows (0.5 s) the speed is smoothed over
 CLEAN_FIXES = 5  #: fixes (about 1 s) the reference's running median is taken over
-PATH_STEP_M = 5.0  #: m: the reference distance counts a step once the track has moved this far
+PATH_STEP_M = 10.0  #: m: the reference distance counts a step once the track has moved this far
 
 
 def clean_track(north: NDArray, east: NDArray) -> tuple[NDArray, NDArray]:
@@ -68,8 +68,11 @@ def path_length(north: NDArray, east: NDArray, step: float = PATH_STEP_M) -> NDA
 
     A step is counted once the track has moved ``step`` from the last counted point (and
     the remainder at the end): a receiver's jitter, at rest or on the move, adds to a path
-    summed point to point (trial06's by a quarter), not to this. Points between counted
-    ones carry the last count.
+    summed point to point (trial06's by a quarter), hardly to this: what is left grows as
+    ``sigma^2 / step`` a step (0.2 m on trial06 with 10 m steps, 1.5 m with 5 m ones), while a
+    step's chord on a turn of radius ``R`` is ``(step / R)^2 / 24`` short of its arc (0.7 % on
+    a 25 m radius, the sharpest turn of these drives, 0.2 m on trial10). Points between
+    counted ones carry the last count.
     """
     out = np.zeros(len(north))
     n0, e0, total = float(north[0]), float(east[0]), 0.0

@@ -11,6 +11,7 @@ Exit status: 0 when the work was done (rejected frames are reported, not fatal),
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import math
@@ -437,13 +438,15 @@ def _wid_wheel(args: argparse.Namespace, out: Path, chassis: tuple | None = None
     out.mkdir(parents=True, exist_ok=True)
     n = candump.write_log(frames, out / "module.log")
     cfg = ref.nav_config(side, rest_period(rec), args.wheel_radius, args.aiding, args.gnss_sigma)
+    if args.gnss_whole_drive:
+        cfg = dataclasses.replace(cfg, gnss_until=math.inf)
     run = run_host(LogFile(out / "module.log"), cfg, out / "host", fixes=ref.fixes, keep_records=False)
     if not run.navigated:
         print(f"rotmod wid: {trial}: nothing navigated", file=sys.stderr)
         return 1, {}
     figures, hz = ref.score(run.track)
     report = {"trial": trial.name, "wheel": args.wheel, "mount": side, "frames": n, "aiding": args.aiding,
-              **figures}
+              **figures, **run.navigator.wheel_estimates}
     chassis = chassis if chassis is not None else _chassis_yaw(trial)
     if chassis is not None:  # the chassis IMU, on the wheels' clock: does this wheel steer?
         departure = steering_departure(run.track, *chassis, cfg.gnss_until)
@@ -604,6 +607,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the car's rolling radius, m (known to 1 %%; default the WID car's)")
     p.add_argument("--gnss-sigma", type=_number(float, 0.0, 100.0, lo_open=True), default=0.05,
                    help="GNSS-RTK horizontal sigma, m")
+    p.add_argument("--gnss-whole-drive", action="store_true",
+                   help="use the GNSS throughout (a calibration run), not only until 1 s after 2 m/s")
     p.add_argument("--out", default="out/wid")
     p.set_defaults(func=_cmd_wid)
     p = sub.add_parser("demo", help="ECU and host together on a bus (virtual by default)")

@@ -61,7 +61,7 @@ def test_steered_wheels_depart_from_the_chassis_and_rear_ones_do_not():
 def test_the_reference_path_is_the_roads_not_the_receivers_jitter():
     """A straight 100 m road and a 20 m radius quarter circle, fixes at 0.5 m spacing with 0.2 m
     jitter and a few jumps of 3 m: summed fix to fix the path is far longer; cleaned and counted in
-    5 m steps it is the road's to 1 % (closed forms: 100 m, 10 pi m)."""
+    10 m steps it is the road's to 1 % and half a metre (closed forms: 100 m, 10 pi m)."""
     rng = np.random.default_rng(1)
     s = np.arange(0.0, 100.0, 0.5)
     for north, east, length in ((s, 0.0 * s, 100.0),

@@ -80,10 +80,14 @@ def test_wid_command_aligns_the_clocks_reports_and_finds_the_rear_wheels(tmp_pat
     for key in ("distance_m", "horizontal_error_end_m", "horizontal_error_max_m", "horizontal_error_rms_m",
                 "error_end_pct_of_distance"):
         assert np.isfinite(rep[key])
-    # the road's 145 m: the fixes summed one to the next (the README's 184 m) count the receiver's jumps
+    # the road's 143 m: the fixes summed one to the next (the README's 184 m) count the receiver's jumps
     assert 140.0 < rep["distance_m"] < 150.0
     assert abs(rep["imu_to_gnss_offset_s"]) < 2.0 and rep["gnss_until_s"] > rep["motion_start_s"]
     assert rep["mount"] == "wheel-right"  # IMU1/IMU2 turn negatively about z driving forward
+    # what the filter learnt: the axle gyro reads 0.34 % low (gravity turning about the axle says
+    # so, the whole drive), the radius stays within its 1 % of the car's 0.288 m
+    assert -0.006 < rep["axis_gyro_scale"] < -0.001
+    assert abs(rep["rolling_radius_m"] / 0.288 - 1.0) < 2.0 * rep["rolling_radius_sigma"] < 0.03
     assert (tmp_path / "IMU2" / "map.png").stat().st_size > 10000
     assert (tmp_path / "IMU2" / "module.log").exists()
     wheels = json.loads((tmp_path / "wheels.json").read_text())
