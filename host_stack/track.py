@@ -43,7 +43,7 @@ class Track:
             return
         s = rec.state
         self._cols.extend((rec.t, s.lat, s.lon, s.alt))
-        self._cols.extend(s.c_nb.as_quat())
+        self._cols.extend(s.quat)
         if len(self) >= self.max_records:
             kept = self._table()[::2].copy()
             self._cols = array("d", kept.ravel().tolist())

@@ -24,6 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
+from rotmod.frames import matrix_quat
+
 TWO_PI = 2.0 * np.pi
 
 
@@ -192,6 +194,42 @@ class NavState:
 
     def copy(self) -> NavState:
         return replace(self, velocity_n=np.array(self.velocity_n, dtype=float))
+
+    @classmethod
+    def from_matrix(cls, t: float, lat: float, lon: float, alt: float, velocity_n: NDArray,
+                    c_nb_matrix: NDArray) -> NavState:
+        """A state whose attitude is the orthonormal matrix ``C_nb`` (not copied: the caller's
+        never changes in place), :attr:`c_nb` built from it when first asked for: a SINS's
+        state at every step, most never asked for a Rotation (a track keeps :attr:`quat`)."""
+        state = cls(t, lat, lon, alt, velocity_n, None)
+        state.__dict__["_c_nb_matrix"] = c_nb_matrix
+        return state
+
+    @property
+    def quat(self) -> NDArray:
+        """``C_nb`` as a unit quaternion, scipy's scalar-last order."""
+        m = self.__dict__.get("_c_nb_matrix")
+        if m is not None and self.__dict__.get("_c_nb") is None:
+            return matrix_quat(m)
+        return self.c_nb.as_quat()
+
+
+def _c_nb_get(self: NavState) -> Rotation:
+    r = self.__dict__.get("_c_nb")
+    if r is None and self.__dict__.get("_c_nb_matrix") is not None:
+        r = self.__dict__["_c_nb"] = Rotation.from_quat(matrix_quat(self.__dict__["_c_nb_matrix"]))
+    return r
+
+
+def _c_nb_set(self: NavState, value: Rotation | None) -> None:
+    self.__dict__["_c_nb"] = value
+    self.__dict__.pop("_c_nb_matrix", None)  # a new attitude replaces the matrix's
+
+
+# NavState.c_nb, the attitude: given as a Rotation, or built on first use from the matrix of
+# :meth:`NavState.from_matrix` (a property over the dataclass field: the generated __init__,
+# replace, eq and repr all go through it)
+NavState.c_nb = property(_c_nb_get, _c_nb_set, doc="The attitude ``C_nb`` (a Rotation).")
 
 
 @dataclass

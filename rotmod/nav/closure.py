@@ -86,13 +86,17 @@ class ClosureCalibrator:
     def update(self, dtheta_z: float, turn: float, duration: float, vehicle_rotation: float = 0.0,
                slot: int = 0) -> None:
         """Add one full revolution: measured axis component, exact turn, duration, known ``r``."""
-        h = np.zeros(2 * self.slots)
-        h[2 * slot:2 * slot + 2] = turn + vehicle_rotation, duration
         y = dtheta_z - turn - vehicle_rotation
-        if self.cumulative:
-            self._totals += np.concatenate([[y], h])
-            y, h = self._totals[0], self._totals[1:].copy()
+        if self.cumulative:  # element by element: a revolution's few numbers, at every revolution
+            tot = self._totals
+            tot[0] += y
+            tot[1 + 2 * slot] += turn + vehicle_rotation
+            tot[2 + 2 * slot] += duration
+            y, h = float(tot[0]), tot[1:].copy()
+        else:
+            h = np.zeros(2 * self.slots)
+            h[2 * slot:2 * slot + 2] = turn + vehicle_rotation, duration
         ph = self.P @ h
         k = ph / (h @ ph + self.sigma_revolution**2)
         self.x = self.x + k * (y - h @ self.x)
-        self.P = self.P - np.outer(k, ph)
+        self.P = self.P - k[:, None] * ph

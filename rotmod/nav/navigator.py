@@ -496,9 +496,10 @@ class RevolutionNavigator:
         standstill, before the estimate settles, would otherwise leave a permanent
         tilt (0.08 deg/s of axle-gyro bias over a 10 s stop is 0.8 deg).
         """
-        est = self.closure.x.reshape(-1, 2, 1)  # per slot: scale, bias
-        n = len(est)
-        ideal = np.sum((self._raw_sum[:n] - est[:, 1] * self._time_sum[:n]) / (1.0 + est[:, 0]), axis=0)
+        x = self.closure.x  # per slot: scale, bias
+        ideal = (self._raw_sum[0] - x[1] * self._time_sum[0]) / (1.0 + x[0])
+        for k in range(1, len(x) // 2):  # a slot at a time: mostly one, at every revolution
+            ideal = ideal + (self._raw_sum[k] - x[2 * k + 1] * self._time_sum[k]) / (1.0 + x[2 * k])
         delta_n = self._applied_sum - ideal
         self.sins.C = rotvec_matrix(-delta_n) @ self.sins.C
         self._applied_sum = ideal

@@ -73,7 +73,7 @@ class Strapdown:
 
     @property
     def state(self) -> NavState:
-        return NavState(self.t, self.lat, self.lon, self.alt, self.v.copy(), self.c_nb)
+        return NavState.from_matrix(self.t, self.lat, self.lon, self.alt, self.v.copy(), self.C)
 
     def earth_terms(self, lat: float, alt: float, v: NDArray
                      ) -> tuple[NDArray, NDArray, NDArray, float, float]:
