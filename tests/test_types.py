@@ -29,3 +29,23 @@ def test_track_from_states_keeps_every_field():
     tr = NavTrack.from_states(states)
     assert np.array_equal(tr.t, [0, 1, 2, 3]) and np.allclose(tr.alt, [0, 10, 20, 30])
     assert np.allclose(tr.c_nb[3].as_euler("zyx")[0], 0.3) and np.allclose(tr.velocity_n[2], [2, 0, 0])
+
+
+def test_a_state_from_a_matrix_builds_its_rotation_only_when_asked_and_equal():
+    """``NavState.from_matrix`` (the SINS's state at every step): the quaternion straight from the
+    matrix equals scipy's; ``c_nb`` built on first use is the same rotation; replace and copy carry
+    it; a new ``c_nb`` replaces the matrix's."""
+    import dataclasses
+
+    r = Rotation.from_euler("zyx", [2.9, -0.4, 0.7])
+    s = NavState.from_matrix(1.0, 0.5, 0.6, 10.0, np.array([1.0, 2.0, 0.0]), r.as_matrix())
+    assert "_c_nb" not in s.__dict__ or s.__dict__["_c_nb"] is None  # nothing built yet
+    assert np.allclose(s.quat, r.as_quat(canonical=True), atol=1e-15)
+    assert np.allclose(s.c_nb.as_matrix(), r.as_matrix(), atol=1e-15)
+    t = dataclasses.replace(s, t=2.0)
+    assert t.t == 2.0 and np.allclose(t.c_nb.as_matrix(), r.as_matrix(), atol=1e-15)
+    assert np.allclose(s.copy().quat, s.quat)
+    s.c_nb = Rotation.identity()
+    assert np.allclose(s.quat, [0.0, 0.0, 0.0, 1.0])
+    plain = NavState(0.0, 0.0, 0.0, 0.0, np.zeros(3), r)
+    assert np.allclose(plain.quat, r.as_quat())
