@@ -21,24 +21,28 @@ from module_fw import simulation
 from rotmod.sim import scenario
 
 CHILD = """
-import sys
+import resource, sys
+from pathlib import Path
+from host_stack.front_end import LogFile
 from host_stack.pipeline import run_host
-from host_stack.receive import read_log
 from rotmod.sim import scenario
 cfg = scenario.build("field", "wheel", seed=0, laps=1).nav  # the start is the same for any laps
-run = run_host(read_log(sys.argv[1]), cfg, sys.argv[2], keep_records=False)
-# VmHWM, the peak of this process's own memory: ru_maxrss would carry the parent's over exec
+run = run_host(LogFile(Path(sys.argv[1])), cfg, sys.argv[2], keep_records=False)
+# VmHWM, the peak of this process's own memory: ru_maxrss would carry the parent's over exec;
+# the front-end worker's (forked: the pages it shares with this one counted in both) from the
+# children's ru_maxrss once it has been joined
 hwm = next(line for line in open("/proc/self/status") if line.startswith("VmHWM:")).split()[1]
-print(hwm, len(run.track))
+print(hwm, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss, len(run.track))
 """
 
 
-def peak_rss_mb(log: Path, out: Path) -> tuple[float, int]:
-    """Peak RSS (MB) of a process navigating ``log``, and its navigation records."""
+def peak_rss_mb(log: Path, out: Path) -> tuple[float, float, int]:
+    """Peak RSS (MB) of a process navigating ``log`` as ``rotmod navigate`` does, of its front-end
+    worker, and the navigation records."""
     res = subprocess.run([sys.executable, "-c", CHILD, str(log), str(out)], check=True,
                          capture_output=True, text=True)
-    kb, n = res.stdout.split()
-    return int(kb) / 1024.0, int(n)
+    kb, worker_kb, n = res.stdout.split()
+    return int(kb) / 1024.0, int(worker_kb) / 1024.0, int(n)
 
 
 def main() -> None:
@@ -53,9 +57,11 @@ def main() -> None:
         print(f"{laps}-lap log: {n} frames, {log.stat().st_size / 1e6:.0f} MB (built in "
               f"{time.perf_counter() - t:.0f} s)", flush=True)
         rows[laps] = peak_rss_mb(log, tmp / f"out{laps}")
-    (a, na), (b, nb) = rows[1], rows[20]
+    (a, wa, na), (b, wb, nb) = rows[1], rows[20]
     print(f"host peak memory (max RSS): 1 lap {a:.0f} MB ({na} records), 20 laps {b:.0f} MB ({nb} records): "
           f"{b - a:+.1f} MB for 19 more laps, {(b - a) / 19:.2f} MB a lap; target at most +20 MB")
+    print(f"its front-end worker (forked, sharing the host's pages): 1 lap {wa:.0f} MB, 20 laps {wb:.0f} MB: "
+          f"{wb - wa:+.1f} MB")
 
 
 if __name__ == "__main__":
