@@ -49,6 +49,9 @@ GNSS_TIME_SIGMA = 0.05
 #: pressure, load and wear (a 5 to 11 s GNSS window, a few metres of jittering fixes, cannot
 #: learn it to better than a few per cent: trial06's says 8 % less than the wheel rolled)
 RADIUS_SIGMA = 0.01
+#: m: the antenna's lever arm to the wheel hub is not in the dataset; a roof antenna amid a car
+#: of this size (wheelbase 2.6 m, track 1.45 m: the Roomster's) is about 1.5 m from every hub
+LEVER_SIGMA = 1.5
 GNSS_UNTIL_SPEED = 2.0  #: m/s: GNSS is used until one second after the car first exceeds this
 SPEED_WINDOW = 50  #: GNSS rows (0.5 s) the speed is smoothed over
 CLEAN_FIXES = 5  #: fixes (about 1 s) the reference's running median is taken over
@@ -138,7 +141,7 @@ class WidReference:
                          align_s=max(min(rest_s - 0.5, 9.0), 0.5), updates=AIDING_MODES[aiding],
                          gnss_until=self.gnss_until_s, index_sensor=False, wheel_radius=wheel_radius,
                          wheel_radius_sigma=RADIUS_SIGMA,
-                         gnss_sigma_h=sigma_h, gnss_time_sigma=GNSS_TIME_SIGMA)
+                         gnss_sigma_h=sigma_h, gnss_time_sigma=GNSS_TIME_SIGMA, gnss_lever_sigma=LEVER_SIGMA)
 
     def score(self, records: list[NavRecord] | Track) -> tuple[dict, NDArray]:
         """Error figures against the GNSS track (interpolated at the records' times), and the error (m)."""

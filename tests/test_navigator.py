@@ -73,3 +73,23 @@ def test_expected_axis_rotation_is_the_earth_rate_at_rest():
     from rotmod import earth
 
     assert np.isclose(nav.expected_axis_rotation(2.0, np.zeros(3), 0.0), earth.rate_n(0.5)[2] * 2.0)
+
+
+def test_an_unknown_lever_arm_widens_the_fixes_by_the_chord_of_the_turn():
+    """With the antenna's lever arm unknown (``gnss_lever_sigma`` l), a fix after the vehicle turned
+    by dpsi from its heading at the first fix is uncertain by ``2 l sin(dpsi / 2)`` more: 0 straight
+    on, l sqrt(2) after a quarter turn, 2 l after a half turn (either way round); none when known."""
+    from scipy.spatial.transform import Rotation
+
+    from rotmod.mount import Mount
+
+    st0 = NavState(0.0, 0.5, 0.0, 0.0, np.zeros(3), Rotation.from_euler("z", 0.3))
+    mount = Mount(kind="chassis")
+    for lever, want in ((1.5, (0.0, 1.5 * np.sqrt(2), 3.0, 1.5 * np.sqrt(2))), (0.0, (0.0,) * 4)):
+        nav = navigator.RevolutionNavigator(st0, mount.c_bm, MountPolicy.for_mount(mount),
+                                            aiding_setup=navigator.Aiding(gnss_lever_sigma=lever))
+        got = []
+        for turn in (0.0, np.pi / 2, np.pi, -np.pi / 2):
+            nav.sins.C = Rotation.from_euler("z", 0.3 + turn).as_matrix()
+            got.append(nav._lever_uncertainty())
+        assert np.allclose(got, want, atol=1e-12)

@@ -48,6 +48,10 @@ class NavConfig:
     gnss_sigma_h: float | None = None  #: m, overrides the fixes' own horizontal sigma when given
     #: s, the fixes' time-tag uncertainty: the speed times it adds to their horizontal sigma
     gnss_time_sigma: float = 0.0
+    #: m, the antenna's horizontal distance from the navigated point where the lever arm is not
+    #: known (``gnss_lever_b`` then zero): as the vehicle turns, the fixes move against it by up to
+    #: twice this times the sine of half the turn, which their sigma takes (0: the lever arm known)
+    gnss_lever_sigma: float = 0.0
 
     def __post_init__(self) -> None:
         Mount(kind=self.mount)  # an unknown mount kind raises here
@@ -58,6 +62,8 @@ class NavConfig:
         object.__setattr__(self, "gnss_lever_b", tuple(float(x) for x in self.gnss_lever_b))
         if not 0.0 < self.heading_sigma <= math.pi:
             raise ValueError(f"heading sigma must be above 0 and at most pi rad, not {self.heading_sigma}")
+        if not 0.0 <= self.gnss_lever_sigma <= 100.0:
+            raise ValueError(f"GNSS lever-arm sigma must be 0 to 100 m, not {self.gnss_lever_sigma}")
         if not 0.0 <= self.gnss_time_sigma <= 1.0:
             raise ValueError(f"GNSS time-tag sigma must be 0 to 1 s, not {self.gnss_time_sigma}")
         if not 0.05 <= self.wheel_radius <= 2.0:

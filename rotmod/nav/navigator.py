@@ -73,7 +73,8 @@ class Aiding:
     def __init__(self, settings: FilterSettings = DEFAULT_SETTINGS, wheel_radius: float = 0.3,
                  rolling_sign: float = -1.0, gnss_lever_b: tuple[float, float, float] = (0.0, 0.0, 0.0),
                  gnss_until: float = float("inf"), gnss_sigma_h: float | None = None,
-                 gnss_time_sigma: float = 0.0, heading_from_gnss: bool = False) -> None:
+                 gnss_time_sigma: float = 0.0, heading_from_gnss: bool = False,
+                 gnss_lever_sigma: float = 0.0) -> None:
         self.settings = settings
         self.wheel_radius = wheel_radius
         self.rolling_sign = rolling_sign
@@ -82,6 +83,7 @@ class Aiding:
         self.gnss_sigma_h = gnss_sigma_h
         self.gnss_time_sigma = gnss_time_sigma
         self.heading_from_gnss = heading_from_gnss
+        self.gnss_lever_sigma = gnss_lever_sigma
 
     def in_window(self, fix: PositionFix) -> bool:
         """True when ``fix`` falls in the GNSS window (up to :attr:`gnss_until`)."""
@@ -95,7 +97,8 @@ class Aiding:
             settings = dataclasses.replace(settings, axis_scale=ENCODERLESS_SCALE_SIGMA,
                                            axis_gyro_bias=settings.gyro_bias)
         return cls(settings, cfg.wheel_radius, Mount(kind=cfg.mount).rolling_sign, cfg.gnss_lever_b,
-                   cfg.gnss_until, cfg.gnss_sigma_h, cfg.gnss_time_sigma, cfg.heading_from_gnss)
+                   cfg.gnss_until, cfg.gnss_sigma_h, cfg.gnss_time_sigma, cfg.heading_from_gnss,
+                   cfg.gnss_lever_sigma)
 
 
 class RevolutionNavigator:
@@ -120,6 +123,7 @@ class RevolutionNavigator:
         self.fixes_used = 0  #: GNSS fixes the filter took
         self.fixes_for_course = 0  #: GNSS fixes that only found the heading
         self.fixes_rejected = 0  #: GNSS fixes the innovation test kept out
+        self._fix_heading: float | None = None  #: rad, the vehicle's heading at the first fix taken
         self._odo = {"turn": 0.0, "time": 0.0, "nav": 0.0, "ok": True, "started": False}
         self._pulse_seen = False
         self._queued: list[tuple[NDArray, NDArray, NDArray]] = []
@@ -390,8 +394,9 @@ class RevolutionNavigator:
                 if not self.heading_found:  # a fix against a heading not yet known teaches the filter wrong
                     self.fixes_for_course += 1
                     continue
-            sigma_h = float(np.hypot(self.aiding.gnss_sigma_h or fix.sigma_h,
-                                     np.hypot(sd.v[0], sd.v[1]) * self.aiding.gnss_time_sigma))
+            sigma_h = float(np.hypot(np.hypot(self.aiding.gnss_sigma_h or fix.sigma_h,
+                                              np.hypot(sd.v[0], sd.v[1]) * self.aiding.gnss_time_sigma),
+                                     self._lever_uncertainty()))
             r, H, R = aiding.position_fix(predicted_minus_fix, sd.C, self.aiding.gnss_lever_b, sigma_h,
                                           max(fix.sigma_v, sigma_h))
             if self._outlier(r[:2], H[:2], R[:2, :2]):
@@ -426,6 +431,22 @@ class RevolutionNavigator:
             heading = ATT.start + 2
             self.filter.P[heading, heading] = max(self.filter.P[heading, heading], COURSE_SIGMA**2)
         return self._predicted_minus_fix(fix)
+
+    def _lever_uncertainty(self) -> float:
+        """m: how far an unknown antenna lever arm (``gnss_lever_sigma`` long, horizontal) has moved
+        the fixes against the navigated point since the first fix, ``2 l sin(dpsi / 2)`` with
+        ``dpsi`` the vehicle's turn since then. The start position came from the antenna, so
+        the lever arm is in it; what the fixes then say of the heading is wrong by as much as
+        the lever arm turned with the vehicle, and their sigma takes it (0 where it is known)."""
+        lever = self.aiding.gnss_lever_sigma
+        if lever <= 0.0:
+            return 0.0
+        f = aiding.vehicle_forward(self.sins.C, self._axle_b)
+        heading = math.atan2(f[1], f[0])
+        if self._fix_heading is None:
+            self._fix_heading = heading
+        dpsi = (heading - self._fix_heading + math.pi) % (2.0 * math.pi) - math.pi
+        return 2.0 * lever * abs(math.sin(0.5 * dpsi))
 
     def _predicted_minus_fix(self, fix: PositionFix) -> NDArray:
         """The antenna's predicted position (navigated point plus the lever arm, taken back to
