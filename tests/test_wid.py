@@ -95,7 +95,24 @@ def test_wid_command_aligns_the_clocks_reports_and_finds_the_rear_wheels(tmp_pat
     assert wheels["rear"] == ["IMU2", "IMU4"]
     dep = wheels["steering_departure_deg"]
     assert max(dep["IMU2"], dep["IMU4"]) * 1.5 < min(dep["IMU1"], dep["IMU3"])
-    # encoder-less, GNSS for five seconds of driving: every wheel within 3 % of the distance (it was 75 %;
-    # 2.2 to 4.4 % before the odometry took the axis gyro's scale and the radius its 1 % prior)
-    assert all(v < 3.0 for v in wheels["error_end_pct_of_distance"].values()), wheels
+    # encoder-less, GNSS for five seconds of driving: every wheel within 3 % of the distance, the rear
+    # ones 2.5 % (1.8 and 2.1 % now; it was 75 %, then 4.3 % before the radius, the axle gyro's scale
+    # in the odometry and the lever arm's uncertainty)
+    pct = wheels["error_end_pct_of_distance"]
+    assert all(v < 3.0 for v in pct.values()) and max(pct["IMU2"], pct["IMU4"]) < 2.5, wheels
     assert "rear (non-steering) wheels, from the data: IMU2, IMU4" in capsys.readouterr().out
+
+
+def test_trial10_rear_wheels_end_within_two_percent(tmp_path):
+    """trial10 (189 m, turns of 100, 60 and 30 deg, GNSS for 11 s of driving): the rear wheels end
+    within 2 % of the distance (1.3 and 1.7 % now; 2.4 and 3.6 % before the radius, the axle gyro's
+    scale in the odometry and the lever arm's uncertainty), with the same configuration as trial06."""
+    from rotmod_cli.main import main
+
+    if not (WID / "trial10").exists():
+        pytest.skip(f"no WID trial10 under {WID}")
+    for wheel in ("IMU2", "IMU4"):
+        assert main(["wid", str(WID / "trial10"), "--wheel", wheel, "--out", str(tmp_path / wheel)]) == 0
+        rep = json.loads((tmp_path / wheel / "report.json").read_text())
+        assert 185.0 < rep["distance_m"] < 195.0
+        assert rep["error_end_pct_of_distance"] < 2.0, (wheel, rep["error_end_pct_of_distance"])
