@@ -21,8 +21,6 @@ from pathlib import Path
 import numpy as np
 
 import dbc
-from host_stack.assemble import IncrementAssembler
-from host_stack.decode import FrameDecoder
 from host_stack.front_end import MODULE_FRAMES, FrontEnd, LogFile, worker_batches
 from host_stack.navigate import HostNavigator, NavRecord
 from host_stack.outputs import GpxWriter, NavCsvWriter, plot_track, write_json
@@ -80,57 +78,34 @@ class HostRun:
     navigator: HostNavigator | None = None
 
     @property
-    def decoder(self) -> FrameDecoder:
-        return self.front.decoder
-
-    @property
-    def assembler(self) -> IncrementAssembler:
-        return self.front.assembler
-
-    @property
-    def unreadable(self) -> list[str]:
-        """The first :data:`host_stack.front_end.UNREADABLE_KEPT` unreadable lines, quoted."""
-        return self.front.unreadable
-
-    @property
-    def unreadable_count(self) -> int:
-        return self.front.unreadable_count
-
-    @property
-    def status_frames(self) -> int:
-        return self.front.status_frames
-
-    @property
-    def pulses(self) -> int:
-        return self.front.pulses
-
-    @property
     def navigated(self) -> bool:
         return len(self.track) > 0
 
     def report(self, reference: Reference | None = None) -> dict:
-        rej: Counter[str] = Counter(self.decoder.rejected)
-        if self.unreadable_count:
-            rej["unreadable_line"] = self.unreadable_count
-        dropped = {k: int(self.assembler.counts[k]) for k in INCREMENT_DROPS if self.assembler.counts.get(k)}
+        f = self.front
+        dec, counts = f.decoder, f.assembler.counts
+        rej: Counter[str] = Counter(dec.rejected)
+        if f.unreadable_count:
+            rej["unreadable_line"] = f.unreadable_count
+        dropped = {k: int(counts[k]) for k in INCREMENT_DROPS if counts.get(k)}
         out = {
             "completed": self.completed,
             # frames: seen = accepted + rejected; what the assembler then could not use is counted
             # apart, by increment (and repeated frames), under increments_dropped
-            "frames_seen": self.decoder.seen + self.unreadable_count,
-            "frames_accepted": self.decoder.accepted,
+            "frames_seen": dec.seen + f.unreadable_count,
+            "frames_accepted": dec.accepted,
             "frames_rejected": dict(rej),
             "frames_rejected_total": int(sum(rej.values())),
             "increments_dropped": dropped,
-            "rejection_examples": dict(self.decoder.examples),
-            "unreadable_lines": self.unreadable,
-            "counter_jumps": int(self.decoder.notes.get("counter_jump", 0)),
-            "index_pulses": self.pulses,
-            "status_frames": self.status_frames,
-            "increments": int(self.assembler.counts.get("increments", 0)),
-            "gaps": int(self.assembler.counts.get("gaps", 0)),
-            "lost_increments": int(self.assembler.counts.get("lost_increments", 0)),
-            "module_restarts": int(self.assembler.counts.get("restarts", 0)),
+            "rejection_examples": dict(dec.examples),
+            "unreadable_lines": f.unreadable,
+            "counter_jumps": int(dec.notes.get("counter_jump", 0)),
+            "index_pulses": f.pulses,
+            "status_frames": f.status_frames,
+            "increments": int(counts.get("increments", 0)),
+            "gaps": int(counts.get("gaps", 0)),
+            "lost_increments": int(counts.get("lost_increments", 0)),
+            "module_restarts": int(counts.get("restarts", 0)),
             "navigation_records": self.track.count,
         }
         out.update(self.live)
@@ -215,8 +190,8 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
             csvw.write(rec)
             gpx.write(rec)
         if publisher is not None:
-            counts = run.assembler.counts
-            publisher.publish(rec, counts.get("increments", 0), int(sum(run.decoder.rejected.values())),
+            counts = run.front.assembler.counts
+            publisher.publish(rec, counts.get("increments", 0), int(sum(run.front.decoder.rejected.values())),
                               counts.get("gaps", 0))
         if on_record is not None:
             on_record(rec)

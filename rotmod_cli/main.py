@@ -189,9 +189,9 @@ def _cmd_navigate(args: argparse.Namespace) -> int:
     if not run.navigated:
         print(f"rotmod navigate: {log}: no usable increment found", file=sys.stderr)
         return 1
-    if run.unreadable_count:  # navigated around it, but the input is damaged: say so in the status too
-        print(f"rotmod navigate: {log}: {run.unreadable_count} unreadable line(s) or record(s), the first "
-              f"{run.unreadable[0]}", file=sys.stderr)
+    if run.front.unreadable_count:  # navigated around it, but the input is damaged: say so in the status too
+        print(f"rotmod navigate: {log}: {run.front.unreadable_count} unreadable line(s) or record(s), the "
+              f"first {run.front.unreadable[0]}", file=sys.stderr)
         return 1
     return 0
 

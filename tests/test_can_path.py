@@ -479,7 +479,7 @@ def test_a_log_read_in_a_worker_process_navigates_exactly_as_in_one(tmp_path, wh
     fixes = scenario.gnss_fixes(sc)
     a = run_host(LogFile(path), cfg, tmp_path / "a", fixes=fixes, workers=1)
     b = run_host(LogFile(path), cfg, tmp_path / "b", fixes=fixes, workers=2)
-    assert a.report()["frames_rejected"]["unreadable_line"] == a.unreadable_count == 2
+    assert a.report()["frames_rejected"]["unreadable_line"] == a.front.unreadable_count == 2
     assert a.report() == b.report() and len(a.track) > 100
     for x, y in zip(a.track.arrays(), b.track.arrays()):
         assert np.array_equal(x, y)
