@@ -43,6 +43,15 @@ from rotmod.frames import cumulative_product, matrix_quat, quat_multiply, rotati
 from rotmod.types import NavState, NavTrack
 
 
+def earth_rates(lat: float, alt: float, vn: float, ve: float) -> tuple[float, ...]:
+    """The Earth terms of the NED mechanisation at one point, in scalars:
+    ``(w_ie north, w_ie down, w_en north, east, down, g, R_N + h, R_E + h)`` (rad/s, m/s^2, m)
+    at ``lat`` (rad), ``alt`` (m) and north and east velocity (m/s); ``w_ie`` has no east part."""
+    rn, re, g = earth.radii_and_gravity_scalar(lat, alt)
+    return (earth.RATE * math.cos(lat), -earth.RATE * math.sin(lat),
+            ve / re, -vn / rn, -ve * math.tan(lat) / re, g, rn, re)
+
+
 class Strapdown:
     """NED strapdown mechanisation stepping on body-frame increments."""
 
@@ -77,11 +86,9 @@ class Strapdown:
 
     def earth_terms(self, lat: float, alt: float, v: NDArray
                      ) -> tuple[NDArray, NDArray, NDArray, float, float]:
-        """``(w_ie, w_en, g, R_N, R_E)`` at ``lat``, ``alt`` and NED velocity ``v``."""
-        rn, re, g = earth.radii_and_gravity_scalar(lat, alt)
-        w_ie = np.array([earth.RATE * math.cos(lat), 0.0, -earth.RATE * math.sin(lat)])
-        w_en = np.array([v[1] / re, -v[0] / rn, -v[1] * math.tan(lat) / re])
-        return w_ie, w_en, np.array([0.0, 0.0, g]), rn, re
+        """``(w_ie, w_en, g, R_N, R_E)`` at ``lat``, ``alt`` and NED velocity ``v`` (:func:`earth_rates`)."""
+        ie_x, ie_z, en_x, en_y, en_z, g, rn, re = earth_rates(lat, alt, float(v[0]), float(v[1]))
+        return np.array([ie_x, 0.0, ie_z]), np.array([en_x, en_y, en_z]), np.array([0.0, 0.0, g]), rn, re
 
     def correct(self, d_ned: NDArray, dv_n: NDArray, phi: NDArray) -> None:
         """Take estimated errors off the solution: position (NED m), velocity (m/s), attitude.
@@ -113,12 +120,10 @@ class Strapdown:
 
         def velocity(lat_e: float, alt_e: float, ux: float, uy: float, uz: float) -> tuple:
             """``v + f_n - (w_in h / 2) x f_n + (g - (2 w_ie + w_en) x u) h``, the Earth terms at
-            ``lat_e, alt_e, u`` (those of :meth:`earth_terms`), in scalars: numpy's per-call
-            cost on 3-vectors is many times their arithmetic (the step 8 % faster, the same
-            to the last bit)."""
-            rn, re, g = earth.radii_and_gravity_scalar(lat_e, alt_e)
-            ie_x, ie_z = earth.RATE * math.cos(lat_e), -earth.RATE * math.sin(lat_e)
-            en_x, en_y, en_z = uy / re, -ux / rn, -uy * math.tan(lat_e) / re
+            ``lat_e, alt_e, u`` (:func:`earth_rates`), in scalars: numpy's per-call cost on
+            3-vectors is many times their arithmetic (the step 8 % faster, the same to the
+            last bit)."""
+            ie_x, ie_z, en_x, en_y, en_z, g, rn, re = earth_rates(lat_e, alt_e, ux, uy)
             wx, wy, wz = ie_x + en_x, en_y, ie_z + en_z  # w_in
             cx, cy, cz = 2.0 * ie_x + en_x, en_y, 2.0 * ie_z + en_z  # 2 w_ie + w_en
             h = 0.5 * dt
