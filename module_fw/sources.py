@@ -73,13 +73,10 @@ def simulated(samples: ImuSamples, pulses: IndexPulses | None, aux: ImuSamples |
             if pt[j] >= samples.t[0]:
                 yield Pulse(float(pt[j]), int(pd[j]))
             j += 1
-        if aux is None:
-            yield Sample(float(samples.t[k]), float(t1), samples.dtheta[k], samples.dv[k],
-                         bool(samples.saturated[k]))
-        else:
-            yield Sample(float(samples.t[k]), float(t1), samples.dtheta[k], samples.dv[k],
-                         bool(samples.saturated[k]), aux_dtheta=aux.dtheta[k], aux_dv=aux.dv[k],
-                         aux_saturated=bool(aux.saturated[k]))
+        yield Sample(float(samples.t[k]), float(t1), samples.dtheta[k], samples.dv[k],
+                     bool(samples.saturated[k]), aux_dtheta=None if aux is None else aux.dtheta[k],
+                     aux_dv=None if aux is None else aux.dv[k],
+                     aux_saturated=aux is not None and bool(aux.saturated[k]))
 
 
 @dataclass
