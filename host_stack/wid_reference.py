@@ -1,8 +1,9 @@
 """A WID trial's GNSS-RTK as the host's reference: alignment, start, GNSS window, scoring.
 
 Holds :class:`WidReference`: from the trial's ``GNSS.csv`` and the wheel's rolled
-distance on its own clock, the clock offset (both at the first 0.3 m of motion,
-:func:`rotmod.motion.time_offset`), the start position (the mean at rest), the heading
+distance on its own clock, the clock offset (the fixes over the start of motion fitted
+to the rolled distance, :func:`rotmod.motion.fitted_time_offset`, from both records' first
+0.3 m of motion, :func:`rotmod.motion.time_offset`), the start position (the mean at rest), the heading
 (the GNSS track's first metres of motion), the GNSS window (up to one second after the
 car first exceeds 2 m/s: the initialisation a wheel-odometry-plus-chassis-gyro dead
 reckoning gets on the same data), the navigation configuration and the error figures;
@@ -32,7 +33,7 @@ from host_stack.outputs import plot_track
 from host_stack.pipeline import Reference, track_arrays
 from host_stack.track import Track
 from rotmod import earth
-from rotmod.motion import first_distance_time, time_offset
+from rotmod.motion import first_distance_time, fitted_time_offset, time_offset
 from rotmod.nav.alignment import heading_from_track
 from rotmod.nav.config import NavConfig
 from rotmod.nav.policy import AIDING_MODES
@@ -52,6 +53,7 @@ RADIUS_SIGMA = 0.01
 #: m: the antenna's lever arm to the wheel hub is not in the dataset; a roof antenna amid a car
 #: of this size (wheelbase 2.6 m, track 1.45 m: the Roomster's) is about 1.5 m from every hub
 LEVER_SIGMA = 1.5
+CLOCK_ALIGNMENTS = ("fit", "threshold")  #: how :meth:`WidReference.load` may align the clocks
 GNSS_UNTIL_SPEED = 2.0  #: m/s: GNSS is used until one second after the car first exceeds this
 SPEED_WINDOW = 50  #: GNSS rows (0.5 s) the speed is smoothed over
 CLEAN_FIXES = 5  #: fixes (about 1 s) the reference's running median is taken over
@@ -104,14 +106,25 @@ class WidReference:
     heading: float  #: rad
 
     @classmethod
-    def load(cls, gnss_csv: str | Path, imu_t: NDArray, imu_distance: NDArray, sigma_h: float
-             ) -> WidReference:
-        """Align ``gnss_csv`` with a wheel whose rolled distance is ``imu_distance`` (m) at ``imu_t`` (s)."""
+    def load(cls, gnss_csv: str | Path, imu_t: NDArray, imu_distance: NDArray, sigma_h: float,
+             clock_align: str = "fit", offset: float | None = None) -> WidReference:
+        """Align ``gnss_csv`` with a wheel whose rolled distance is ``imu_distance`` (m) at ``imu_t`` (s).
+
+        ``clock_align``: ``fit`` (the fixes over the start of motion, :func:`fitted_time_offset`)
+        or ``threshold`` (the two records' first 0.3 m alone, :func:`time_offset`, for comparison);
+        ``offset`` (s, added to the IMU clock to read the GNSS clock) when it is known instead."""
+        if clock_align not in CLOCK_ALIGNMENTS:
+            raise ValueError(f"clock alignment {clock_align!r}: expected {' or '.join(CLOCK_ALIGNMENTS)}")
         fixes, tg, dg = read_wid_gnss(gnss_csv, sigma_h)
-        offset = time_offset(imu_t, imu_distance, tg, dg)
+        if offset is None and clock_align == "threshold":
+            offset = time_offset(imu_t, imu_distance, tg, dg)
+        elif offset is None:
+            lat, lon = np.array([f.lat for f in fixes]), np.array([f.lon for f in fixes])
+            first = earth.lla_difference_ned(lat, lon, 0.0, lat[0], lon[0], 0.0)
+            offset = fitted_time_offset(imu_t, imu_distance, np.array([f.t for f in fixes]), first[:, 0],
+                                        first[:, 1], time_offset(imu_t, imu_distance, tg, dg))
         fixes = [dataclasses.replace(f, t=f.t - offset) for f in fixes]  # onto the module's clock
-        tg = tg - offset
-        t_move = first_distance_time(tg, dg)
+        t_move = first_distance_time(imu_t, imu_distance)  # the wheel's: on the module's clock already
         rest = [f for f in fixes if f.t < t_move - 1.0] or fixes[:1]
         lat0, lon0 = float(np.mean([f.lat for f in rest])), float(np.mean([f.lon for f in rest]))
         alt0 = float(np.mean([f.alt for f in rest]))

@@ -432,7 +432,8 @@ def _wid_wheel(args: argparse.Namespace, out: Path, chassis: tuple | None = None
     trial = Path(args.trial)
     rec = read_wid(trial / f"{args.wheel}.csv")
     rolled = wheel_distance(rec, args.wheel_radius)
-    ref = WidReference.load(trial / "GNSS.csv", rec.t, rolled, args.gnss_sigma)
+    ref = WidReference.load(trial / "GNSS.csv", rec.t, rolled, args.gnss_sigma, args.clock_align,
+                            args.clock_offset)
     side = wheel_side(rec)
     frames, _ = wid_traffic(rec, Mount(kind=side), ref.lat, ref.alt)
     out.mkdir(parents=True, exist_ok=True)
@@ -609,6 +610,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="GNSS-RTK horizontal sigma, m")
     p.add_argument("--gnss-whole-drive", action="store_true",
                    help="use the GNSS throughout (a calibration run), not only until 1 s after 2 m/s")
+    p.add_argument("--clock-align", choices=["fit", "threshold"], default="fit",
+                   help="IMU/GNSS clocks: the fixes over the start of motion fitted to the rolled distance, "
+                        "or both records' first 0.3 m alone")
+    p.add_argument("--clock-offset", type=_number(float, -1e6, 1e6), default=None,
+                   help="the IMU/GNSS clock offset when known, s (IMU clock plus it: the GNSS file's)")
     p.add_argument("--out", default="out/wid")
     p.set_defaults(func=_cmd_wid)
     p = sub.add_parser("demo", help="ECU and host together on a bus (virtual by default)")

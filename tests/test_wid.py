@@ -96,16 +96,17 @@ def test_wid_command_aligns_the_clocks_reports_and_finds_the_rear_wheels(tmp_pat
     dep = wheels["steering_departure_deg"]
     assert max(dep["IMU2"], dep["IMU4"]) * 1.5 < min(dep["IMU1"], dep["IMU3"])
     # encoder-less, GNSS for five seconds of driving: every wheel within 3 % of the distance, the rear
-    # ones 2.5 % (1.8 and 2.1 % now; it was 75 %, then 4.3 % before the radius, the axle gyro's scale
-    # in the odometry and the lever arm's uncertainty)
+    # ones 2 % (1.96 and 0.88 % now; it was 75 %, then 4.3 % before the radius, the axle gyro's scale
+    # in the odometry and the lever arm's uncertainty, 1.8 and 2.1 % with the clocks aligned by a
+    # threshold crossing that the receiver's wander at rest made 0.2-0.3 s early)
     pct = wheels["error_end_pct_of_distance"]
-    assert all(v < 3.0 for v in pct.values()) and max(pct["IMU2"], pct["IMU4"]) < 2.5, wheels
+    assert all(v < 3.0 for v in pct.values()) and max(pct["IMU2"], pct["IMU4"]) < 2.0, wheels
     assert "rear (non-steering) wheels, from the data: IMU2, IMU4" in capsys.readouterr().out
 
 
 def test_trial10_rear_wheels_end_within_two_percent(tmp_path):
     """trial10 (189 m, turns of 100, 60 and 30 deg, GNSS for 11 s of driving): the rear wheels end
-    within 2 % of the distance (1.3 and 1.7 % now; 2.4 and 3.6 % before the radius, the axle gyro's
+    within 2 % of the distance (1.9 and 1.7 % now; 2.4 and 3.6 % before the radius, the axle gyro's
     scale in the odometry and the lever arm's uncertainty), with the same configuration as trial06."""
     from rotmod_cli.main import main
 
@@ -116,3 +117,17 @@ def test_trial10_rear_wheels_end_within_two_percent(tmp_path):
         rep = json.loads((tmp_path / wheel / "report.json").read_text())
         assert 185.0 < rep["distance_m"] < 195.0
         assert rep["error_end_pct_of_distance"] < 2.0, (wheel, rep["error_end_pct_of_distance"])
+
+
+def test_clock_alignment_choices(tmp_path):
+    """The fit moves trial06's clock offset later than the threshold crossing (the receiver's wander
+    at rest dated the motion early); a known offset is taken as given."""
+    from rotmod_cli.main import main
+
+    offsets = {}
+    for option in (["--clock-align", "threshold"], ["--clock-align", "fit"], ["--clock-offset", "0.125"]):
+        out = tmp_path / option[1]
+        assert main(["wid", str(WID / "trial06"), "--wheel", "IMU4", "--out", str(out), *option]) == 0
+        offsets[option[1]] = json.loads((out / "report.json").read_text())["imu_to_gnss_offset_s"]
+    assert 0.15 < offsets["fit"] - offsets["threshold"] < 0.45, offsets
+    assert offsets["0.125"] == 0.125
