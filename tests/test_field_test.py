@@ -134,3 +134,38 @@ def test_the_heading_found_from_the_gnss_course():
         rows[found] = field_test.score(run, field_test.core_navigation(run))[0]
     assert rows[False]["max_pct"] > 10.0
     assert rows[True]["final_pct"] < 0.5 and rows[True]["max_pct"] < 1.0
+
+
+@pytest.mark.xfail(strict=True, reason="known bias: the odometry update takes the present speed off as the "
+                   "last increment's mean, a T / 2 off accelerating at a (README, 'What limits it now')")
+def test_the_radius_scale_learnt_in_the_gnss_window_is_unbiased(perfect):
+    """Error-free sensors, the wheel's radius 1 % off, GNSS for 30 s: at the window's end the radius
+    scale lies within 2.5 sigma of the truth on every seed. With the bias it reads 1.4-1.7 % (3.0 to
+    4.6 sigma off, seeds 0-3); mended, 0.93-1.16 % (within 1.1 sigma)."""
+    import dataclasses
+
+    from rotmod.nav.ekf import RADIUS
+    from rotmod.nav.navigator import LevelledNavigator
+    from rotmod.revolution.cuts import make_cuts
+    from rotmod.revolution.demodulation import revolution_increments
+    from rotmod.revolution.reoriented import increment_flags
+
+    truth = scenario.WHEEL_RADIUS_TRUE / scenario.WHEEL_RADIUS - 1.0
+    off = []
+    for seed in range(4):
+        sc = scenario.build("field", "wheel", seed, perfect, closure=False)
+        cfg = dataclasses.replace(sc.nav, updates=field_test.MODE_UPDATES["aided"],
+                                  gnss_until=field_test.GNSS_S)
+        cuts = make_cuts(sc.samples, sc.pulses, sc.mount.index_angle, sc.stall_timeout,
+                         start=(float(sc.samples.t[0]), sc.start_angle), rotating=True)
+        inc = revolution_increments(sc.samples, cuts)
+        inc.position, inc.reoriented, inc.aux = increment_flags(sc.samples.t, None, inc.t0, inc.t1)
+        nav = LevelledNavigator(cfg)
+        for fix in scenario.gnss_fixes(sc):
+            nav.add_fix(fix)
+        for x in inc:
+            nav.add(x)
+            if x.t1 >= field_test.GNSS_S:
+                break
+        off.append((nav.nav.radius_scale - truth) / np.sqrt(nav.nav.filter.P[RADIUS, RADIUS]))
+    assert max(abs(x) for x in off) < 2.5, off
