@@ -25,10 +25,9 @@ from scipy.ndimage import uniform_filter1d
 from scipy.optimize import least_squares
 
 from host_stack.gnss_input import read_wid_gnss
-from host_stack.wid_reference import clean_track
+from host_stack.wid_reference import clean_track, fit_clock_offset
 from module_fw.sources import read_wid, wheel_distance
 from rotmod import earth
-from rotmod.motion import fitted_time_offset, time_offset
 
 WID = Path(os.environ.get("ROTMOD_WID_DIR", "../shared/data/wid"))
 TRIALS = ("trial06", "trial10")
@@ -44,12 +43,8 @@ FIT_VARIANTS = {"span 3 m": {"span": 3.0}, "span 8 m": {"span": 8.0},
 def fit_variant(trial: Path, wheel: str, **settings: float) -> float:
     """The fitted offset (s) with the fit's settings changed."""
     rec = read_wid(trial / f"{wheel}.csv")
-    rolled = wheel_distance(rec, RADIUS)
-    fixes, tg, dg = read_wid_gnss(trial / "GNSS.csv")
-    ned = earth.lla_difference_ned(np.array([f.lat for f in fixes]), np.array([f.lon for f in fixes]), 0.0,
-                                   fixes[0].lat, fixes[0].lon, 0.0)
-    return fitted_time_offset(rec.t, rolled, np.array([f.t for f in fixes]), ned[:, 0], ned[:, 1],
-                              time_offset(rec.t, rolled, tg, dg), **settings)
+    fixes, t_rows, distance_rows = read_wid_gnss(trial / "GNSS.csv")
+    return fit_clock_offset(fixes, t_rows, distance_rows, rec.t, wheel_distance(rec, RADIUS), **settings)
 
 
 def whole_drive_offset(trial: Path, wheel: str, guess: float) -> float:

@@ -90,6 +90,17 @@ def path_length(north: NDArray, east: NDArray, step: float = PATH_STEP_M) -> NDA
     return out
 
 
+def fit_clock_offset(fixes: list[PositionFix], t_rows: NDArray, distance_rows: NDArray, imu_t: NDArray,
+                     imu_distance: NDArray, **fit: float) -> float:
+    """The IMU-to-GNSS clock offset (s) of :func:`fitted_time_offset` for a trial's GNSS as
+    :func:`read_wid_gnss` reads it (fixes, rows and their distance, on the file's clock), from
+    the threshold crossing (:func:`time_offset`); ``fit`` its ``span`` or ``loss_scale``."""
+    lat, lon = np.array([f.lat for f in fixes]), np.array([f.lon for f in fixes])
+    first = earth.lla_difference_ned(lat, lon, 0.0, lat[0], lon[0], 0.0)
+    return fitted_time_offset(imu_t, imu_distance, np.array([f.t for f in fixes]), first[:, 0], first[:, 1],
+                              time_offset(imu_t, imu_distance, t_rows, distance_rows), **fit)
+
+
 @dataclass
 class WidReference:
     """The GNSS-RTK of a trial on the wheel IMU's (module's) clock."""
@@ -119,10 +130,7 @@ class WidReference:
         if offset is None and clock_align == "threshold":
             offset = time_offset(imu_t, imu_distance, tg, dg)
         elif offset is None:
-            lat, lon = np.array([f.lat for f in fixes]), np.array([f.lon for f in fixes])
-            first = earth.lla_difference_ned(lat, lon, 0.0, lat[0], lon[0], 0.0)
-            offset = fitted_time_offset(imu_t, imu_distance, np.array([f.t for f in fixes]), first[:, 0],
-                                        first[:, 1], time_offset(imu_t, imu_distance, tg, dg))
+            offset = fit_clock_offset(fixes, tg, dg, imu_t, imu_distance)
         fixes = [dataclasses.replace(f, t=f.t - offset) for f in fixes]  # onto the module's clock
         t_move = first_distance_time(imu_t, imu_distance)  # the wheel's: on the module's clock already
         rest = [f for f in fixes if f.t < t_move - 1.0] or fixes[:1]
