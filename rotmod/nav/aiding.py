@@ -37,6 +37,12 @@ def vehicle_forward(c_nb: NDArray, axle_b: NDArray | None = None) -> NDArray:
     return ad / float(np.linalg.norm(ad))
 
 
+def vehicle_heading(c_nb: NDArray, axle_b: NDArray | None = None) -> float:
+    """The vehicle's heading (rad, from north towards east): :func:`vehicle_forward`'s azimuth."""
+    f = vehicle_forward(c_nb, axle_b)
+    return math.atan2(float(f[1]), float(f[0]))
+
+
 def vehicle_velocity(c_nb: NDArray, v_n: NDArray, axle_b: NDArray | None = None) -> tuple[NDArray, NDArray]:
     """The velocity in the vehicle frame (forward, right, down; m/s) and its rows of ``H`` (3 x N).
 

@@ -272,8 +272,7 @@ class RevolutionNavigator:
         that arc's chord, along the mean of the two headings.
         """
         sd = self.sins
-        f0, f1 = aiding.vehicle_forward(c0, self._axle_b), aiding.vehicle_forward(sd.C, self._axle_b)
-        h0, h1 = np.arctan2(f0[1], f0[0]), np.arctan2(f1[1], f1[0])
+        h0, h1 = aiding.vehicle_heading(c0, self._axle_b), aiding.vehicle_heading(sd.C, self._axle_b)
         dpsi = (h1 - h0 + np.pi) % (2.0 * np.pi) - np.pi
         mean = h0 + 0.5 * dpsi
         arc = abs(turn) * self.aiding.wheel_radius * (1.0 + self.radius_scale)
@@ -441,8 +440,7 @@ class RevolutionNavigator:
         lever = self.aiding.gnss_lever_sigma
         if lever <= 0.0:
             return 0.0
-        f = aiding.vehicle_forward(self.sins.C, self._axle_b)
-        heading = math.atan2(f[1], f[0])
+        heading = aiding.vehicle_heading(self.sins.C, self._axle_b)
         if self._fix_heading is None:
             self._fix_heading = heading
         dpsi = (heading - self._fix_heading + math.pi) % (2.0 * math.pi) - math.pi
