@@ -177,7 +177,7 @@ def _cmd_navigate(args: argparse.Namespace) -> int:
         return 1
     cfg, truth = _host_config(args, log)
     ref = _reference(args, truth)
-    run = run_host(LogFile(Path(log)), cfg, args.out, ref, fixes=_fixes(args, cfg), keep_records=False,
+    run = run_host(LogFile(log), cfg, args.out, ref, fixes=_fixes(args, cfg), keep_records=False,
                    stop_on_interrupt=True)
     rep = run.report(ref)
     _print_report(rep)
