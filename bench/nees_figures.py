@@ -1,0 +1,61 @@
+"""The aided wheel's position NEES, as figures: medians over 10 seeds.
+
+The simulated wheel (MTi-1, the 2 km lap, GNSS for the first 30 s) through the host's
+navigator: per seed the mean position NEES (2 degrees of freedom, 2 for a consistent
+filter) during the GNSS window (after levelling) and after it, and the along- and
+cross-track NEES (1 degree of freedom each) in the window; then the medians.
+``tests/test_field_test.py`` holds the after-window bound on seeds 0 and 1; these are the
+figures the README quotes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rotmod import earth
+from rotmod.protocols import field_test
+from rotmod.sim import scenario
+from rotmod.sim.imu_sim import axis_point_truth
+
+SEEDS = 10
+WINDOW_FROM_S = 12.0  #: s: the window's NEES from here (levelling and the first metres before)
+
+
+def nees(seed: int) -> tuple[float, float, float, float]:
+    """Mean NEES in the window, after it, and along and across the track in the window."""
+    sc = scenario.build("field", "wheel", seed)
+    nav = field_test.run_mount("wheel", "aided", seed=seed, scenario=sc).nav
+    truth = axis_point_truth(sc.traj, sc.mount, nav.t)
+    d = earth.lla_difference_ned(nav.lat, nav.lon, 0.0, truth.lat, truth.lon, 0.0)[:, :2]
+    ned = earth.lla_difference_ned(truth.lat, truth.lon, 0.0, truth.lat[0], truth.lon[0], 0.0)
+    course = np.arctan2(np.gradient(ned[:, 1]), np.gradient(ned[:, 0]))
+    ok = np.isfinite(nav.p_horizontal[:, 0, 0])
+    window = ok & (nav.t > WINDOW_FROM_S) & (nav.t < field_test.GNSS_S)
+    after = ok & (nav.t > field_test.GNSS_S)
+    full = np.array([d[i] @ np.linalg.solve(nav.p_horizontal[i], d[i]) if ok[i] else np.nan
+                     for i in range(len(d))])
+    along, across = [], []
+    for i in np.nonzero(window)[0]:
+        u = np.array([np.cos(course[i]), np.sin(course[i])])
+        w = np.array([-u[1], u[0]])
+        p = nav.p_horizontal[i]
+        along.append((d[i] @ u) ** 2 / (u @ p @ u))
+        across.append((d[i] @ w) ** 2 / (w @ p @ w))
+    return (float(np.mean(full[window])), float(np.mean(full[after])), float(np.mean(along)),
+            float(np.mean(across)))
+
+
+def main() -> None:
+    rows = []
+    print("seed  window  after  window along  window across")
+    for seed in range(SEEDS):
+        rows.append(nees(seed))
+        win, after, along, across = rows[-1]
+        print(f"{seed:4d} {win:7.2f} {after:6.2f} {along:12.2f} {across:14.2f}", flush=True)
+    med = np.median(np.array(rows), axis=0)
+    print(f"medians over {SEEDS} seeds: window {med[0]:.2f}, after {med[1]:.2f}, "
+          f"window along {med[2]:.2f}, window across {med[3]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
