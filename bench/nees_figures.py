@@ -3,7 +3,7 @@
 The simulated wheel (MTi-1, the 2 km lap, GNSS for the first 30 s) through the host's
 navigator: per seed the mean position NEES (2 degrees of freedom, 2 for a consistent
 filter) during the GNSS window (after levelling) and after it, and the along- and
-cross-track NEES (1 degree of freedom each) in the window; then the medians.
+cross-track NEES (1 degree of freedom each) in and after it; then the medians.
 ``tests/test_field_test.py`` holds the after-window bound on seeds 0 and 1; these are the
 figures the README quotes.
 """
@@ -21,8 +21,8 @@ SEEDS = 10
 WINDOW_FROM_S = 12.0  #: s: the window's NEES from here (levelling and the first metres before)
 
 
-def nees(seed: int) -> tuple[float, float, float, float]:
-    """Mean NEES in the window, after it, and along and across the track in the window."""
+def nees(seed: int) -> tuple[float, ...]:
+    """Mean NEES in the window, after it, along and across the track in the window, and after it."""
     sc = scenario.build("field", "wheel", seed)
     nav = field_test.run_mount("wheel", "aided", seed=seed, scenario=sc).nav
     truth = axis_point_truth(sc.traj, sc.mount, nav.t)
@@ -34,27 +34,29 @@ def nees(seed: int) -> tuple[float, float, float, float]:
     after = ok & (nav.t > field_test.GNSS_S)
     full = np.array([d[i] @ np.linalg.solve(nav.p_horizontal[i], d[i]) if ok[i] else np.nan
                      for i in range(len(d))])
-    along, across = [], []
-    for i in np.nonzero(window)[0]:
-        u = np.array([np.cos(course[i]), np.sin(course[i])])
-        w = np.array([-u[1], u[0]])
-        p = nav.p_horizontal[i]
-        along.append((d[i] @ u) ** 2 / (u @ p @ u))
-        across.append((d[i] @ w) ** 2 / (w @ p @ w))
-    return (float(np.mean(full[window])), float(np.mean(full[after])), float(np.mean(along)),
-            float(np.mean(across)))
+    figures = [float(np.mean(full[window])), float(np.mean(full[after]))]
+    for span in (window, after):
+        along, across = [], []
+        for i in np.nonzero(span)[0]:
+            u = np.array([np.cos(course[i]), np.sin(course[i])])
+            w = np.array([-u[1], u[0]])
+            p = nav.p_horizontal[i]
+            along.append((d[i] @ u) ** 2 / (u @ p @ u))
+            across.append((d[i] @ w) ** 2 / (w @ p @ w))
+        figures += [float(np.mean(along)), float(np.mean(across))]
+    return tuple(figures)
 
 
 def main() -> None:
     rows = []
-    print("seed  window  after  window along  window across")
+    print("seed  window  after  window along  window across  after along  after across")
     for seed in range(SEEDS):
         rows.append(nees(seed))
-        win, after, along, across = rows[-1]
-        print(f"{seed:4d} {win:7.2f} {after:6.2f} {along:12.2f} {across:14.2f}", flush=True)
+        print(f"{seed:4d}" + "".join(f"{x:{w}.2f}" for x, w in zip(rows[-1], (8, 7, 13, 15, 13, 14))),
+              flush=True)
     med = np.median(np.array(rows), axis=0)
-    print(f"medians over {SEEDS} seeds: window {med[0]:.2f}, after {med[1]:.2f}, "
-          f"window along {med[2]:.2f}, window across {med[3]:.2f}")
+    print(f"medians over {SEEDS} seeds: window {med[0]:.2f} (along {med[2]:.2f}, across {med[3]:.2f}), "
+          f"after {med[1]:.2f} (along {med[4]:.2f}, across {med[5]:.2f})")
 
 
 if __name__ == "__main__":

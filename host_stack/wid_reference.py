@@ -53,6 +53,10 @@ RADIUS_SIGMA = 0.01
 #: m: the antenna's lever arm to the wheel hub is not in the dataset; a roof antenna amid a car
 #: of this size (wheelbase 2.6 m, track 1.45 m: the Roomster's) is about 1.5 m from every hub
 LEVER_SIGMA = 1.5
+#: rad/sqrt(s): the filter's attitude noise density on these drives, half its default (which also
+#: covers the platform mounts' vibration and uneven turns): the rear wheels' end errors with the
+#: default 0.2 deg/sqrt(s) are 1.1-2.7 %, with this 0.7-1.5 %, with 0.05 up to 4.5 %
+GYRO_NOISE = np.deg2rad(0.1)
 CLOCK_ALIGNMENTS = ("fit", "threshold")  #: how :meth:`WidReference.load` may align the clocks
 GNSS_UNTIL_SPEED = 2.0  #: m/s: GNSS is used until one second after the car first exceeds this
 SPEED_WINDOW = 50  #: GNSS rows (0.5 s) the speed is smoothed over
@@ -162,7 +166,8 @@ class WidReference:
                          align_s=max(min(rest_s - 0.5, 9.0), 0.5), updates=AIDING_MODES[aiding],
                          gnss_until=self.gnss_until_s, index_sensor=False, wheel_radius=wheel_radius,
                          wheel_radius_sigma=RADIUS_SIGMA,
-                         gnss_sigma_h=sigma_h, gnss_time_sigma=GNSS_TIME_SIGMA, gnss_lever_sigma=LEVER_SIGMA)
+                         gnss_sigma_h=sigma_h, gnss_time_sigma=GNSS_TIME_SIGMA, gnss_lever_sigma=LEVER_SIGMA,
+                         gyro_noise=GYRO_NOISE)
 
     def score(self, records: list[NavRecord] | Track) -> tuple[dict, NDArray]:
         """Error figures against the GNSS track (interpolated at the records' times), and the error (m)."""

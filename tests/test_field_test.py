@@ -136,12 +136,11 @@ def test_the_heading_found_from_the_gnss_course():
     assert rows[True]["final_pct"] < 0.5 and rows[True]["max_pct"] < 1.0
 
 
-@pytest.mark.xfail(strict=True, reason="known bias: the odometry update takes the present speed off as the "
-                   "last increment's mean, a T / 2 off accelerating at a (README, 'What limits it now')")
 def test_the_radius_scale_learnt_in_the_gnss_window_is_unbiased(perfect):
     """Error-free sensors, the wheel's radius 1 % off, GNSS for 30 s: at the window's end the radius
-    scale lies within 2.5 sigma of the truth on every seed. With the bias it reads 1.4-1.7 % (3.0 to
-    4.6 sigma off, seeds 0-3); mended, 0.93-1.16 % (within 1.1 sigma)."""
+    scale lies within 2.5 sigma of the truth on every seed (within 1.7 sigma now, seeds 0-3). With the
+    odometry update's old bias (the present speed taken off as the last increment's mean, a T / 2 off
+    accelerating at a) it read 1.4-1.7 %, 3.0 to 4.6 sigma off."""
     import dataclasses
 
     from rotmod.nav.ekf import RADIUS

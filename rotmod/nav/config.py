@@ -52,6 +52,15 @@ class NavConfig:
     #: known (``gnss_lever_b`` then zero): as the vehicle turns, the fixes move against it by up to
     #: twice this times the sine of half the turn, which their sigma takes (0: the lever arm known)
     gnss_lever_sigma: float = 0.0
+    #: m/s, the odometry's speed noise where it is not the filter's default (which allows for
+    #: tyre slip and a real road): a simulated wheel rolls without slip
+    odometry_sigma: float | None = None
+    #: rad/sqrt(s), the filter's attitude noise density with the odometry, where it is not the
+    #: default (``FilterSettings.gyro_noise``, which carries what the model leaves out). Without the
+    #: odometry the default stays: along the track an accelerometer error the filter does not model
+    #: (scale, misalignment) acts on the velocity as a pitch error does, only the stops see it, and
+    #: the filter can put it into the pitch only where the attitude may wander that much
+    gyro_noise: float | None = None
 
     def __post_init__(self) -> None:
         Mount(kind=self.mount)  # an unknown mount kind raises here
@@ -68,6 +77,10 @@ class NavConfig:
             raise ValueError(f"GNSS time-tag sigma must be 0 to 1 s, not {self.gnss_time_sigma}")
         if not 0.05 <= self.wheel_radius <= 2.0:
             raise ValueError(f"wheel radius must be 0.05 to 2 m, not {self.wheel_radius}")
+        for name in ("odometry_sigma", "gyro_noise"):
+            value = getattr(self, name)
+            if value is not None and not 0.0 < value <= 10.0:
+                raise ValueError(f"{name.replace('_', ' ')} must be above 0 and at most 10, not {value}")
         if not 0.0 < self.wheel_radius_sigma <= 0.2:
             raise ValueError(f"wheel radius sigma must be above 0 and at most 0.2, "
                              f"not {self.wheel_radius_sigma}")

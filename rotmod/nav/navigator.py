@@ -60,6 +60,11 @@ ENCODERLESS_SCALE_SIGMA = 0.02  #: the axis gyro's scale uncertainty without an 
 ODOMETRY_CHAIN_S = 2.0  #: longest pulse-to-pulse chain used for odometry, s
 MERGED_CHAIN_S = 30.0  #: longest chain through lost increments used (as a mean speed), s
 MERGED_ACCEL = 1.0  #: m/s^2: what the speed may have changed by across lost increments, per second
+#: rad/sqrt(s): the tilt noise density a merged increment adds over its span to the filter's own
+#: (30 % of the frames lost at random on the simulated wheel's seed-0 drive, three draws: 1.4-3.9 %
+#: of the distance at the end with it, 7.4-15 % without; tilt alone, as 0.5 deg/sqrt(s) on the
+#: heading too made a 10 s outage's maximum error grow by 3 m)
+MERGED_TILT_NOISE = np.deg2rad(1.0)
 COAST_TOLERANCE_S = 1e-3  #: s: an increment starting later than the solution's time follows a restart
 COURSE_DISTANCE_M = 5.0  #: m of GNSS track the heading is found over (``heading_from_gnss``)
 COURSE_SIGMA = np.deg2rad(5.0)  #: rad, the heading's uncertainty once found from the course
@@ -93,6 +98,10 @@ class Aiding:
     def from_config(cls, cfg: NavConfig, settings: FilterSettings = DEFAULT_SETTINGS) -> Aiding:
         settings = dataclasses.replace(settings, heading=cfg.heading_sigma,
                                        radius_scale=cfg.wheel_radius_sigma)
+        if cfg.odometry_sigma is not None:
+            settings = dataclasses.replace(settings, odometry=cfg.odometry_sigma)
+        if cfg.gyro_noise is not None and "odometry" in cfg.updates:
+            settings = dataclasses.replace(settings, gyro_noise=cfg.gyro_noise)
         if not cfg.index_sensor:  # no closure: the axis gyro's scale factor is the filter's to find
             settings = dataclasses.replace(settings, axis_scale=ENCODERLESS_SCALE_SIGMA,
                                            axis_gyro_bias=settings.gyro_bias)
@@ -247,6 +256,13 @@ class RevolutionNavigator:
             if held:
                 gyro_h[:2] = 0.0  # the held attitude was not integrated
             kf.predict(duration, c_nm @ dv, c_nm, gyro_h, bias_h, turn, self.policy.standstill_hold)
+            if inc.merged > 1:
+                # composed to first order only, and without its sensor-frame sums: the tilt, which
+                # gravity shows to the odometry and the NHC, may be off by more (not the heading,
+                # which they do not observe: loosened, it would only wander)
+                q = MERGED_TILT_NOISE**2 * duration
+                kf.P[ATT.start, ATT.start] += q
+                kf.P[ATT.start + 1, ATT.start + 1] += q
             self._aid(inc, bias_h, still_residual, v0, vehicle_xy)
         if self.closure is not None and inc.end_pulse:
             raw_c, turn_c, dur_c, r_c = self._chain
@@ -491,7 +507,9 @@ class RevolutionNavigator:
                 # by what the vehicle can accelerate in half the span
                 R = R + (MERGED_ACCEL * 0.5 * ch["time"]) ** 2
             else:
-                r[0] += ch["nav"] / ch["time"] - forward  # the chain's mean forward speed, not the last one
+                # the chain's mean forward speed, not the present one that aiding.odometry took
+                # (under acceleration the two differ by a T / 2)
+                r[0] += ch["nav"] / ch["time"] - float(aiding.vehicle_forward(sd.C, self._axle_b) @ sd.v)
             self._update(r, H, R)
         self._odo = {"turn": 0.0, "time": 0.0, "nav": 0.0, "ok": True, "started": True}
 
