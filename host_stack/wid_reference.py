@@ -55,7 +55,8 @@ RADIUS_SIGMA = 0.01
 LEVER_SIGMA = 1.5
 #: rad/sqrt(s): the filter's attitude noise density on these drives, half its default (which also
 #: covers the platform mounts' vibration and uneven turns): the rear wheels' end errors with the
-#: default 0.2 deg/sqrt(s) are 1.1-2.7 %, with this 0.7-1.5 %, with 0.05 up to 4.5 %
+#: default 0.2 deg/sqrt(s) are 1.1-2.7 %, with this 0.7-1.5 %, with 0.07 0.1-2.1 % (chosen on the
+#: two trials there are: README, "What limits it now")
 GYRO_NOISE = np.deg2rad(0.1)
 CLOCK_ALIGNMENTS = ("fit", "threshold")  #: how :meth:`WidReference.load` may align the clocks
 GNSS_UNTIL_SPEED = 2.0  #: m/s: GNSS is used until one second after the car first exceeds this

@@ -64,10 +64,13 @@ PLATFORM_HZ = 4.0  #: rev/s, as the paper's powered platform
 STATIC_HZ = 0.5  #: rev/s, the paper's turntable
 ALIGN_S = 9.0  #: levelling period within the initial 10 s stop, s
 #: what the filter is told of the simulated wheel, which rolls without slip on an ideal road and has
-#: no vibration: an odometry speed noise of 0.01 m/s (m/s) and an attitude noise density with the
-#: odometry of about the MTi-1's own angle random walk (rad/sqrt(s); ``NavConfig.gyro_noise``)
+#: no vibration: an odometry speed noise of 0.01 m/s (m/s) and, with the odometry, an attitude noise
+#: density of the gyro's own angle random walk times this (``NavConfig.gyro_noise``; 0.0105
+#: deg/sqrt(s) for the MTi-1), at least the floor (rad/sqrt(s)): error-free sensors too leave the
+#: simulation's own errors (the increments' discretisation of uneven turns)
 SIM_ODOMETRY_SIGMA = 0.01
-SIM_WHEEL_GYRO_NOISE = np.deg2rad(0.01)
+SIM_WHEEL_GYRO_NOISE_FACTOR = 1.5
+SIM_WHEEL_GYRO_NOISE_FLOOR = np.deg2rad(0.01)
 STALL_S = 0.5  #: stall timeout of a rotating module, s
 FIXED_STEP_S = 0.1  #: increment period of a fixed IMU, s
 MAX_DURATION_S = 24 * 3600.0  #: longest scenario simulated in one piece
@@ -122,6 +125,11 @@ def turntable(mount: str, duration: float, seed: int, rotation_hz: float = STATI
 def run_servo(schedule: Reorientation, seed: int) -> Servo:
     """The servo of the run seeded ``seed`` (its own timing errors, drawn apart from the IMU's)."""
     return Servo(schedule, seed + SERVO_SEED)
+
+
+def _sim_wheel_gyro_noise(spec: ImuSpec) -> float:
+    """The attitude noise density (rad/sqrt(s)) the simulated wheel's filter is told, with odometry."""
+    return max(SIM_WHEEL_GYRO_NOISE_FACTOR * spec.gyro.noise_density, SIM_WHEEL_GYRO_NOISE_FLOOR)
 
 
 def aux_imu_errors(spec: ImuSpec, seed: int) -> ImuErrorState:
@@ -202,7 +210,7 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
                     stationary=kind == "static", updates=updates, wheel_radius=WHEEL_RADIUS,
                     gnss_until=gnss_until, gnss_lever_b=tuple(-np.asarray(m.axis_position_b)),
                     odometry_sigma=SIM_ODOMETRY_SIGMA if m.is_wheel else None,
-                    gyro_noise=SIM_WHEEL_GYRO_NOISE if m.is_wheel else None)
+                    gyro_noise=_sim_wheel_gyro_noise(spec) if m.is_wheel else None)
     rate = None if not m.rotating or m.is_wheel else (STATIC_HZ if kind == "static" else PLATFORM_HZ)
     return Scenario(f"{kind}-{mount}", traj, m, prof, samples, pulses, seed, spec.rate_hz,
                     STALL_S if m.rotating else FIXED_STEP_S, start_angle, nav, spec, rate, schedule, aux)
