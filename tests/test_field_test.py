@@ -168,3 +168,28 @@ def test_the_radius_scale_learnt_in_the_gnss_window_is_unbiased(perfect):
                 break
         off.append((nav.nav.radius_scale - truth) / np.sqrt(nav.nav.filter.P[RADIUS, RADIUS]))
     assert max(abs(x) for x in off) < 2.5, off
+
+
+@pytest.mark.parametrize("mode", ["unaided", "aided"])
+def test_an_axle_gyro_bias_is_taken_back_once(perfect, mode):
+    """Error-free sensors but for a 0.3 deg/s axle-gyro bias through the initial 10 s stop: the
+    filter levels at the stop (it sees the tilt in gravity) and closure, at the first pulse, then
+    knows the bias; had closure's retro-correction taken the stop's tilt back as well, the
+    attitude would be 4 deg off at the first pulse (4.0-4.7 deg seen, 10 m/s of velocity error
+    unaided). Now under 0.9 deg."""
+    import dataclasses
+
+    from rotmod.sim.imu_sim import axis_point_truth
+    from rotmod.types import ImuSamples
+
+    sc = scenario.build("field", "wheel", 0, perfect)
+    s = sc.samples
+    dtheta = s.dtheta.copy()
+    dtheta[:, 2] += np.deg2rad(0.3) * s.dt  # the sensor's z is the axle
+    sc = dataclasses.replace(sc, samples=ImuSamples(s.t, dtheta, s.dv, s.saturated))
+    nav = field_test.run_mount("wheel", mode, seed=0, scenario=sc).nav
+    truth = axis_point_truth(sc.traj, sc.mount, nav.t)
+    pulling_away = np.nonzero((nav.t > 10.0) & (nav.t < 30.0))[0]
+    error = [np.linalg.norm((truth.c_nb[i].inv() * nav.c_nb[i]).as_rotvec(degrees=True))
+             for i in pulling_away]
+    assert max(error) < 1.5, max(error)

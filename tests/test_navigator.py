@@ -95,9 +95,9 @@ def test_an_unknown_lever_arm_widens_the_fixes_by_the_chord_of_the_turn():
         assert np.allclose(got, want, atol=1e-12)
 
 
-def test_the_configured_noise_reaches_the_filter_and_the_attitude_noise_only_with_odometry():
-    """``NavConfig.odometry_sigma`` replaces the odometry's noise; ``NavConfig.gyro_noise`` the
-    attitude noise density where the odometry is used, the default staying without it."""
+def test_the_configured_noise_reaches_the_filter():
+    """``NavConfig.odometry_sigma`` replaces the odometry's noise, ``NavConfig.gyro_noise`` the
+    attitude noise density; unset, the defaults stay."""
     import pytest
 
     from rotmod.nav.config import NavConfig
@@ -106,9 +106,8 @@ def test_the_configured_noise_reaches_the_filter_and_the_attitude_noise_only_wit
     cfg = NavConfig(mount="wheel-right", updates=("nhc", "odometry"), odometry_sigma=0.02, gyro_noise=1e-4)
     s = navigator.Aiding.from_config(cfg).settings
     assert (s.odometry, s.gyro_noise) == (0.02, 1e-4) and s.accel_noise == default.accel_noise
-    unaided = navigator.Aiding.from_config(dataclasses.replace(cfg, updates=("nhc",))).settings
-    assert unaided.gyro_noise == default.gyro_noise and unaided.gyro_noise != 1e-4
-    assert navigator.Aiding.from_config(NavConfig()).settings.odometry == default.odometry
+    plain = navigator.Aiding.from_config(NavConfig()).settings
+    assert (plain.odometry, plain.gyro_noise) == (default.odometry, default.gyro_noise)
     with pytest.raises(ValueError, match="gyro noise"):
         NavConfig(gyro_noise=0.0)
     with pytest.raises(ValueError, match="odometry sigma"):

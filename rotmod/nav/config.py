@@ -55,11 +55,9 @@ class NavConfig:
     #: m/s, the odometry's speed noise where it is not the filter's default (which allows for
     #: tyre slip and a real road): a simulated wheel rolls without slip
     odometry_sigma: float | None = None
-    #: rad/sqrt(s), the filter's attitude noise density with the odometry, where it is not the
-    #: default (``FilterSettings.gyro_noise``, which carries what the model leaves out). Without the
-    #: odometry the default stays: along the track an accelerometer error the filter does not model
-    #: (scale, misalignment) acts on the velocity as a pitch error does, only the stops see it, and
-    #: the filter can put it into the pitch only where the attitude may wander that much
+    #: rad/sqrt(s), the filter's attitude noise density where it is not the default
+    #: (``FilterSettings.gyro_noise``, which carries what the model leaves out: vibration, uneven
+    #: turns, a real road)
     gyro_noise: float | None = None
 
     def __post_init__(self) -> None:

@@ -61,9 +61,10 @@ ODOMETRY_CHAIN_S = 2.0  #: longest pulse-to-pulse chain used for odometry, s
 MERGED_CHAIN_S = 30.0  #: longest chain through lost increments used (as a mean speed), s
 MERGED_ACCEL = 1.0  #: m/s^2: what the speed may have changed by across lost increments, per second
 #: rad/sqrt(s): the tilt noise density a merged increment adds over its span to the filter's own
-#: (30 % of the frames lost at random on the simulated wheel's seed-0 drive, three draws: 1.4-3.9 %
-#: of the distance at the end with it, 7.4-15 % without; tilt alone, as 0.5 deg/sqrt(s) on the
-#: heading too made a 10 s outage's maximum error grow by 3 m)
+#: (the simulated wheel's drives with 30 % of their frames lost at random end at 1.4 % of the
+#: distance with it, 7.0 % without, and with 10 % lost at 0.10 and 0.22 %: medians over 5 seeds,
+#: ``bench/resync_figures.py``; tilt alone, as 0.5 deg/sqrt(s) on the heading too made a 10 s
+#: outage's maximum error grow by 3 m)
 MERGED_TILT_NOISE = np.deg2rad(1.0)
 COAST_TOLERANCE_S = 1e-3  #: s: an increment starting later than the solution's time follows a restart
 COURSE_DISTANCE_M = 5.0  #: m of GNSS track the heading is found over (``heading_from_gnss``)
@@ -100,7 +101,7 @@ class Aiding:
                                        radius_scale=cfg.wheel_radius_sigma)
         if cfg.odometry_sigma is not None:
             settings = dataclasses.replace(settings, odometry=cfg.odometry_sigma)
-        if cfg.gyro_noise is not None and "odometry" in cfg.updates:
+        if cfg.gyro_noise is not None:
             settings = dataclasses.replace(settings, gyro_noise=cfg.gyro_noise)
         if not cfg.index_sensor:  # no closure: the axis gyro's scale factor is the filter's to find
             settings = dataclasses.replace(settings, axis_scale=ENCODERLESS_SCALE_SIGMA,
@@ -269,7 +270,10 @@ class RevolutionNavigator:
             # a chain that made no net turn (a reversal through the mark) measures nothing
             if self._chain_ok and self._chain_started and abs(turn_c) > np.pi:
                 self.closure.update(raw_c, turn_c, dur_c, r_c, self.position)
-                self._retro_correct()
+                if kf is not None and self.policy.standstill_hold:
+                    self._closure_replaces_axle_bias()
+                else:
+                    self._retro_correct()
             self._chain = [0.0, 0.0, 0.0, 0.0]
             self._chain_ok = True
             self._chain_started = True
@@ -521,6 +525,24 @@ class RevolutionNavigator:
         self.axis_scale -= dx[SCALE]
         self.radius_scale -= dx[RADIUS]
         self.spin_tilt -= dx[SPIN]
+
+    def _closure_replaces_axle_bias(self) -> None:
+        """Closure's axle-gyro bias replaces the filter's: its axle bias state is what closure
+        leaves, and starts again from its prior (``axis_gyro_bias``), uncorrelated.
+
+        Instead of :meth:`_retro_correct` on a wheel with the filter: at the stops its
+        zero-velocity and zero-rate updates have already taken back the tilt that the axle
+        gyro's bias built before closure knew it (they see it in gravity), so a retro-correction
+        would take it back twice (4 deg at the first pulse on a simulated wheel whose axle gyro
+        is 0.3 deg/s off, and a 1.1 m/s velocity error pulling away).
+        """
+        assert self.filter is not None
+        k = BG.start + 2
+        self.gyro_bias[2] = 0.0
+        P = self.filter.P
+        P[k] = 0.0
+        P[:, k] = 0.0
+        P[k, k] = self.aiding.settings.axis_gyro_bias**2
 
     def _retro_correct(self) -> None:
         """Take back what the earlier revolutions were under- or over-corrected by.

@@ -64,8 +64,8 @@ PLATFORM_HZ = 4.0  #: rev/s, as the paper's powered platform
 STATIC_HZ = 0.5  #: rev/s, the paper's turntable
 ALIGN_S = 9.0  #: levelling period within the initial 10 s stop, s
 #: what the filter is told of the simulated wheel, which rolls without slip on an ideal road and has
-#: no vibration: an odometry speed noise of 0.01 m/s (m/s) and, with the odometry, an attitude noise
-#: density of the gyro's own angle random walk times this (``NavConfig.gyro_noise``; 0.0105
+#: no vibration: an odometry speed noise of 0.01 m/s (m/s) and an attitude noise density of the
+#: gyro's own angle random walk times this (``NavConfig.gyro_noise``; 0.0105
 #: deg/sqrt(s) for the MTi-1), at least the floor (rad/sqrt(s)): error-free sensors too leave the
 #: simulation's own errors (the increments' discretisation of uneven turns)
 SIM_ODOMETRY_SIGMA = 0.01
@@ -128,7 +128,7 @@ def run_servo(schedule: Reorientation, seed: int) -> Servo:
 
 
 def _sim_wheel_gyro_noise(spec: ImuSpec) -> float:
-    """The attitude noise density (rad/sqrt(s)) the simulated wheel's filter is told, with odometry."""
+    """The attitude noise density (rad/sqrt(s)) the simulated wheel's filter is told."""
     return max(SIM_WHEEL_GYRO_NOISE_FACTOR * spec.gyro.noise_density, SIM_WHEEL_GYRO_NOISE_FLOOR)
 
 
