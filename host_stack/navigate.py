@@ -77,12 +77,14 @@ class HostNavigator:
 
     @property
     def gnss_fixes(self) -> dict[str, int]:
-        """GNSS fixes ``given``, ``used`` by the filter and ``rejected`` by its innovation test
-        (jumps), ``for_heading`` those that only found the heading (``heading_from_gnss``); the
-        rest fell after the GNSS window or the drive."""
+        """GNSS fixes ``given``, ``used`` by the filter, ``rejected`` by its innovation test
+        (jumps) and ``stale`` (more than two seconds old when their increment ended: inside a
+        stretch of lost frames), ``for_heading`` those that only found the heading
+        (``heading_from_gnss``); the rest fell after the GNSS window or the drive."""
         nav = self.nav.nav
         out = {"given": self._fixes_given, "used": nav.fixes_used if nav is not None else 0,
-               "rejected": nav.fixes_rejected if nav is not None else 0}
+               "rejected": nav.fixes_rejected if nav is not None else 0,
+               "stale": nav.fixes_stale if nav is not None else 0}
         if self.cfg.heading_from_gnss:
             out["for_heading"] = nav.fixes_for_course if nav is not None else 0
         return out

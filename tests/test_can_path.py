@@ -456,7 +456,8 @@ def test_a_gnss_jump_is_rejected_counted_and_changes_nothing(wheel):
     run = run_host(_received(frames), cfg, fixes=jumped)
     without = run_host(_received(frames), cfg, fixes=fixes[:k] + fixes[k + 1:])
     in_window = sum(f.t <= 30.0 for f in fixes)
-    assert run.report()["gnss_fixes"] == {"given": len(fixes), "used": in_window - 1, "rejected": 1}
+    assert run.report()["gnss_fixes"] == {"given": len(fixes), "used": in_window - 1, "rejected": 1,
+                                          "stale": 0}
     a = score(run.records, reference)["max_horizontal_m"]
     b = score(without.records, reference)["max_horizontal_m"]
     assert abs(a - b) < 1e-6

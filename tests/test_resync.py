@@ -150,3 +150,24 @@ def test_a_module_restart_is_seen_in_its_frames_and_the_timeline_goes_on(drive):
     err = score(run.records, ref)
     assert err["distance_m"] < 1.05 * score(_run(frames, cfg, sc).records, ref)["distance_m"]
     assert err["max_horizontal_m"] < 0.05 * err["distance_m"]
+
+
+def test_an_outage_from_the_stop_into_the_drive_levels_on_the_stop_alone(drive):
+    """Frames lost from 4 to 18 s: the first stop's last 6 s and the pulling away (from 10 s) come
+    as one merged increment in which the wheel turned. Levelling takes the stop's increments
+    alone: at rest the attitude is within 0.5 deg of the truth (2.4-3.0 deg when the merged
+    increment's 8 s of accelerating were levelled on as well). The fixes inside the outage are
+    counted stale, not taken back 14 s at the present velocity (all 60 were rejected jumps)."""
+    from rotmod.sim.imu_sim import axis_point_truth
+
+    sc, frames, ref = drive
+    cut = [m for m in frames if not 4.0 <= m.timestamp < 18.0]
+    run = _run(cut, _configs(sc)["aided"], sc)
+    at_rest = [r for r in run.records if r.t < 4.0]
+    truth = axis_point_truth(sc.traj, sc.mount, [r.t for r in at_rest])
+    error = [np.linalg.norm((truth.c_nb[i].inv() * r.state.c_nb).as_rotvec(degrees=True))
+             for i, r in enumerate(at_rest)]
+    assert len(at_rest) >= 6 and max(error) < 0.5, error
+    fixes = run.report()["gnss_fixes"]
+    assert fixes["stale"] >= 50 and fixes["rejected"] == 0, fixes
+    assert score(run.records, ref)["max_horizontal_m"] < 0.005 * score(run.records, ref)["distance_m"]

@@ -61,8 +61,8 @@ ODOMETRY_CHAIN_S = 2.0  #: longest pulse-to-pulse chain used for odometry, s
 MERGED_CHAIN_S = 30.0  #: longest chain through lost increments used (as a mean speed), s
 MERGED_ACCEL = 1.0  #: m/s^2: what the speed may have changed by across lost increments, per second
 #: rad/sqrt(s): the tilt noise density a merged increment adds over its span to the filter's own
-#: (the simulated wheel's drives with 30 % of their frames lost at random end at 1.4 % of the
-#: distance with it, 7.0 % without, and with 10 % lost at 0.10 and 0.22 %: medians over 5 seeds,
+#: (the simulated wheel's drives with 30 % of their frames lost at random end at 1.6 % of the
+#: distance with it, 4.8 % without, and with 10 % lost at 0.10 and 0.17 %: medians over 5 seeds,
 #: ``bench/resync_figures.py``; tilt alone, as 0.5 deg/sqrt(s) on the heading too made a 10 s
 #: outage's maximum error grow by 3 m)
 MERGED_TILT_NOISE = np.deg2rad(1.0)
@@ -70,6 +70,15 @@ COAST_TOLERANCE_S = 1e-3  #: s: an increment starting later than the solution's 
 COURSE_DISTANCE_M = 5.0  #: m of GNSS track the heading is found over (``heading_from_gnss``)
 COURSE_SIGMA = np.deg2rad(5.0)  #: rad, the heading's uncertainty once found from the course
 GATE_CHI2 = 100.0  #: a GNSS fix with its horizontal innovation beyond this (chi-square, 2 dof) jumped
+#: s: a fix older than this when its increment ends is not used. It is taken back to its time at
+#: the present velocity, which only a merged increment (seconds of lost frames) leaves so far
+#: behind, and there ``a t^2 / 2`` off (2 m at 1 m/s^2): the simulated wheel's drives with 30 % of
+#: their frames lost end at 1.6 % of the distance with it (at most 6.3 %), 1.4 % without (at most
+#: 20 %; medians over 5 seeds, ``bench/resync_figures.py``)
+FIX_MAX_AGE_S = 2.0
+#: rad: a wheel that turned by more than this in an increment was not at rest (the module holds
+#: its angle at a stop; 0.1 rad is 3 cm of rolling)
+LEVELLING_TURN = 0.1
 EYE3 = np.eye(3)
 
 
@@ -133,6 +142,7 @@ class RevolutionNavigator:
         self.fixes_used = 0  #: GNSS fixes the filter took
         self.fixes_for_course = 0  #: GNSS fixes that only found the heading
         self.fixes_rejected = 0  #: GNSS fixes the innovation test kept out
+        self.fixes_stale = 0  #: GNSS fixes older than :data:`FIX_MAX_AGE_S` when their increment ended
         self._fix_heading: float | None = None  #: rad, the vehicle's heading at the first fix taken
         self._odo = {"turn": 0.0, "time": 0.0, "nav": 0.0, "ok": True, "started": False}
         self._pulse_seen = False
@@ -407,6 +417,9 @@ class RevolutionNavigator:
                                                      bias_h[:2, :2], inc.duration, inc.turn, s))
         while "gnss" in pol.updates and self.fixes and self.fixes[0].t <= sd.t + 1e-9:
             fix = self.fixes.popleft()
+            if sd.t - fix.t > FIX_MAX_AGE_S:
+                self.fixes_stale += 1
+                continue
             predicted_minus_fix = self._predicted_minus_fix(fix)
             if not self.heading_found:
                 predicted_minus_fix = self._course(fix, predicted_minus_fix)
@@ -598,10 +611,25 @@ class LevelledNavigator:
         self._fixes.append(fix)
         return True
 
+    def _levelling_count(self) -> int:
+        """How many of the buffered increments to level on: ``align_s`` of them (the one reaching
+        it included), on a wheel up to a merged one in which it turned by :data:`LEVELLING_TURN`;
+        at least the first. A merged increment across lost frames may run on into the drive: 8 s
+        of pulling away in one tilted the levelling by 2.4-3 deg."""
+        wheel = Mount(kind=self.cfg.mount).is_wheel
+        total, n = 0.0, 0
+        for inc in self.buffer:
+            if n and wheel and inc.merged > 1 and abs(inc.turn) > LEVELLING_TURN:
+                break
+            n += 1
+            total += inc.duration
+            if total >= self.cfg.align_s - 1e-6:
+                break
+        return n
+
     def _begin(self) -> list[NavState]:
         cfg = self.cfg
-        n = next((i + 1 for i, s in enumerate(self.buffer)
-                  if sum(b.duration for b in self.buffer[:i + 1]) >= cfg.align_s - 1e-6), len(self.buffer))
+        n = self._levelling_count()
         th = np.array([s.dtheta_m - np.array([0.0, 0.0, s.turn]) for s in self.buffer[:n]])
         dv = np.array([s.dv_m for s in self.buffer[:n]])
         c_nb = align(self.c_bm.apply(th), self.c_bm.apply(dv), cfg.heading)
