@@ -196,7 +196,7 @@ class ModuleEcu:
                 if self.indexer is not None and inc.stopped:
                     # the wheel stood still: what the axis gyro integrated meanwhile is its bias,
                     # not rotation, and must not bring the next index event forward
-                    self.indexer.g -= float(inc.dtheta_m[2])
+                    self.indexer.take_back(float(inc.dtheta_m[2]))
                 if not inc.end_pulse:
                     self.stalls += 1
                 if self._tags:

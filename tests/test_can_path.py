@@ -141,6 +141,28 @@ def test_encoder_less_index_matches_the_batch_function():
     assert np.allclose([e[0] for e in ev], batch.t, atol=1e-12)
 
 
+def test_a_bias_taken_back_at_a_stop_never_crosses_the_mark_back_silently():
+    """A wheel at rest just above the mark, its axis gyro's bias drifting it across: one event
+    down. The module takes the stop's drift back (bias, not rotation), but not across the mark:
+    the cut schedule counts marks by the events' directions, and the next drift down would
+    otherwise be a second event down, a full turn in the schedule. A real turn down still gives
+    the next mark's event."""
+    idx = AxisGyroIndex(1e-4)
+    assert [d for _, d in idx.add_sample(0.0, 0.5, -2e-4)] == [-1]
+    idx.take_back(-2e-4)  # what the axis gyro integrated over the stop
+    assert idx.g < 0.0
+    assert idx.add_sample(0.5, 1.0, -2e-4) == []  # still below the mark: no second event
+    ev = idx.add_sample(1.0, 2.0, -2 * np.pi)  # the wheel rolls back a turn
+    assert [d for _, d in ev] == [-1]
+    # the simulated encoder-less wheel whose start angle lies just above the mark (seed 2): the
+    # module's cuts hold one angle through the first stop (a turn of -2 pi in 0.03 s before)
+    sc = scenario.build("field", "wheel-encoderless", 2)
+    cuts = make_cuts(sc.samples, sc.pulses, sc.mount.index_angle, sc.stall_timeout,
+                     start=(float(sc.samples.t[0]), sc.start_angle))
+    at_rest = cuts.t < 9.0
+    assert np.ptp(cuts.angle[at_rest]) < 0.01, cuts.angle[at_rest]
+
+
 def test_totals_never_stray_more_than_one_lsb(wheel):
     sc, frames = wheel
     run = run_host(_received(frames), sc.nav)

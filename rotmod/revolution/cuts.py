@@ -292,6 +292,19 @@ class AxisGyroIndex:
     def __init__(self, phi0: float = 0.0, index_angle: float = 0.0) -> None:
         self.g = phi0
         self.index_angle = index_angle
+        self._crossed: tuple[float, int] | None = None  #: the last mark crossed (rad) and the direction
+
+    def take_back(self, rotation: float) -> None:
+        """What the axis gyro integrated while the wheel stood (its bias, rad) comes off the angle,
+        so that it does not bring the next event forward; never back across the mark last
+        crossed: the cut schedule counts marks by the events' directions, and a silent crossing
+        back would make the next event in the same direction a turn away (a wheel at rest on the
+        mark, its bias across it, went a full turn in 0.03 s)."""
+        g = self.g - float(rotation)
+        if self._crossed is not None:
+            mark, d = self._crossed
+            g = min(g, mark - 1e-9) if d < 0 else max(g, mark + 1e-9)
+        self.g = g
 
     def add_sample(self, t0: float, t1: float, dtheta_z: float) -> list[tuple[float, int]]:
         """Events ``(time, direction)`` within ``[t0, t1]``."""
@@ -307,6 +320,7 @@ class AxisGyroIndex:
             return []
         d = 1 if k1 > k0 else -1
         marks = range(k0 + 1, k1 + 1) if d > 0 else range(k0, k1, -1)
+        self._crossed = (self.index_angle + TWO_PI * marks[-1], d)
         return [(t0 + (self.index_angle + TWO_PI * k - g0) / (g1 - g0) * (t1 - t0), d, k) for k in marks]
 
 
@@ -348,7 +362,7 @@ def encoderless_pulses(samples: ImuSamples, phi0: float, index_angle: float = 0.
         for cut in cuts:
             assert last is not None
             if not cut.is_pulse and cut.angle == last.angle:  # a stopped increment
-                idx.g -= float(np.interp(cut.t, t, cum) - np.interp(last.t, t, cum))
+                idx.take_back(float(np.interp(cut.t, t, cum) - np.interp(last.t, t, cum)))
             last = cut
         sched.trim()
     return IndexPulses(np.array([e[0] for e in ev]), np.array([e[1] for e in ev], dtype=int),
