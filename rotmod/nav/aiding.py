@@ -89,7 +89,8 @@ def nhc(c_nb: NDArray, v_n: NDArray, s: FilterSettings, axle_b: NDArray | None =
 
 def odometry(c_nb: NDArray, v_n: NDArray, rolled_speed: float, radius_scale: float, s: FilterSettings,
              axle_b: NDArray | None = None, axis_scale: float | None = None,
-             vehicle: tuple[NDArray, NDArray] | None = None) -> tuple[NDArray, NDArray, NDArray]:
+             vehicle: tuple[NDArray, NDArray] | None = None, nav_speed: float | None = None
+             ) -> tuple[NDArray, NDArray, NDArray]:
     """Forward vehicle velocity equals the wheel's rolling speed ``rolled_speed (1 + k)``.
 
     ``rolled_speed`` (m/s, forward positive) is the nominal radius times the turn over
@@ -98,7 +99,9 @@ def odometry(c_nb: NDArray, v_n: NDArray, rolled_speed: float, radius_scale: flo
     module's integrated axis gyro (no index sensor), which reads ``1 + s`` times the true
     turn: the speed is then ``rolled_speed (1 + k) / (1 + s)``, so that ``k`` is the
     radius's alone and ``s`` what the gravity seen turning about the axle says (an index
-    sensor's turns are exact: None). ``vehicle`` as in :func:`nhc`.
+    sensor's turns are exact: None). ``vehicle`` as in :func:`nhc`. ``nav_speed`` (m/s): the
+    navigation's forward speed to compare where it is not that of ``v_n`` (the mean over a
+    pulse-to-pulse chain, against the chain's mean rolled speed); ``H`` is the present state's.
     """
     v_v, H = vehicle or vehicle_velocity(c_nb, v_n, axle_b)
     H = H[:1].copy()
@@ -108,7 +111,8 @@ def odometry(c_nb: NDArray, v_n: NDArray, rolled_speed: float, radius_scale: flo
     if axis_scale is not None:
         H[0, SCALE] = predicted * gyro
     sigma = s.odometry + s.odometry_share * abs(rolled_speed)
-    return np.array([v_v[0] - predicted]), H, np.array([[sigma**2]])
+    forward = v_v[0] if nav_speed is None else nav_speed
+    return np.array([forward - predicted]), H, np.array([[sigma**2]])
 
 
 def zupt(v_n: NDArray, s: FilterSettings) -> tuple[NDArray, NDArray, NDArray]:

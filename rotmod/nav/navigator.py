@@ -517,16 +517,15 @@ class RevolutionNavigator:
         if ch["ok"] and ch["started"] and 0.0 < ch["time"] <= limit:
             speed = self.aiding.rolling_sign * ch["turn"] * self.aiding.wheel_radius / ch["time"]
             sd, s = self.sins, self.aiding.settings
+            # the chain's mean forward speed against its mean rolled speed (the present speed
+            # differs by a T / 2 accelerating at a); across lost increments only the present one
             r, H, R = aiding.odometry(sd.C, sd.v, speed, self.radius_scale, s, self._axle_b,
-                                      None if self.policy.index_sensor else self.axis_scale, self._vehicle)
+                                      None if self.policy.index_sensor else self.axis_scale, self._vehicle,
+                                      None if ch["merged"] else ch["nav"] / ch["time"])
             if ch["merged"]:
                 # across lost increments only the mean speed is known: the present one may differ
                 # by what the vehicle can accelerate in half the span
                 R = R + (MERGED_ACCEL * 0.5 * ch["time"]) ** 2
-            else:
-                # the chain's mean forward speed, not the present one that aiding.odometry took
-                # (under acceleration the two differ by a T / 2)
-                r[0] += ch["nav"] / ch["time"] - float(aiding.vehicle_forward(sd.C, self._axle_b) @ sd.v)
             self._update(r, H, R)
         self._odo = {"turn": 0.0, "time": 0.0, "nav": 0.0, "ok": True, "started": True}
 
