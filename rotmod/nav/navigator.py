@@ -165,6 +165,10 @@ class RevolutionNavigator:
         self._raw_sum = np.zeros((4, 3))
         self._time_sum = np.zeros((4, 3))
         self._applied_sum = np.zeros(3)
+        #: closure's updates take back what the earlier revolutions integrated
+        #: (:meth:`_retro_correct`); on a wheel with the filter its own bias state gives way
+        #: instead (:meth:`_closure_replaces_axle_bias`)
+        self._retro = self.closure is not None and not (self.filter is not None and policy.standstill_hold)
         # the chain since the last index pulse: raw axis component, turn, duration, r
         self._chain = [0.0, 0.0, 0.0, 0.0]
         self._chain_ok = True
@@ -220,10 +224,11 @@ class RevolutionNavigator:
         if self.closure is not None:
             raw = dtheta[2]
             dtheta[2] = self.closure.correct(raw, duration, self.position)
-            axis_n = self.sins.C @ self._axis_b
-            self._raw_sum[self.position] += axis_n * raw
-            self._time_sum[self.position] += axis_n * duration
-            self._applied_sum += axis_n * dtheta[2]
+            if self._retro:
+                axis_n = self.sins.C @ self._axis_b
+                self._raw_sum[self.position] += axis_n * raw
+                self._time_sum[self.position] += axis_n * duration
+                self._applied_sum += axis_n * dtheta[2]
             ch = self._chain
             ch[0] += raw
             ch[1] += turn
@@ -280,10 +285,10 @@ class RevolutionNavigator:
             # a chain that made no net turn (a reversal through the mark) measures nothing
             if self._chain_ok and self._chain_started and abs(turn_c) > np.pi:
                 self.closure.update(raw_c, turn_c, dur_c, r_c, self.position)
-                if kf is not None and self.policy.standstill_hold:
-                    self._closure_replaces_axle_bias()
-                else:
+                if self._retro:
                     self._retro_correct()
+                else:
+                    self._closure_replaces_axle_bias()
             self._chain = [0.0, 0.0, 0.0, 0.0]
             self._chain_ok = True
             self._chain_started = True
