@@ -179,6 +179,7 @@ def test_an_axle_gyro_bias_is_taken_back_once(perfect, mode):
     unaided). Now under 0.9 deg."""
     import dataclasses
 
+    from rotmod.protocols.metrics import navigation_errors
     from rotmod.sim.imu_sim import axis_point_truth
     from rotmod.types import ImuSamples
 
@@ -189,7 +190,6 @@ def test_an_axle_gyro_bias_is_taken_back_once(perfect, mode):
     sc = dataclasses.replace(sc, samples=ImuSamples(s.t, dtheta, s.dv, s.saturated))
     nav = field_test.run_mount("wheel", mode, seed=0, scenario=sc).nav
     truth = axis_point_truth(sc.traj, sc.mount, nav.t)
-    pulling_away = np.nonzero((nav.t > 10.0) & (nav.t < 30.0))[0]
-    error = [np.linalg.norm((truth.c_nb[i].inv() * nav.c_nb[i]).as_rotvec(degrees=True))
-             for i in pulling_away]
-    assert max(error) < 1.5, max(error)
+    pulling_away = (nav.t > 10.0) & (nav.t < 30.0)
+    error = np.degrees(np.linalg.norm(navigation_errors(nav, truth)["attitude_rad"][pulling_away], axis=1))
+    assert error.max() < 1.5, error.max()

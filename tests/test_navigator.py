@@ -1,6 +1,7 @@
 import dataclasses
 
 import numpy as np
+import pytest
 
 from rotmod.mount import platform_mount
 from rotmod.nav import navigator
@@ -98,8 +99,6 @@ def test_an_unknown_lever_arm_widens_the_fixes_by_the_chord_of_the_turn():
 def test_the_configured_noise_reaches_the_filter():
     """``NavConfig.odometry_sigma`` replaces the odometry's noise, ``NavConfig.gyro_noise`` the
     attitude noise density; unset, the defaults stay."""
-    import pytest
-
     from rotmod.nav.config import NavConfig
 
     default = navigator.DEFAULT_SETTINGS

@@ -158,16 +158,17 @@ def test_an_outage_from_the_stop_into_the_drive_levels_on_the_stop_alone(drive):
     alone: at rest the attitude is within 0.5 deg of the truth (2.4-3.0 deg when the merged
     increment's 8 s of accelerating were levelled on as well). The fixes inside the outage are
     counted stale, not taken back 14 s at the present velocity (all 60 were rejected jumps)."""
+    from rotmod.protocols.metrics import navigation_errors
     from rotmod.sim.imu_sim import axis_point_truth
+    from rotmod.types import NavTrack
 
     sc, frames, ref = drive
     cut = [m for m in frames if not 4.0 <= m.timestamp < 18.0]
     run = _run(cut, _configs(sc)["aided"], sc)
-    at_rest = [r for r in run.records if r.t < 4.0]
-    truth = axis_point_truth(sc.traj, sc.mount, [r.t for r in at_rest])
-    error = [np.linalg.norm((truth.c_nb[i].inv() * r.state.c_nb).as_rotvec(degrees=True))
-             for i, r in enumerate(at_rest)]
-    assert len(at_rest) >= 6 and max(error) < 0.5, error
+    at_rest = NavTrack.from_states([r.state for r in run.records if r.t < 4.0])
+    truth = axis_point_truth(sc.traj, sc.mount, at_rest.t)
+    error = np.degrees(np.linalg.norm(navigation_errors(at_rest, truth)["attitude_rad"], axis=1))
+    assert len(at_rest) >= 6 and error.max() < 0.5, error
     fixes = run.report()["gnss_fixes"]
     assert fixes["stale"] >= 50 and fixes["rejected"] == 0, fixes
     assert score(run.records, ref)["max_horizontal_m"] < 0.005 * score(run.records, ref)["distance_m"]
