@@ -1,10 +1,11 @@
 # The README's commands. `make demo` and `make test` set everything up first.
+SHELL  := /bin/bash
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup demo test lint bench static-test field-test resync-figures reorientation-sweep clean
+.PHONY: setup demo test test-fast lint bench results static-test field-test resync-figures reorientation-sweep clean
 
 setup: $(STAMP)
 
@@ -17,15 +18,25 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install -q -e '.[test]'
 	@touch $(STAMP)
 
+CAN ?= virtual  # make demo CAN=socketcan: the demo on vcan0 (in a QEMU guest where the kernel has no CAN)
+WID ?= ../shared/data/wid
+
 demo: setup
+ifeq ($(strip $(CAN)),socketcan)
+	$(BIN)/python vcan_tests/guest.py -- $(BIN)/rotmod demo --interface socketcan --channel vcan0 --out out/demo
+else
 	$(BIN)/rotmod demo --out out/demo
+endif
 
 test: setup lint
 	$(BIN)/python -m pytest -q
 	$(BIN)/python vcan_tests/guest.py -- $(BIN)/python -m pytest -q -p no:cacheprovider vcan_tests
 
+test-fast: setup lint
+	$(BIN)/python -m pytest -q -m "not evaluation and not slow"
+
 lint: setup
-	$(BIN)/ruff check rotmod module_fw host_stack dbc rotmod_cli tests vcan_tests bench
+	$(BIN)/ruff check rotmod module_fw host_stack dbc evaluation rotmod_cli tests vcan_tests bench
 
 resync-figures: setup
 	$(BIN)/python bench/resync_figures.py
@@ -34,15 +45,20 @@ reorientation-sweep: setup
 	$(BIN)/python bench/reorientation_sweep.py --seeds 10
 
 bench: setup
-	$(BIN)/python bench/bench_core.py
-	$(BIN)/python bench/bench_can.py
-	$(BIN)/python bench/bench_memory.py
+	@mkdir -p out/bench
+	set -o pipefail; { $(BIN)/python bench/bench_core.py && $(BIN)/python bench/bench_can.py && \
+	  $(BIN)/python bench/bench_memory.py; } 2>&1 | tee out/bench/bench.txt
+
+# every figure of docs/results.md (and the README's headline table), measured afresh
+results: setup static-test field-test bench
+	for t in trial06 trial10; do $(BIN)/rotmod wid $(WID)/$$t --wheel all --out out/wid/$$t || exit 1; done
+	$(BIN)/python -m evaluation.results out docs/results.md
 
 static-test: setup
-	$(BIN)/rotmod static-test --seeds 20 --out out/static-test
+	$(BIN)/rotmod static-test --seeds 20 --quiet --out out/static-test
 
 field-test: setup
-	$(BIN)/rotmod field-test --seeds 10 --budget 5 --out out/field-test
+	$(BIN)/rotmod field-test --seeds 10 --budget 5 --quiet --out out/field-test
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .ruff_cache .hypothesis

@@ -35,7 +35,7 @@ from module_fw.ecu import send_on_bus
 from rotmod.nav.policy import AIDING_MODES
 from rotmod.sim import rotation, scenario
 
-FRAME_BITS = 135  # 8 data bytes, 11-bit identifier, worst-case stuffing (DESIGN §8)
+FRAME_BITS = 135  # 8 data bytes, 11-bit identifier, worst-case stuffing (docs/network.md)
 BITRATE = 500_000
 
 

@@ -12,7 +12,7 @@ import dataclasses
 
 import numpy as np
 
-from rotmod.protocols.field_test import GNSS_S, MODE_UPDATES, core_navigation, score
+from evaluation.field_test import GNSS_S, MODE_UPDATES, core_navigation, score
 from rotmod.sim.scenario import build
 
 SEEDS = 5

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from evaluation import field_test
 from rotmod import earth
-from rotmod.protocols import field_test
 from rotmod.sim import scenario
 from rotmod.sim.imu_sim import axis_point_truth
 

@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from rotmod.protocols import static_test
-from rotmod.protocols.metrics import asymptotic
+from evaluation import static_test
+from evaluation.metrics import asymptotic
 from rotmod.sim.imu_errors import PRESETS, preset
 
 DWELLS_S = (5.0, 10.0, 20.0, 40.0, 80.0)

@@ -15,7 +15,7 @@ import sys
 
 import numpy as np
 
-from rotmod.protocols.field_test import run_mount
+from evaluation.field_test import run_mount
 from rotmod.sim import imu_errors, scenario
 from rotmod.sim.imu_errors import SensorSpec, preset
 

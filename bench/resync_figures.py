@@ -15,7 +15,8 @@ import dataclasses
 
 import numpy as np
 
-from host_stack.pipeline import Reference, run_host, score
+from evaluation.scoring import Reference
+from host_stack.pipeline import run_host
 from host_stack.receive import Received
 from module_fw.ecu import EcuConfig, ModuleEcu
 from module_fw.sources import simulated
@@ -43,16 +44,16 @@ def main() -> None:
         cut = [m for m in frames if not 100.0 <= m.timestamp < 110.0]
         for key, closure in ((keys[0], True), (keys[1], False)):
             cfg = dataclasses.replace(sc.nav, closure=closure)
-            a = score(_run(frames, cfg, sc), ref)["final_horizontal_m"]
-            b = score(_run(cut, cfg, sc), ref)["final_horizontal_m"]
+            a = ref.score(_run(frames, cfg, sc))["final_m"]
+            b = ref.score(_run(cut, cfg, sc))["final_m"]
             rows[key].append(100.0 * (b - a) / a)
         aided = dataclasses.replace(sc.nav, updates=AIDING_MODES["aided"], gnss_until=30.0)
-        rows[keys[2]].append(score(_run(frames, aided, sc), ref)["max_horizontal_m"])
-        rows[keys[3]].append(score(_run(cut, aided, sc), ref)["max_horizontal_m"])
+        rows[keys[2]].append(ref.score(_run(frames, aided, sc))["max_m"])
+        rows[keys[3]].append(ref.score(_run(cut, aided, sc))["max_m"])
         for share, key in ((0.1, keys[4]), (0.3, keys[5])):
             rng = np.random.default_rng(7 + seed)
-            e = score(_run([m for m in frames if rng.random() > share], aided, sc), ref)
-            rows[key].append(100.0 * e["final_horizontal_m"] / e["distance_m"])
+            e = ref.score(_run([m for m in frames if rng.random() > share], aided, sc))
+            rows[key].append(100.0 * e["final_m"] / e["distance_m"])
         print(f"seed {seed}: " + ", ".join(f"{k} {v[-1]:.2f}" for k, v in rows.items()), flush=True)
     print(f"medians over {SEEDS} seeds: " + ", ".join(f"{k} {np.median(v):.2f}" for k, v in rows.items()))
     print("largest over the seeds: " + ", ".join(f"{k} {np.max(np.abs(v)):.2f}" for k, v in rows.items()))

@@ -24,9 +24,9 @@ import numpy as np
 from scipy.ndimage import uniform_filter1d
 from scipy.optimize import least_squares
 
-from host_stack.gnss_input import read_wid_gnss
-from host_stack.wid_reference import clean_track, fit_clock_offset
-from module_fw.sources import read_wid, wheel_distance
+from evaluation.wid.reader import read_wid, read_wid_gnss
+from evaluation.wid.reference import clean_track, fit_clock_offset
+from module_fw.recording import wheel_distance
 from rotmod import earth
 
 WID = Path(os.environ.get("ROTMOD_WID_DIR", "../shared/data/wid"))
@@ -81,7 +81,7 @@ def wid(trial: Path, wheel: str, out: Path, *options: str) -> dict:
 
 def end_pct(trial: Path, wheel: str, out: Path, *options: str) -> float:
     """``rotmod wid`` on one wheel: its error at the end, % of distance."""
-    return float(wid(trial, wheel, out, *options)["error_end_pct_of_distance"])
+    return float(wid(trial, wheel, out, *options)["final_pct"])
 
 
 def main() -> None:
@@ -97,7 +97,7 @@ def main() -> None:
                 runs = {a: wid(trial, wheel, out / a, "--clock-align", a) for a in ("threshold", "fit")}
                 ref = {a: r["imu_to_gnss_offset_s"] for a, r in runs.items()}
                 check = whole_drive_offset(trial, wheel, ref["fit"])
-                pct = [runs[a]["error_end_pct_of_distance"] for a in ("threshold", "fit")]
+                pct = [runs[a]["final_pct"] for a in ("threshold", "fit")]
                 pct += [end_pct(trial, wheel, out, "--clock-offset", f"{ref['fit'] + d:.6f}")
                         for d in (-0.1, 0.1)]
                 pct.append(end_pct(trial, wheel, out, "--clock-offset", f"{check:.6f}"))

@@ -13,6 +13,6 @@ write and publish:
 - :mod:`host_stack.outputs`    navigation CSV, GPX, report JSON, plots, written per record
 - :mod:`host_stack.publish`    the navigation solution on the bus
 - :mod:`host_stack.pipeline`   the above chained, offline or live
-- :mod:`host_stack.wid_reference` a WID trial's GNSS-RTK as the reference (alignment, scoring)
+- :mod:`evaluation.wid.reference` a WID trial's GNSS-RTK as the reference (alignment, scoring)
 - :mod:`host_stack.canopen_master` the CANopen master of the module
 """

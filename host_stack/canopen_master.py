@@ -24,7 +24,7 @@ from dbc.cia301 import NmtState, SdoAbort, Signature
 NMT = {"start": "OPERATIONAL", "stop": "STOPPED", "preop": "PRE-OPERATIONAL", "reset": "RESET"}
 
 
-class ConfigError(Exception):
+class ConfigError(ValueError):
     """A configuration request that failed, with the reason for the user."""
 
 
@@ -136,11 +136,15 @@ class ModuleMaster:
         time.sleep(wait)
         return sorted(self.network.scanner.nodes)
 
-    def heartbeat_missing(self, period: float) -> bool:
-        """True when no heartbeat came for three periods (s)."""
+    def last_heartbeat(self) -> float | None:
+        """When the last heartbeat came (``time.monotonic`` s), None before the first."""
         with self._lock:
-            last = self._beats[-1] if self._beats else None
-        return last is None or time.monotonic() - last > 3.0 * period
+            return self._beats[-1] if self._beats else None
+
+    def heartbeat_missing(self, period: float, now: float | None = None) -> bool:
+        """True when no heartbeat came for three periods (s) before ``now`` (default: now)."""
+        last = self.last_heartbeat()
+        return last is None or (time.monotonic() if now is None else now) - last > 3.0 * period
 
     def watch_heartbeat(self, duration: float, period: float | None = None) -> list[tuple[float, str]]:
         """Supervise the heartbeat for ``duration`` s; returns ``(time, event)`` transitions.
@@ -164,3 +168,49 @@ class ModuleMaster:
                 missing = now_missing
             time.sleep(period / 4)
         return events
+
+
+ACTIONS = ("scan", "get", "set", "save", "restore", "nmt", "watch")  #: what ``rotmod config`` does
+#: what ``get`` shows when no parameter is named
+DEFAULT_GET = ("Rotation rate setpoint", "Operating mode", "Stall timeout", "Producer heartbeat time",
+               "Measured rotation rate", "Revolution count", "Module state")
+
+
+def run_action(master: ModuleMaster, action: str, names: list[str], duration: float = 5.0
+               ) -> tuple[list[str], bool]:
+    """One configuration action (:data:`ACTIONS`) on ``master``: the lines it answers with, and
+    whether it succeeded; :class:`ConfigError` for a request that fails."""
+    if action == "scan":
+        found = master.scan()
+        return ["nodes: " + (", ".join(str(n) for n in found) if found else "none answered")], bool(found)
+    if action == "get":
+        return [f"{master.variable(n).name} = {master.get(n)}" for n in (names or DEFAULT_GET)], True
+    if action == "set":
+        if len(names) != 2:
+            raise ConfigError("set needs a parameter name and a value")
+        master.set(names[0], names[1])
+        return [f"{master.variable(names[0]).name} = {master.get(names[0])}"], True
+    if action in ("save", "restore"):
+        getattr(master, action)()
+        return [f"{action}: done" + (" (defaults at the next reset)" if action == "restore" else "")], True
+    if action == "nmt":
+        master.nmt(names[0] if names else "")
+        return [f"nmt {names[0]}: sent"], True
+    if action == "watch":
+        period = master.get("Producer heartbeat time") / 1000.0
+        return [f"{t:7.2f} s heartbeat {ev}" + (f" (over {3 * period:.2f} s)" if ev == "missing" else "")
+                for t, ev in master.watch_heartbeat(duration, period)], True
+    raise ConfigError(f"unknown action {action!r}; choose one of {', '.join(ACTIONS)}")
+
+
+def configure(interface: str, channel: str, node_id: int | None, timeout: float, action: str,
+              names: list[str], duration: float = 5.0) -> tuple[list[str], bool]:
+    """:func:`run_action` on a python-can bus of its own: the lines to show and whether it succeeded;
+    :class:`ConfigError` for a request that fails."""
+    bus = can.Bus(interface=interface, channel=channel)
+    master = ModuleMaster(bus, node_id, timeout=timeout)
+    try:
+        return run_action(master, action, names, duration)
+    finally:
+        master.close()
+        bus.shutdown()

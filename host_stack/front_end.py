@@ -95,6 +95,12 @@ class LogFile:
 
     path: Path
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "path", Path(self.path))
+        if not self.path.is_file():  # named before any worker starts on it
+            what = "a folder, not a log file" if self.path.is_dir() else "no such file"
+            raise OSError(f"{self.path}: {what}")
+
     def __iter__(self) -> Iterator[Received | Unreadable]:
         return read_log(self.path)
 

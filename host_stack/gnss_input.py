@@ -19,7 +19,6 @@ from pathlib import Path
 import numpy as np
 import pynmea2
 
-from rotmod import earth
 from rotmod.sim.scenario import read_track_csv
 from rotmod.types import PositionFix
 
@@ -93,34 +92,3 @@ def read_fixes(path: str | Path, time_offset: float = 0.0) -> tuple[list[Positio
     merged = [fx for i, fx in enumerate(fixes) if i == 0 or abs(fx.t - fixes[i - 1].t) >= 1e-3]
     counts["fixes"] = len(merged)
     return merged, counts
-
-
-WID_ROW_S = 0.01  #: a WID GNSS.csv row is 1/100 s whatever its Timestamp column says (its README)
-
-
-def read_wid_gnss(path: str | Path, sigma_h: float = 0.05
-                  ) -> tuple[list[PositionFix], np.ndarray, np.ndarray]:
-    """A WID ``GNSS.csv`` (GNSS-RTK): the fixes where the position changes, and the track.
-
-    Returns the fixes (time = row time, the file's own clock) and, for aligning, every
-    row's time and its distance (m) from the first fix (a displacement: the receiver's
-    jitter at rest does not add up as a path would). ``ValueError`` names the file and
-    what is wrong.
-    """
-    path = Path(path)
-    try:
-        g = np.genfromtxt(path, delimiter=",", names=True)
-    except (OSError, ValueError) as e:
-        raise ValueError(f"{path}: cannot read ({e})") from None
-    if g.dtype.names is None or not {"Lat_GNSS", "Long_GNSS", "Height_GNSS"} <= set(g.dtype.names):
-        raise ValueError(f"{path}:1: expected Lat_GNSS, Long_GNSS, Height_GNSS columns (a WID GNSS file)")
-    lat, lon, h = np.deg2rad(g["Lat_GNSS"]), np.deg2rad(g["Long_GNSS"]), g["Height_GNSS"]
-    ok = np.isfinite(lat) & np.isfinite(lon) & np.isfinite(h)
-    t = np.arange(len(lat)) * WID_ROW_S
-    new = np.nonzero(ok & np.concatenate([[True], (np.diff(lat) != 0) | (np.diff(lon) != 0)]))[0]
-    fixes = [PositionFix(float(t[i]), float(lat[i]), float(lon[i]), float(h[i]), sigma_h, 2 * sigma_h)
-             for i in new]
-    i0 = new[0]
-    d = earth.lla_difference_ned(lat, lon, h, lat[i0], lon[i0], h[i0])
-    return fixes, t, np.nan_to_num(np.hypot(d[:, 0], d[:, 1]))
-

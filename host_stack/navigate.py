@@ -82,11 +82,12 @@ class HostNavigator:
         stretch of lost frames), ``for_heading`` those that only found the heading
         (``heading_from_gnss``); the rest fell after the GNSS window or the drive."""
         nav = self.nav.nav
-        out = {"given": self._fixes_given, "used": nav.fixes_used if nav is not None else 0,
-               "rejected": nav.fixes_rejected if nav is not None else 0,
-               "stale": nav.fixes_stale if nav is not None else 0}
+        counts = nav.gnss.counts() if nav is not None else dict.fromkeys(("used", "for_course", "rejected",
+                                                                         "stale"), 0)
+        out = {"given": self._fixes_given, "used": counts["used"], "rejected": counts["rejected"],
+               "stale": counts["stale"]}
         if self.cfg.heading_from_gnss:
-            out["for_heading"] = nav.fixes_for_course if nav is not None else 0
+            out["for_heading"] = counts["for_course"]
         return out
 
     @property
@@ -98,7 +99,7 @@ class HostNavigator:
         nav = self.nav.nav
         if nav is None or nav.filter is None:
             return {}
-        return {"rolling_radius_m": nav.aiding.wheel_radius * (1.0 + nav.radius_scale),
+        return {"rolling_radius_m": nav.wheel_radius * (1.0 + nav.radius_scale),
                 "rolling_radius_sigma": float(np.sqrt(nav.filter.P[RADIUS, RADIUS])),
                 "axis_gyro_scale": float(nav.axis_scale)}
 

@@ -11,6 +11,7 @@ Units in the files: degrees, metres, m/s, seconds of module time.
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
 
@@ -35,7 +36,7 @@ class NavCsvWriter:
         roll, pitch, yaw = np.rad2deg(euler_from_attitude(s.c_nb))
         v = s.velocity_n
         self.f.write(f"{r.t:.6f},{np.rad2deg(s.lat):.9f},{np.rad2deg(s.lon):.9f},{s.alt:.3f},"
-                     f"{v[0]:.4f},{v[1]:.4f},{v[2]:.4f},{roll:.4f},{pitch:.4f},{yaw % 360:.4f},"
+                     f"{v[0]:.4f},{v[1]:.4f},{v[2]:.4f},{roll:.4f},{pitch:.4f},{yaw:.4f},"
                      f"{r.quality},{r.merged},{s.sigma_h:.3f},{r.aiding}\n")
 
     def close(self) -> None:
@@ -69,11 +70,25 @@ class GpxWriter:
         self.f.close()
 
 
+def strict_json(data):
+    """``data`` with every non-finite number (NaN, infinity: not JSON) as ``None``, numpy scalars as
+    Python ones."""
+    if isinstance(data, dict):
+        return {k: strict_json(v) for k, v in data.items()}
+    if isinstance(data, (list, tuple)):
+        return [strict_json(v) for v in data]
+    if isinstance(data, (float, np.floating)):
+        return float(data) if math.isfinite(data) else None
+    if isinstance(data, np.integer):
+        return int(data)
+    return data
+
+
 def write_json(path: str | Path, data: dict) -> None:
-    """Write ``data`` as JSON atomically (temporary file, then rename)."""
+    """Write ``data`` as strict JSON (:func:`strict_json`) atomically (temporary file, then rename)."""
     path = Path(path)
     tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1, default=float))
+    tmp.write_text(json.dumps(strict_json(data), indent=1, allow_nan=False))
     os.replace(tmp, path)
 
 

@@ -1,6 +1,6 @@
 """The host's stages chained: frames in, navigation and report out.
 
-Holds :class:`Reference` (a truth or GNSS track to score against), :class:`HostRun`
+Holds :class:`Reference` (what a run may be scored against: the evaluation's), :class:`HostRun`
 (the counters and records of a run) and :func:`run_host`, used both offline (a log
 file) and live (a bus): the front end (:mod:`host_stack.front_end`: decoding, checks,
 increments) then the navigation; given a :class:`~host_stack.front_end.LogFile` on a
@@ -17,6 +17,7 @@ from collections import Counter
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
@@ -29,8 +30,6 @@ from host_stack.receive import Received, Unreadable
 from host_stack.track import Track
 from rotmod import earth
 from rotmod.nav.config import NavConfig
-from rotmod.protocols.metrics import autonomy_time, path_length
-from rotmod.sim.scenario import read_track_csv
 from rotmod.types import PositionFix
 
 
@@ -39,23 +38,13 @@ def module_frame_ids() -> list[int]:
     return [m.frame_id for m in dbc.database().messages if m.name in MODULE_FRAMES]
 
 
-@dataclass
-class Reference:
-    """A reference track: module time (s), lat, lon (rad), alt (m)."""
+class Reference(Protocol):
+    """What a run is scored against (:class:`evaluation.scoring.Reference` is one): its position
+    at given times, and the figures of a track against it."""
 
-    t: np.ndarray
-    lat: np.ndarray
-    lon: np.ndarray
-    alt: np.ndarray
+    def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 
-    @classmethod
-    def from_csv(cls, path: str | Path) -> Reference:
-        """Read a track CSV (:func:`rotmod.sim.scenario.read_track_csv`: ``t_s,lat_deg,lon_deg,h_m``)."""
-        return cls(*read_track_csv(path))
-
-    def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return (np.interp(t, self.t, self.lat), np.interp(t, self.t, self.lon),
-                np.interp(t, self.t, self.alt))
+    def score(self, track: Track) -> dict: ...
 
 
 OUTPUTS = ("report.json", "nav.csv", "track.gpx", "nav.png")  #: what a run writes into its folder
@@ -80,6 +69,19 @@ class HostRun:
     @property
     def navigated(self) -> bool:
         return len(self.track) > 0
+
+    def outcome(self, source: str) -> tuple[int, str | None]:
+        """The exit status of the run and its one line for standard error (None: nothing to say):
+        0 navigated (damaged input a warning, counted in the report), 1 nothing usable found,
+        130 interrupted (the outputs valid up to the last record). The one rule of every command."""
+        if self.interrupted:
+            return 130, "interrupted; the outputs are valid up to the last record"
+        if not self.navigated:
+            return 1, f"{source}: no usable increment found"
+        if self.front.unreadable_count:
+            return 0, (f"warning: {source}: {self.front.unreadable_count} unreadable line(s) or record(s), "
+                       f"the first {self.front.unreadable[0]}")
+        return 0, None
 
     def report(self, reference: Reference | None = None) -> dict:
         f = self.front
@@ -116,33 +118,8 @@ class HostRun:
             t = self.track.t
             out["module_time_s"] = [float(t[0]), float(t[-1])]
         if reference is not None and len(self.track):
-            out["errors"] = score(self.track, reference)
+            out["errors"] = reference.score(self.track)
         return out
-
-
-def track_arrays(records: list[NavRecord] | Track) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``(t, lat, lon, alt)`` of navigation records or a :class:`Track`."""
-    if isinstance(records, Track):
-        return records.arrays()
-    t = np.array([r.t for r in records])
-    lat = np.array([r.state.lat for r in records])
-    lon = np.array([r.state.lon for r in records])
-    alt = np.array([r.state.alt for r in records])
-    return t, lat, lon, alt
-
-
-def score(records: list[NavRecord] | Track, reference: Reference) -> dict:
-    """Error figures of a run against a reference."""
-    t, lat, lon, alt = track_arrays(records)
-    rl, ro, ra = reference.at(t)
-    d = earth.lla_difference_ned(lat, lon, alt, rl, ro, ra)
-    hz = np.hypot(d[:, 0], d[:, 1])
-    dist = path_length(rl, ro, ra)
-    auto = autonomy_time(t, hz)
-    return {"final_horizontal_m": float(hz[-1]), "max_horizontal_m": float(hz.max()),
-            "distance_m": float(dist[-1]),
-            "final_share_pct": float(100 * hz[-1] / dist[-1]) if dist[-1] > 1.0 else None,
-            "autonomy_s": {f"{int(k)}m": v for k, v in auto.items()}}
 
 
 def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: str | Path | None = None,

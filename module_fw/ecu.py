@@ -6,7 +6,7 @@ applies it) and :func:`send_on_bus` (any python-can bus, paced in real time or a
 fast as possible). Logs are written with :func:`dbc.candump.write_log`.
 
 Encoder-less mode (``index="axis_gyro"``): index events are made where the
-integrated axis gyro completes a turn (:class:`rotmod.revolution.cuts.AxisGyroIndex`);
+integrated axis gyro completes a turn (:class:`rotmod.revolution.encoderless_index.AxisGyroIndex`);
 the WID recordings need it. Stall: without a pulse for ``stall_timeout`` s flagged
 partial increments go out every ``stall_timeout`` s, marked ``Stopped`` when the
 module holds the angle (standstill), and the status says ``stalled`` or ``stopped``.
@@ -25,7 +25,8 @@ import dbc
 from module_fw.encoder import FrameEncoder
 from module_fw.sources import Event, Pulse
 from rotmod.reorientation import Reorientation
-from rotmod.revolution.cuts import STANDSTILL_RATE, AxisGyroIndex
+from rotmod.revolution.cuts import STANDSTILL_RATE
+from rotmod.revolution.encoderless_index import AxisGyroIndex
 from rotmod.revolution.reoriented import ReorientedStream, SampleTags, increment_flags
 from rotmod.revolution.stream import RevolutionStream
 from rotmod.sim.scenario import Scenario

@@ -1,29 +1,24 @@
 """Sample and index-pulse events for the module, in module time order.
 
 Holds :class:`Sample` and :class:`Pulse` (the two event kinds), :func:`simulated`
-(events from the core's simulator), :func:`wid_recording` (events from a WID
-recording: real wheel-mounted Xsens DOT data at 120 Hz, no index sensor), and the
+(events from the core's simulator; a recorded wheel IMU's are
+:func:`module_fw.recording.recorded_samples`), and the
 live sources the running module draws from as its clock advances:
 :class:`ReplaySource` (a precomputed or recorded stream) and :class:`PlatformSource`
 (a platform simulated as it runs, its motor following the rate setpoint).
 
 Times are seconds of the module's own clock; increments are in the sensor frame at
-each sample's start (rad, m/s). Corrupt recorded samples (NaN or denormal values,
-a non-zero status) are flagged, replaced by the previous good sample's rates and
-counted, never passed on silently.
+each sample's start (rad, m/s).
 """
 
 from __future__ import annotations
 
-import csv
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
-from rotmod.rate_integration import from_rates
 from rotmod.reorientation import Reorientation
 from rotmod.sim.imu_errors import ImuErrorState, preset
 from rotmod.sim.live import LivePlatform, SetpointMotor
@@ -77,84 +72,6 @@ def simulated(samples: ImuSamples, pulses: IndexPulses | None, aux: ImuSamples |
                      bool(samples.saturated[k]), aux_dtheta=None if aux is None else aux.dtheta[k],
                      aux_dv=None if aux is None else aux.dv[k],
                      aux_saturated=aux is not None and bool(aux.saturated[k]))
-
-
-@dataclass
-class WidRecord:
-    """A WID IMU file read into arrays: times (s, from SampleTimeFine), rates, flags."""
-
-    path: Path
-    t: NDArray
-    gyro: NDArray  #: rad/s, (n, 3)
-    accel: NDArray  #: m/s^2, (n, 3)
-    corrupt: NDArray  #: bool, (n,)
-
-
-def read_wid(path: str | Path) -> WidRecord:
-    """Read a WID ``IMU*.csv``: skip the leading all-zero rows, flag corrupt ones.
-
-    Raises ``ValueError`` naming the file and line for a line that cannot be parsed.
-    """
-    path = Path(path)
-    t, gyro, accel, bad = [], [], [], []
-    wrap = 0
-    last_raw = None
-    with path.open(newline="") as f:
-        first = f.readline()
-        if not first.startswith("sep="):
-            raise ValueError(f"{path}:1: expected 'sep=,' (a WID IMU file)")
-        reader = csv.reader(f)
-        header = [h.strip() for h in next(reader)]
-        try:
-            col = {name: header.index(name) for name in
-                   ("SampleTimeFine", "Acc_X", "Acc_Y", "Acc_Z", "Gyr_X", "Gyr_Y", "Gyr_Z")}
-        except ValueError as e:
-            raise ValueError(f"{path}:2: missing column ({e})") from None
-        status_col = header.index("Status") if "Status" in header else None
-        for lineno, row in enumerate(reader, start=3):
-            if not row or not any(c.strip() for c in row):
-                continue
-            try:
-                raw = int(row[col["SampleTimeFine"]])
-                a = [float(row[col[k]]) for k in ("Acc_X", "Acc_Y", "Acc_Z")]
-                w = [float(row[col[k]]) for k in ("Gyr_X", "Gyr_Y", "Gyr_Z")]
-                cell = row[status_col].strip() if status_col is not None else ""
-                status = int(float(cell)) if cell else 0
-            except (ValueError, IndexError) as e:
-                raise ValueError(f"{path}:{lineno}: unreadable sample ({e})") from None
-            if not t and not any(a) and not any(w):
-                continue  # leading all-zero rows
-            if last_raw is not None and raw < last_raw:
-                wrap += 1 << 32  # SampleTimeFine is a 32-bit microsecond counter
-            last_raw = raw
-            vals = np.array(a + w)
-            tiny = (np.abs(vals) < 1e-30) & (vals != 0.0)
-            bad.append(bool(status != 0 or not np.all(np.isfinite(vals)) or tiny.any()
-                            or np.abs(vals).max() > 1e5))
-            t.append((raw + wrap) * 1e-6)
-            accel.append(a)
-            gyro.append(w)
-    if not t:
-        raise ValueError(f"{path}: no samples")
-    t_arr = np.array(t)
-    return WidRecord(path, t_arr - t_arr[0], np.deg2rad(np.array(gyro)), np.array(accel), np.array(bad))
-
-
-def wid_recording(rec: WidRecord) -> Iterator[Sample]:
-    """Sample events from a WID record: rates to increments (coning and sculling terms).
-
-    A corrupt row is replaced by its predecessor's values (the interval it spans is
-    flagged ``corrupt``, so the revolution holding it is flagged saturated/invalid).
-    """
-    gyro = rec.gyro.copy()
-    accel = rec.accel.copy()
-    for i in np.nonzero(rec.corrupt)[0]:
-        j = i - 1 if i > 0 else i + 1
-        gyro[i], accel[i] = gyro[j], accel[j]
-    dth, dv = from_rates(rec.t, gyro, accel)
-    bad = rec.corrupt[:-1] | rec.corrupt[1:]
-    for k in range(len(dth)):
-        yield Sample(float(rec.t[k]), float(rec.t[k + 1]), dth[k], dv[k], bool(bad[k]), bool(bad[k]))
 
 
 def event_time(ev: Event) -> float:
@@ -243,23 +160,3 @@ def platform_source(sc: Scenario, rev_s: float | None = None) -> PlatformSource:
 def replay_source(sc: Scenario) -> ReplaySource:
     """The scenario's precomputed samples and pulses, served as module time passes."""
     return ReplaySource(simulated(sc.samples, sc.pulses, sc.aux_samples), float(sc.samples.t[-1]))
-
-
-def wheel_distance(rec: WidRecord, radius: float) -> NDArray:
-    """Distance rolled (m, cumulative) from the axle gyro of a wheel record at ``radius`` (m)."""
-    dt = np.diff(rec.t, prepend=rec.t[0])
-    w = np.where(rec.corrupt, 0.0, np.abs(rec.gyro[:, 2]))
-    return np.cumsum(w * dt) * radius
-
-
-def rest_period(rec: WidRecord, rate: float = np.deg2rad(20.0)) -> float:
-    """Seconds from the record's start until the axle first turns faster than ``rate`` (rad/s)."""
-    moving = np.nonzero((np.abs(rec.gyro[:, 2]) > rate) & ~rec.corrupt)[0]
-    return float(rec.t[moving[0]] - rec.t[0]) if len(moving) else float(rec.t[-1] - rec.t[0])
-
-
-def wheel_side(rec: WidRecord) -> str:
-    """The mount kind of a wheel record, from the data: over a drive forward the right wheel
-    turns negatively about its outward axle (sensor z), the left one positively."""
-    turned = float(np.sum(np.where(rec.corrupt, 0.0, rec.gyro[:, 2]) * np.diff(rec.t, prepend=rec.t[0])))
-    return "wheel-right" if turned < 0 else "wheel-left"

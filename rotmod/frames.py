@@ -1,6 +1,6 @@
 """Frames and rotations on :class:`scipy.spatial.transform.Rotation`.
 
-Holds: attitude from/to Euler angles in the NED/FRD convention (DESIGN §5), the
+Holds: attitude from/to Euler angles in the NED/FRD convention (docs/design.md, Conventions), the
 rotation about the sensor z (modulation) axis, mount frames (the frame fixed to
 the vehicle whose z axis is the rotation axis), the skew matrix, and an exact
 cumulative product of many rotations (a parallel prefix scan, vectorised).

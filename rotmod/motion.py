@@ -6,7 +6,7 @@ two clocks from the instant each says the vehicle had rolled the same distance) 
 :func:`fitted_time_offset` (that offset refined by fitting a position track's start of
 motion to a distance record's: many fixes, not the one that crosses a threshold).
 The WID recordings need it: the wheel IMUs and the GNSS file have unsynchronised
-clocks, and the car starts from rest (DESIGN §6, the WID README).
+clocks, and the car starts from rest (docs/design.md, Evaluation, the WID dataset's README).
 
 Units: s, m.
 """

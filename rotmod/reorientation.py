@@ -6,7 +6,7 @@ positions (:func:`position_rotation`, :func:`along_axis`). The simulator's servo
 (:mod:`rotmod.sim.servo`), the module's processing (:mod:`rotmod.revolution.reoriented`)
 and the host (through the frames' ``Position`` signal) share it, so it lives here.
 
-Geometry (DESIGN §2): the mechanism turns the main IMU about the rotating frame's x
+Geometry (docs/design.md, The physics): the mechanism turns the main IMU about the rotating frame's x
 axis, which lies in the rotation plane. At servo angle ``a`` the sensor frame is
 ``C_rp = Rx(a)`` from the rotating frame: at 0 deg sensor z is the rotation axis, at
 90 deg sensor y is, at 180 deg sensor z again but pointing the other way, at 270 deg

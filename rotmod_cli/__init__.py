@@ -1,1 +1,0 @@
-"""The ``rotmod`` command line: a thin layer over rotmod, module_fw and host_stack."""

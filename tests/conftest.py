@@ -50,3 +50,13 @@ def mount_to_body(inc, c_bm) -> tuple[np.ndarray, np.ndarray]:
     th = np.array(inc.dtheta_m, dtype=float)
     th[:, 2] -= inc.turn
     return c_bm.apply(th), c_bm.apply(inc.dv_m)
+
+
+@pytest.fixture(scope="session")
+def wheel():
+    """The field drive with the IMU on the rear wheel (seed 0) and the module's frames of it."""
+    from module_fw import simulation
+    from rotmod.sim import scenario
+
+    sc = scenario.build("field", "wheel", seed=0)
+    return sc, list(simulation.ecu_frames(sc))

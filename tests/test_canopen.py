@@ -119,15 +119,20 @@ def test_save_survives_a_restart_and_restore_brings_defaults(link):
         dev_bus.shutdown()
 
 
-def test_heartbeat_loss_is_found_within_three_periods(link):
+def test_heartbeat_loss_is_declared_after_three_periods(link):
+    """Missing means three periods since the last beat, on the master's clock (given here, so
+    that the rule is checked without timing the machine); a stopped heartbeat sends no more."""
     device, master, *_ = link
-    assert not master.heartbeat_missing(0.1)
+    time.sleep(0.25)
+    last = master.last_heartbeat()
+    assert last is not None and not master.heartbeat_missing(0.1)
+    assert not master.heartbeat_missing(0.1, now=last + 0.29)
+    assert master.heartbeat_missing(0.1, now=last + 0.31)
     device.node.nmt.stop_heartbeat()
-    t0 = time.monotonic()
-    while not master.heartbeat_missing(0.1):
-        time.sleep(0.01)
-        assert time.monotonic() - t0 < 1.0
-    assert time.monotonic() - t0 < 0.3 + 0.1 + 0.05  # three periods from the last beat
+    time.sleep(0.3)
+    stopped = master.last_heartbeat()
+    time.sleep(0.5)
+    assert master.last_heartbeat() == stopped and master.heartbeat_missing(0.1)
 
 
 def test_emcy_on_saturation(link):
@@ -212,9 +217,10 @@ def test_rotmod_config_changes_the_running_ecus_index_period(tmp_path):
         return out
 
     try:
-        t0 = time.monotonic()
-        while not periods(0.3):  # the ECU builds its scenario first
-            assert time.monotonic() - t0 < 20.0, "no index pulse from rotmod ecu"
+        deadline = time.monotonic() + 20.0  # the ECU builds its scenario first
+        while not periods(0.3) and time.monotonic() < deadline:
+            pass
+        assert periods(0.5), "no index pulse from rotmod ecu"
         before = periods(1.5)
         assert len(before) >= 4 and abs(np.median(before) - 0.25) < 0.01  # the field platform: 4 rev/s
         assert main(["config", "set", "Rotation rate setpoint", "8", *args]) == 0

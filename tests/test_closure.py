@@ -2,11 +2,11 @@ import dataclasses
 
 import numpy as np
 
+from evaluation import static_test
 from rotmod.mount import Mount, platform_mount
 from rotmod.nav.closure import ClosureCalibrator
 from rotmod.nav.navigator import RevolutionNavigator
 from rotmod.nav.policy import MountPolicy
-from rotmod.protocols import static_test
 from rotmod.revolution.cuts import make_cuts
 from rotmod.revolution.demodulation import revolution_increments
 from rotmod.sim import imu_errors as ie

@@ -3,15 +3,16 @@ import json
 import numpy as np
 import pytest
 
-from rotmod.protocols import field_test
+from evaluation import field_test
 from rotmod.sim import imu_errors, scenario
 from rotmod_cli.main import main
+
+pytestmark = pytest.mark.evaluation  # multi-seed protocol regressions
 
 
 @pytest.fixture(scope="module")
 def perfect():
-    imu_errors.PRESETS.setdefault("perfect-test", imu_errors.preset("mti1").perfect())
-    return "perfect-test"
+    return imu_errors.preset("mti1").perfect()
 
 
 @pytest.mark.parametrize("mode", ["paper", "aided"])
@@ -21,7 +22,7 @@ def test_error_free_sensors_navigate_every_mount_to_centimetres(perfect, mode):
     for name in scenario.FIELD_MOUNTS:
         if name == "reoriented":
             continue
-        r = field_test.run_mount(name, mode, preset_name=perfect, closure=False)
+        r = field_test.run_mount(name, mode, spec=perfect, closure=False)
         if mode == "paper":
             assert r.figures["final_m"] < 0.5, name
         else:
@@ -33,9 +34,9 @@ def test_error_free_sensors_on_the_reoriented_platform(perfect):
     the axis, from 20 s stays of vehicle dynamics (1e-5 m/s^2 along the track): 0.1-0.3 % of the
     distance, not centimetres (noted in the README); with the estimates switched off it is
     centimetres."""
-    r = field_test.run_mount("reoriented", "paper", preset_name=perfect, aux_preset=perfect)
+    r = field_test.run_mount("reoriented", "paper", spec=perfect, aux_spec=perfect)
     assert r.figures["final_pct"] < 0.7
-    assert field_test.run_mount("reoriented", "aided", preset_name=perfect, aux_preset=perfect).figures[
+    assert field_test.run_mount("reoriented", "aided", spec=perfect, aux_spec=perfect).figures[
         "max_pct"] < 0.5
 
 
@@ -77,12 +78,15 @@ def test_field_test_cli_outputs(tmp_path, capsys):
     assert set(data["medians"]) == {"chassis", "vertical", "longitudinal", "wheel", "wheel-encoderless",
                                     "reoriented"}
     for mount in data["medians"].values():
-        assert {"unaided", "aided"} <= set(mount)
+        assert set(mount) == {"paper", "unaided", "constrained", "aided"}
         for f in mount.values():
             assert set(f) == set(field_test.FIGURE_KEYS)
     chassis = data["medians"]["chassis"]["paper"]
     assert chassis["autonomy_10m_s"] is not None and chassis["autonomy_10m_s"] < chassis["autonomy_50m_s"]
     assert len(data["per_seed"]["wheel"]["aided"]) == 1
+    # GNSS-denied, the wheel's own data (stops, NHC, odometry) hold it to a share of a percent
+    constrained = data["medians"]["wheel"]["constrained"]
+    assert constrained["max_pct"] < 2.0 < data["medians"]["wheel"]["paper"]["max_pct"]
     for name in ("field_map.png", "field_error.png"):
         assert (tmp_path / name).stat().st_size > 10000
     out = capsys.readouterr().out
@@ -152,7 +156,7 @@ def test_the_radius_scale_learnt_in_the_gnss_window_is_unbiased(perfect):
     truth = scenario.WHEEL_RADIUS_TRUE / scenario.WHEEL_RADIUS - 1.0
     off = []
     for seed in range(4):
-        sc = scenario.build("field", "wheel", seed, perfect, closure=False)
+        sc = scenario.build("field", "wheel", seed, closure=False, spec=perfect)
         cfg = dataclasses.replace(sc.nav, updates=field_test.MODE_UPDATES["aided"],
                                   gnss_until=field_test.GNSS_S)
         cuts = make_cuts(sc.samples, sc.pulses, sc.mount.index_angle, sc.stall_timeout,
@@ -179,11 +183,11 @@ def test_an_axle_gyro_bias_is_taken_back_once(perfect, mode):
     unaided). Now under 0.9 deg."""
     import dataclasses
 
-    from rotmod.protocols.metrics import navigation_errors
+    from evaluation.metrics import navigation_errors
     from rotmod.sim.imu_sim import axis_point_truth
     from rotmod.types import ImuSamples
 
-    sc = scenario.build("field", "wheel", 0, perfect)
+    sc = scenario.build("field", "wheel", 0, spec=perfect)
     s = sc.samples
     dtheta = s.dtheta.copy()
     dtheta[:, 2] += np.deg2rad(0.3) * s.dt  # the sensor's z is the axle

@@ -1,4 +1,4 @@
-"""The layering, read from the imports themselves (DESIGN §4; the issue's rules).
+"""The layering, read from the imports themselves (docs/design.md, The system; the issue's rules).
 
 sensors -> module firmware -> CAN -> host -> navigation: ``rotmod`` imports neither
 ``module_fw`` nor ``host_stack`` nor the CLI; ``module_fw`` and ``host_stack`` share
@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("rotmod", "module_fw", "host_stack", "dbc", "rotmod_cli")
+PACKAGES = ("rotmod", "module_fw", "host_stack", "dbc", "evaluation", "rotmod_cli")
 
 
 def imports(path: Path) -> set[str]:
@@ -37,10 +37,11 @@ def files(package: str) -> list[Path]:
 
 
 FORBIDDEN = {
-    "rotmod": ("module_fw", "host_stack", "rotmod_cli", "dbc", "can", "cantools", "canopen"),
-    "module_fw": ("host_stack", "rotmod_cli"),
-    "host_stack": ("module_fw", "rotmod_cli"),
-    "dbc": ("module_fw", "host_stack", "rotmod_cli"),
+    "rotmod": ("module_fw", "host_stack", "evaluation", "rotmod_cli", "dbc", "can", "cantools", "canopen"),
+    "module_fw": ("host_stack", "evaluation", "rotmod_cli"),
+    "host_stack": ("module_fw", "evaluation", "rotmod_cli"),
+    "dbc": ("module_fw", "host_stack", "evaluation", "rotmod_cli"),
+    "evaluation": ("rotmod_cli",),
 }
 
 
@@ -69,6 +70,19 @@ def test_the_simulator_and_the_navigation_never_import_each_other():
     assert not any(n.startswith("rotmod.sim") for n in nav | rev)  # the firmware's algorithm neither
     assert not any(n.startswith(("rotmod.nav.strapdown", "rotmod.nav.closure", "rotmod.nav.navigator"))
                    for n in sim)
+
+
+def test_no_dataset_lives_in_the_product():
+    """A dataset's reader, reference and scoring are the evaluation's: the host and the module take
+    any recording and any reference, and name none."""
+    named = [p.relative_to(ROOT) for pkg in ("rotmod", "module_fw", "host_stack", "dbc") for p in files(pkg)
+             if "wid" in p.stem.lower() or "read_wid" in p.read_text()]
+    assert not named
+
+
+def test_the_cli_is_parsing_and_calls():
+    lines = sum(len(p.read_text().splitlines()) for p in files("rotmod_cli"))
+    assert lines <= 350, lines
 
 
 def test_the_checker_sees_a_violation(tmp_path):

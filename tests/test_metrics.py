@@ -1,6 +1,6 @@
 import numpy as np
 
-from rotmod.protocols import metrics
+from evaluation import metrics
 
 
 def test_asymptotic_estimates_match_the_papers_arithmetic():

@@ -5,6 +5,7 @@ import pytest
 
 from rotmod.mount import platform_mount
 from rotmod.nav import navigator
+from rotmod.nav.config import NavConfig
 from rotmod.nav.policy import MountPolicy
 from rotmod.revolution.cuts import make_cuts
 from rotmod.revolution.demodulation import revolution_increments
@@ -88,24 +89,22 @@ def test_an_unknown_lever_arm_widens_the_fixes_by_the_chord_of_the_turn():
     mount = Mount(kind="chassis")
     for lever, want in ((1.5, (0.0, 1.5 * np.sqrt(2), 3.0, 1.5 * np.sqrt(2))), (0.0, (0.0,) * 4)):
         nav = navigator.RevolutionNavigator(st0, mount.c_bm, MountPolicy.for_mount(mount),
-                                            aiding_setup=navigator.Aiding(gnss_lever_sigma=lever))
+                                            cfg=NavConfig(mount="chassis", gnss_lever_sigma=lever))
         got = []
         for turn in (0.0, np.pi / 2, np.pi, -np.pi / 2):
             nav.sins.C = Rotation.from_euler("z", 0.3 + turn).as_matrix()
-            got.append(nav._lever_uncertainty())
+            got.append(nav.gnss.lever_uncertainty(nav.sins.C))
         assert np.allclose(got, want, atol=1e-12)
 
 
 def test_the_configured_noise_reaches_the_filter():
     """``NavConfig.odometry_sigma`` replaces the odometry's noise, ``NavConfig.gyro_noise`` the
     attitude noise density; unset, the defaults stay."""
-    from rotmod.nav.config import NavConfig
-
     default = navigator.DEFAULT_SETTINGS
     cfg = NavConfig(mount="wheel-right", updates=("nhc", "odometry"), odometry_sigma=0.02, gyro_noise=1e-4)
-    s = navigator.Aiding.from_config(cfg).settings
+    s = navigator.filter_settings(cfg)
     assert (s.odometry, s.gyro_noise) == (0.02, 1e-4) and s.accel_noise == default.accel_noise
-    plain = navigator.Aiding.from_config(NavConfig()).settings
+    plain = navigator.filter_settings(NavConfig())
     assert (plain.odometry, plain.gyro_noise) == (default.odometry, default.gyro_noise)
     with pytest.raises(ValueError, match="gyro noise"):
         NavConfig(gyro_noise=0.0)

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from dbc.increment_codec import IncrementCodec
+from evaluation import static_test
 from module_fw.ecu import EcuConfig
-from rotmod.protocols import static_test
 from rotmod.reorientation import QUARTER, Reorientation, along_axis, position_matrix, position_rotation
 from rotmod.revolution.reoriented import ReorientedStream, SensorBiasEstimator, rotor_samples
 from rotmod.sim.imu_errors import ImuErrorState, SensorSpec, corrupt, preset

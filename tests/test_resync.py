@@ -10,7 +10,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from host_stack.pipeline import Reference, run_host, score
+from evaluation.scoring import Reference
+from host_stack.pipeline import run_host
 from host_stack.receive import Received
 from module_fw.ecu import EcuConfig, ModuleEcu
 from module_fw.sources import Pulse, simulated
@@ -56,14 +57,14 @@ def test_an_outage_of_any_length_is_spanned_and_counted(drive, outage):
         rows = np.array([r.t for r in run.records])
         assert not np.any((rows > 100.0 + outage + 2.0) & (rows < 150.0 + outage)) or \
             np.diff(rows[rows > 100.0 + outage]).max() < 2.0, name  # navigating again at once
-        a, b = score(clean.records, ref), score(run.records, ref)
+        a, b = ref.score(clean.records), ref.score(run.records)
         if outage == 10.0 and name != "aided":  # the paper's SINS, closure on (600 m) and off (22 km)
-            assert abs(b["final_horizontal_m"] - a["final_horizontal_m"]) <= 0.2 * a["final_horizontal_m"], \
-                (name, a["final_horizontal_m"], b["final_horizontal_m"])
+            assert abs(b["final_m"] - a["final_m"]) <= 0.2 * a["final_m"], \
+                (name, a["final_m"], b["final_m"])
         if name == "aided" and outage <= 10.0:
             # the turn total gives the distance across the gap: the error stays put (a minute of
             # driving through corners has no one direction: there only the navigation goes on)
-            assert b["max_horizontal_m"] <= 1.2 * a["max_horizontal_m"] + 0.5, (a, b)
+            assert b["max_m"] <= 1.2 * a["max_m"] + 0.5, (a, b)
 
 
 def test_thirty_percent_random_loss_keeps_navigating_to_the_end(drive):
@@ -78,7 +79,7 @@ def test_thirty_percent_random_loss_keeps_navigating_to_the_end(drive):
     assert run.records[-1].t > clean.records[-1].t - 5.0
     assert rep["lost_increments"] > 0.8 * len(clean.records) and rep["module_restarts"] == 0
     assert rep["frames_seen"] == rep["frames_accepted"] + rep["frames_rejected_total"]
-    assert score(run.records, ref)["final_horizontal_m"] < 0.05 * score(run.records, ref)["distance_m"]
+    assert ref.score(run.records)["final_m"] < 0.05 * ref.score(run.records)["distance_m"]
 
 
 def test_a_loss_at_the_sequence_wrap_is_a_gap_not_a_restart(drive):
@@ -90,7 +91,7 @@ def test_a_loss_at_the_sequence_wrap_is_a_gap_not_a_restart(drive):
         clean, run = _run(frames, cfg, sc), _run(cut, cfg, sc)
         rep = run.report()
         assert rep["module_restarts"] == 0 and rep["gaps"] == 1 and rep["lost_increments"] == 1, name
-        a, b = score(clean.records, ref)["final_horizontal_m"], score(run.records, ref)["final_horizontal_m"]
+        a, b = ref.score(clean.records)["final_m"], ref.score(run.records)["final_m"]
         assert abs(b - a) < 0.02 * a + 0.05, (name, a, b)  # one merged increment, exact sums
 
 
@@ -147,9 +148,9 @@ def test_a_module_restart_is_seen_in_its_frames_and_the_timeline_goes_on(drive):
     assert not np.any((t > 100.0) & (t < 104.0))
     after = next(r for r in run.records if r.t > 104.0)
     assert after.quality == "degraded"  # the motion across the restart is not known
-    err = score(run.records, ref)
-    assert err["distance_m"] < 1.05 * score(_run(frames, cfg, sc).records, ref)["distance_m"]
-    assert err["max_horizontal_m"] < 0.05 * err["distance_m"]
+    err = ref.score(run.records)
+    assert err["distance_m"] < 1.05 * ref.score(_run(frames, cfg, sc).records)["distance_m"]
+    assert err["max_m"] < 0.05 * err["distance_m"]
 
 
 def test_an_outage_from_the_stop_into_the_drive_levels_on_the_stop_alone(drive):
@@ -158,7 +159,7 @@ def test_an_outage_from_the_stop_into_the_drive_levels_on_the_stop_alone(drive):
     alone: at rest the attitude is within 0.5 deg of the truth (2.4-3.0 deg when the merged
     increment's 8 s of accelerating were levelled on as well). The fixes inside the outage are
     counted stale, not taken back 14 s at the present velocity (all 60 were rejected jumps)."""
-    from rotmod.protocols.metrics import navigation_errors
+    from evaluation.metrics import navigation_errors
     from rotmod.sim.imu_sim import axis_point_truth
     from rotmod.types import NavTrack
 
@@ -171,4 +172,4 @@ def test_an_outage_from_the_stop_into_the_drive_levels_on_the_stop_alone(drive):
     assert len(at_rest) >= 6 and error.max() < 0.5, error
     fixes = run.report()["gnss_fixes"]
     assert fixes["stale"] >= 50 and fixes["rejected"] == 0, fixes
-    assert score(run.records, ref)["max_horizontal_m"] < 0.005 * score(run.records, ref)["distance_m"]
+    assert ref.score(run.records)["max_m"] < 0.005 * ref.score(run.records)["distance_m"]

@@ -9,8 +9,9 @@ from rotmod import earth
 from rotmod.frames import rotation_z
 from rotmod.mount import platform_mount
 from rotmod.revolution.comparison import modulation_angle, naive_increments
-from rotmod.revolution.cuts import Cuts, make_cuts, pulses_from_axis_gyro
+from rotmod.revolution.cuts import Cuts, make_cuts
 from rotmod.revolution.demodulation import revolution_increments, single_increment, split_sample
+from rotmod.revolution.encoderless_index import pulses_from_axis_gyro
 from rotmod.sim import imu_errors as ie
 from rotmod.sim import imu_sim, rotation, trajectory
 from rotmod.types import ImuSamples, NavState

@@ -5,8 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from rotmod.protocols import static_test
+from evaluation import static_test
 from rotmod_cli.main import main
+
+pytestmark = pytest.mark.evaluation  # multi-seed protocol regressions
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""SINS against closed forms (DESIGN §6), zero-error invariants and a second method."""
+"""SINS against closed forms (docs/design.md, Evaluation), zero-error invariants and a second method."""
 
 import numpy as np
 import pytest

@@ -7,10 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from evaluation.wid.reader import read_wid
 from host_stack.assemble import IncrementAssembler
 from host_stack.decode import FrameDecoder
 from module_fw.ecu import EcuConfig, ModuleEcu
-from module_fw.sources import read_wid, wid_recording
+from module_fw.recording import recorded_samples
 
 WID = Path(os.environ.get("ROTMOD_WID_DIR", Path(__file__).resolve().parents[2] / "shared" / "data" / "wid"))
 pytestmark = pytest.mark.skipif(not (WID / "trial06").exists(),
@@ -20,7 +21,7 @@ pytestmark = pytest.mark.skipif(not (WID / "trial06").exists(),
 def test_corrupt_rows_are_detected_never_passed_on():
     rec = read_wid(WID / "trial10" / "IMU3.csv")
     assert rec.corrupt.sum() >= 2  # PacketCounter 2903 and 11226 as recorded
-    samples = list(wid_recording(rec))
+    samples = list(recorded_samples(rec))
     assert all(np.all(np.isfinite(s.dtheta)) and np.all(np.isfinite(s.dv)) for s in samples)
     assert sum(s.corrupt for s in samples) >= 2
 
@@ -38,12 +39,12 @@ def test_wheel_recording_through_the_encoder_less_module_and_the_host():
     rec = read_wid(WID / "trial06" / "IMU1.csv")
     # 120 Hz, no index sensor: the module indexes on the integrated axis gyro
     ecu = ModuleEcu(EcuConfig(sample_rate_hz=120.0, index="axis_gyro", stall_timeout=0.5))
-    frames = list(ecu.run(wid_recording(rec)))
+    frames = list(ecu.run(recorded_samples(rec)))
     dec, asm = FrameDecoder(), IncrementAssembler()
     incs = [i for m in frames if (x := dec.decode(m)) for i in asm.add(x)]
     assert sum(dec.rejected.values()) == 0
     full = [i for i in incs if i.full]
-    turns = abs(sum(s.dtheta[2] for s in wid_recording(rec))) / (2 * np.pi)  # ~79 on trial06 IMU1
+    turns = abs(sum(s.dtheta[2] for s in recorded_samples(rec))) / (2 * np.pi)  # ~79 on trial06 IMU1
     pulses = sum(1 for m in frames if m.arbitration_id == 0x110)
     assert abs(pulses - turns) <= 6.0  # the integral also wanders across a mark at rest (no hysteresis yet)
     assert len(full) > 0.7 * turns  # the rest are cut by stalls at walking pace
@@ -58,12 +59,11 @@ def test_wheel_recording_through_the_encoder_less_module_and_the_host():
 def test_the_wheel_at_rest_is_seen_stopped_despite_its_gyro_bias():
     """The DOTs read 0.3 to 1.2 deg/s on the axle at rest, above the gyro-only threshold: the
     accelerometers' steady direction says standstill (the increments before the drive)."""
-    from module_fw.recording import wid_traffic
-    from module_fw.sources import rest_period, wheel_side
+    from module_fw.recording import recorded_traffic, rest_period, wheel_side
     from rotmod.mount import Mount
 
     rec = read_wid(WID / "trial06" / "IMU2.csv")
-    frames, _ = wid_traffic(rec, Mount(kind=wheel_side(rec)), np.deg2rad(32.77), 40.0)
+    frames, _ = recorded_traffic(rec, Mount(kind=wheel_side(rec)), np.deg2rad(32.77), 40.0)
     dec, asm = FrameDecoder(), IncrementAssembler()
     incs = [i for m in frames if (x := dec.decode(m)) for i in asm.add(x)]
     rest = rest_period(rec)
@@ -72,46 +72,42 @@ def test_the_wheel_at_rest_is_seen_stopped_despite_its_gyro_bias():
     assert not any(i.stopped for i in incs if rest + 2.0 < i.t0 < rest + 6.0)  # driving away
 
 
+@pytest.mark.evaluation
 def test_wid_command_aligns_the_clocks_reports_and_finds_the_rear_wheels(tmp_path, capsys):
     from rotmod_cli.main import main
 
     assert main(["wid", str(WID / "trial06"), "--wheel", "all", "--out", str(tmp_path)]) == 0
     rep = json.loads((tmp_path / "IMU2" / "report.json").read_text())
-    for key in ("distance_m", "horizontal_error_end_m", "horizontal_error_max_m", "horizontal_error_rms_m",
-                "error_end_pct_of_distance"):
+    for key in ("distance_m", "final_m", "max_m", "rms_m", "final_pct", "max_pct"):
         assert np.isfinite(rep[key])
-    # the road's 143 m: the fixes summed one to the next (the README's 184 m) count the receiver's jumps
+    # the road's length: the fixes summed one to the next (the dataset README's 184 m) count its jumps
     assert 140.0 < rep["distance_m"] < 150.0
     assert abs(rep["imu_to_gnss_offset_s"]) < 2.0 and rep["gnss_until_s"] > rep["motion_start_s"]
     assert rep["mount"] == "wheel-right"  # IMU1/IMU2 turn negatively about z driving forward
-    # what the filter learnt: the axle gyro reads 0.34 % low (gravity turning about the axle says
-    # so, the whole drive), the radius stays within its 1 % of the car's 0.288 m
+    # what the filter learnt: the axle gyro reads low (gravity turning about the axle says so over
+    # the whole drive), the radius stays within its 1 % of the car's 0.288 m
     assert -0.006 < rep["axis_gyro_scale"] < -0.001
     assert abs(rep["rolling_radius_m"] / 0.288 - 1.0) < 2.0 * rep["rolling_radius_sigma"] < 0.03
     assert (tmp_path / "IMU2" / "map.png").stat().st_size > 10000
     assert (tmp_path / "IMU2" / "module.log").exists()
     wheels = json.loads((tmp_path / "wheels.json").read_text())
-    # the rear pair turns with the chassis IMU (0.1-0.2 deg RMS); the steered pair departs by twice that
+    # the rear pair turns with the chassis IMU; the steered pair departs from it by the steering angle
     assert wheels["rear"] == ["IMU2", "IMU4"]
     dep = wheels["steering_departure_deg"]
     assert max(dep["IMU2"], dep["IMU4"]) * 1.5 < min(dep["IMU1"], dep["IMU3"])
-    # encoder-less, GNSS for five seconds of driving: the rear wheels within 2 % of the distance (1.4
-    # and 1.5 % now; it was 75 %, then 4.3 % before the radius, the axle gyro's scale in the odometry
-    # and the lever arm's uncertainty, 1.8 and 2.1 % with the clocks aligned by a threshold crossing
-    # that the receiver's wander at rest made 0.2-0.3 s early, 2.0 and 0.9 % with the odometry's
-    # bias). The steered front ones within 5 % (4.4 and 1.9 %): their heading runs through the
-    # steering angle as well, so their gyros' scale errors act on larger rotations than the attitude
-    # noise, sized for the non-steering wheel the module goes on, allows for (2.9 % with twice it)
-    pct = wheels["error_end_pct_of_distance"]
+    # encoder-less, GNSS for five seconds of driving: the rear wheels within 2 % of the distance; the
+    # steered front ones within 5 %: their heading runs through the steering angle as well, so their
+    # gyros' scale errors act on larger rotations than the attitude noise, sized for a non-steering
+    # wheel, allows for
+    pct = {w: f["final_pct"] for w, f in wheels["figures"].items()}
     assert max(pct["IMU1"], pct["IMU3"]) < 5.0 and max(pct["IMU2"], pct["IMU4"]) < 2.0, wheels
     assert "rear (non-steering) wheels, from the data: IMU2, IMU4" in capsys.readouterr().out
 
 
+@pytest.mark.evaluation
 def test_trial10_rear_wheels_end_within_two_percent(tmp_path):
     """trial10 (189 m, turns of 100, 60 and 30 deg, GNSS for 11 s of driving): the rear wheels end
-    within 2 % of the distance (0.7 and 0.8 % now; 2.4 and 3.6 % before the radius, the axle gyro's
-    scale in the odometry and the lever arm's uncertainty, 1.9 and 1.7 % with the odometry's bias),
-    with the same configuration as trial06."""
+    within 2 % of the distance, with the same configuration as trial06."""
     from rotmod_cli.main import main
 
     if not (WID / "trial10").exists():
@@ -120,9 +116,10 @@ def test_trial10_rear_wheels_end_within_two_percent(tmp_path):
         assert main(["wid", str(WID / "trial10"), "--wheel", wheel, "--out", str(tmp_path / wheel)]) == 0
         rep = json.loads((tmp_path / wheel / "report.json").read_text())
         assert 185.0 < rep["distance_m"] < 195.0
-        assert rep["error_end_pct_of_distance"] < 2.0, (wheel, rep["error_end_pct_of_distance"])
+        assert rep["final_pct"] < 2.0, (wheel, rep["final_pct"])
 
 
+@pytest.mark.evaluation
 def test_clock_alignment_choices(tmp_path):
     """The fit moves trial06's clock offset later than the threshold crossing (the receiver's wander
     at rest dated the motion early); a known offset is taken as given."""

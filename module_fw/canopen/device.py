@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
@@ -335,3 +336,29 @@ class ModuleDevice:
             self._thread.join()
         self.node.nmt.stop_heartbeat()
         self.network.notifier.stop()
+
+
+def run_device(bus: can.BusABC, sc: Scenario, store: Path, node_id: int | None = None, realtime: bool = True,
+               self_start: bool = True, progress: Callable[[str], None] | None = None) -> int:
+    """The module live on ``bus`` until the scenario ends (or Ctrl-C): the CANopen node wrapped round
+    the running ECU, a platform simulated as it runs (its motor following the setpoint), a wheel or
+    chassis scenario replayed; returns the frames it sent. ``store`` holds what ``save`` stores."""
+    from module_fw.sources import platform_source, replay_source
+
+    source = platform_source(sc) if sc.mount.rotating and not sc.mount.is_wheel else replay_source(sc)
+    store.parent.mkdir(parents=True, exist_ok=True)
+    dev = ModuleDevice(bus, store, node_id=node_id, source=source, base=EcuConfig.for_scenario(sc),
+                       realtime=realtime, self_start=self_start)
+    dev.set_scenario_defaults(sc)
+    if progress:
+        progress(f"ecu: {sc.name}, CANopen node {dev.node_id} on {bus.channel_info}"
+                 + ("" if self_start else ", waiting for NMT start"))
+    dev.start()
+    try:
+        dev.wait()
+    except KeyboardInterrupt:
+        if progress:
+            progress("ecu: interrupted")
+    finally:
+        dev.stop()
+    return dev.frames_sent

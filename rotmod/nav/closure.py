@@ -4,7 +4,7 @@ Holds :class:`ClosureCalibrator`, the online estimate of the axis gyro's
 scale-factor error and bias from revolution closure; the navigator
 (:mod:`rotmod.nav.navigator`) is the one place that applies it.
 
-Why closure matters (DESIGN §2): the axis gyro's scale-factor error multiplies the
+Why closure matters (docs/design.md, The physics): the axis gyro's scale-factor error multiplies the
 whole modulation rate, 0.1 % of 4 rev/s being 1.4 deg/s of false rotation. Between
 two index pulses the rotating part turns exactly ``turn`` (2 pi) relative to the
 vehicle, so the axis component of a full revolution measures

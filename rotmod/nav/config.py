@@ -7,6 +7,7 @@ closure and standstill rules follow from it (:class:`rotmod.nav.policy.MountPoli
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -30,6 +31,13 @@ class NavConfig:
     #: placeholder): what a host without a heading source does
     heading_from_gnss: bool = False
     align_s: float = 9.0  #: levelling period at rest from the first increment, s
+    #: rad: levelling on a wheel stops at a merged increment (across lost frames) in which the wheel
+    #: turned by more than this: it ran on into the drive (the module holds its angle at a stop;
+    #: 0.1 rad is 3 cm of rolling)
+    levelling_turn: float = 0.1
+    #: s: an increment starting this much later than the solution's time follows a gap (a module
+    #: restart), which the navigation coasts across
+    restart_tolerance: float = 1e-3
     closure: bool = True  #: revolution closure (where the mount allows it)
     vertical: str = "hold"  #: the vertical channel: "hold" (a level road) or "free"
     stationary: bool = False  #: the vehicle never moves (a turntable test)
@@ -91,3 +99,39 @@ class NavConfig:
     def policy(self) -> MountPolicy:
         return MountPolicy.for_mount(Mount(kind=self.mount), self.closure, self.stationary, self.updates,
                                      self.index_sensor)
+
+
+#: the :class:`NavConfig` fields that are angles (rad), and their names in JSON (degrees)
+JSON_DEGREES = {"lat": "lat_deg", "lon": "lon_deg", "heading": "heading_deg",
+                "heading_sigma": "heading_sigma_deg", "gyro_noise": "gyro_noise_deg_per_sqrt_s"}
+JSON_UNBOUNDED = ("gnss_until",)  #: fields whose infinity (no limit) is JSON's ``null``
+
+
+def config_to_json(cfg: NavConfig) -> dict:
+    """``cfg`` as strict JSON: angles in degrees (:data:`JSON_DEGREES`), no infinity."""
+    out = {}
+    for name, value in dataclasses.asdict(cfg).items():
+        if name in JSON_DEGREES:
+            out[JSON_DEGREES[name]] = None if value is None else math.degrees(value)
+        elif name in JSON_UNBOUNDED:
+            out[name] = None if math.isinf(value) else value
+        else:
+            out[name] = list(value) if isinstance(value, tuple) else value
+    return out
+
+
+def config_from_json(data: dict) -> NavConfig:
+    """The :class:`NavConfig` that :func:`config_to_json` wrote; ``ValueError`` for an unknown key."""
+    names = {f.name for f in dataclasses.fields(NavConfig)}
+    radians = {v: k for k, v in JSON_DEGREES.items()}
+    kw = {}
+    for key, value in data.items():
+        if key in radians:
+            kw[radians[key]] = None if value is None else math.radians(value)
+        elif key in JSON_UNBOUNDED:
+            kw[key] = math.inf if value is None else value
+        elif key in names and key not in JSON_DEGREES:
+            kw[key] = value
+        else:
+            raise ValueError(f"unknown key {key!r}")
+    return NavConfig(**kw)

@@ -90,6 +90,28 @@ class FilterSettings:
     odometry_share: float = 0.003
     zupt: float = 0.01  #: m/s
     zaru: float = 0.05 * DEG  #: rad/s, cross-axis rotation at a stop
+    #: rad: the first index pulse replaces a wheel's start angle from gravity, off by the
+    #: accelerometer bias (``accel_bias``) over g: a step about the axle the filter must allow for
+    start_angle: float = 0.1 / 9.81
+    #: rad/sqrt(s): the tilt noise a merged increment (across lost frames) adds over its span: it is
+    #: composed to first order only, without its sensor-frame sums
+    merged_tilt_noise: float = 1.0 * DEG
+    #: m/s^2: what the speed may have changed by across lost increments, per second (their odometry)
+    merged_accel: float = 1.0
+    #: s, the longest pulse-to-pulse chain odometry uses (a longer one's error is not the present one)
+    odometry_chain: float = 2.0
+    merged_chain: float = 30.0  #: s, the longest chain through lost increments used (as a mean speed)
+    #: the axis gyro's scale uncertainty without an index sensor (no closure: MEMS are 1 to 2 % off)
+    encoderless_axis_scale: float = 0.02
+    gate_chi2: float = 100.0  #: a fix with its horizontal innovation beyond this (chi-square, 2 dof) jumped
+    #: s: a fix older than this when its increment ends is not used (only a merged increment leaves it
+    #: so far behind, and taking it back at the present velocity is then ``a t^2 / 2`` off)
+    fix_max_age: float = 2.0
+    course_distance: float = 5.0  #: m of GNSS track the heading is found over (``heading_from_gnss``)
+    course_sigma: float = 5.0 * DEG  #: rad, the heading's uncertainty once found from the course
+    #: across a restart's gap the vehicle may have moved at its speed, at least this (m/s) ...
+    coast_speed: float = 1.0
+    coast_heading_rate: float = 0.3  #: ... and turned at this (rad/s), at most half a turn in all
 
 
 def bias_map(angle0: float, turn: float) -> NDArray:
@@ -128,9 +150,10 @@ class ErrorStateFilter:
         self._q_rate = q  #: process noise per second of every state
         self._q_rate_fixed = q.copy()
         self._q_rate_fixed[RADIUS] = 0.0
-        self._pin()
+        self.pin()
 
-    def _pin(self) -> None:
+    def pin(self) -> None:
+        """Hold the vertical channel's rows and columns at zero where it is not estimated."""
         if self.hold:  # height and vertical velocity are not estimated
             P = self.P
             for k in PINNED:  # a row and a column at a time: cheaper than fancy indexing, per increment
@@ -160,7 +183,7 @@ class ErrorStateFilter:
         P = F @ self.P @ F.T
         P.flat[::N + 1] += self._q_rate * T if on_wheel else self._q_rate_fixed * T  # the diagonal
         self.P = P
-        self._pin()
+        self.pin()
 
     def update(self, residual: NDArray, H: NDArray, R: NDArray) -> NDArray:
         """One measurement (or several stacked): ``residual = h(x_est) - z`` (m,) is ``H dx + noise``

@@ -7,7 +7,10 @@ own attitude, and steps the NED strapdown; :class:`LevelledNavigator`, levelling
 rest and then the navigator, the one entry the host and the evaluation protocols
 share; and :func:`navigate`, which runs the navigator over a record. What may
 calibrate and when the attitude is held is :class:`rotmod.nav.policy.MountPolicy`'s
-to say.
+to say. Its parts: the GNSS fixes (:class:`rotmod.nav.gnss_aiding.GnssAiding`), the
+pulse-to-pulse chains of odometry and closure (:mod:`rotmod.nav.chains`), the filter
+(:class:`rotmod.nav.ekf.ErrorStateFilter`) and its measurement models
+(:mod:`rotmod.nav.aiding`); every tunable is ``NavConfig``'s or ``FilterSettings``'.
 
 Closure needs the vehicle's own rotation ``r`` about the axis during each
 revolution (see :mod:`rotmod.nav.closure`). The rotation of the navigation frame
@@ -25,17 +28,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections import deque
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from rotmod import earth
-from rotmod.frames import rotation_z, rotvec_matrix
 from rotmod.mount import Mount
 from rotmod.nav import aiding
 from rotmod.nav.alignment import align
+from rotmod.nav.chains import ClosureChain, OdometryChain
 from rotmod.nav.closure import ClosureCalibrator
 from rotmod.nav.config import NavConfig
 from rotmod.nav.ekf import (
@@ -51,73 +53,30 @@ from rotmod.nav.ekf import (
     FilterSettings,
     bias_map,
 )
+from rotmod.nav.gnss_aiding import GnssAiding
 from rotmod.nav.policy import MountPolicy
 from rotmod.nav.strapdown import Strapdown
+from rotmod.reorientation import SEQUENCES
 from rotmod.types import Increment, Increments, NavState, NavTrack, PositionFix
 
 DEFAULT_SETTINGS = FilterSettings()
-ENCODERLESS_SCALE_SIGMA = 0.02  #: the axis gyro's scale uncertainty without an index sensor (MEMS: 1 to 2 %)
-ODOMETRY_CHAIN_S = 2.0  #: longest pulse-to-pulse chain used for odometry, s
-MERGED_CHAIN_S = 30.0  #: longest chain through lost increments used (as a mean speed), s
-MERGED_ACCEL = 1.0  #: m/s^2: what the speed may have changed by across lost increments, per second
-#: rad/sqrt(s): the tilt noise density a merged increment adds over its span to the filter's own
-#: (the simulated wheel's drives with 30 % of their frames lost at random end at 1.6 % of the
-#: distance with it, 4.8 % without, and with 10 % lost at 0.10 and 0.17 %: medians over 5 seeds,
-#: ``bench/resync_figures.py``; tilt alone, as 0.5 deg/sqrt(s) on the heading too made a 10 s
-#: outage's maximum error grow by 3 m)
-MERGED_TILT_NOISE = np.deg2rad(1.0)
-COAST_TOLERANCE_S = 1e-3  #: s: an increment starting later than the solution's time follows a restart
-COURSE_DISTANCE_M = 5.0  #: m of GNSS track the heading is found over (``heading_from_gnss``)
-COURSE_SIGMA = np.deg2rad(5.0)  #: rad, the heading's uncertainty once found from the course
-GATE_CHI2 = 100.0  #: a GNSS fix with its horizontal innovation beyond this (chi-square, 2 dof) jumped
-#: s: a fix older than this when its increment ends is not used. It is taken back to its time at
-#: the present velocity, which only a merged increment (seconds of lost frames) leaves so far
-#: behind, and there ``a t^2 / 2`` off (2 m at 1 m/s^2): the simulated wheel's drives with 30 % of
-#: their frames lost end at 1.6 % of the distance with it (at most 6.3 %), 1.4 % without (at most
-#: 20 %; medians over 5 seeds, ``bench/resync_figures.py``)
-FIX_MAX_AGE_S = 2.0
-#: rad: a wheel that turned by more than this in an increment was not at rest (the module holds
-#: its angle at a stop; 0.1 rad is 3 cm of rolling)
-LEVELLING_TURN = 0.1
 EYE3 = np.eye(3)
+#: closure estimates, one per position a reoriented module's main IMU can take
+CLOSURE_SLOTS = max(len(positions) for positions in SEQUENCES.values())
 
 
-class Aiding:
-    """What the filter needs beyond the policy: the wheel, the GNSS antenna, the settings."""
-
-    def __init__(self, settings: FilterSettings = DEFAULT_SETTINGS, wheel_radius: float = 0.3,
-                 rolling_sign: float = -1.0, gnss_lever_b: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                 gnss_until: float = float("inf"), gnss_sigma_h: float | None = None,
-                 gnss_time_sigma: float = 0.0, heading_from_gnss: bool = False,
-                 gnss_lever_sigma: float = 0.0) -> None:
-        self.settings = settings
-        self.wheel_radius = wheel_radius
-        self.rolling_sign = rolling_sign
-        self.gnss_lever_b = np.asarray(gnss_lever_b, dtype=float)
-        self.gnss_until = gnss_until
-        self.gnss_sigma_h = gnss_sigma_h
-        self.gnss_time_sigma = gnss_time_sigma
-        self.heading_from_gnss = heading_from_gnss
-        self.gnss_lever_sigma = gnss_lever_sigma
-
-    def in_window(self, fix: PositionFix) -> bool:
-        """True when ``fix`` falls in the GNSS window (up to :attr:`gnss_until`)."""
-        return fix.t <= self.gnss_until
-
-    @classmethod
-    def from_config(cls, cfg: NavConfig, settings: FilterSettings = DEFAULT_SETTINGS) -> Aiding:
-        settings = dataclasses.replace(settings, heading=cfg.heading_sigma,
-                                       radius_scale=cfg.wheel_radius_sigma)
-        if cfg.odometry_sigma is not None:
-            settings = dataclasses.replace(settings, odometry=cfg.odometry_sigma)
-        if cfg.gyro_noise is not None:
-            settings = dataclasses.replace(settings, gyro_noise=cfg.gyro_noise)
-        if not cfg.index_sensor:  # no closure: the axis gyro's scale factor is the filter's to find
-            settings = dataclasses.replace(settings, axis_scale=ENCODERLESS_SCALE_SIGMA,
-                                           axis_gyro_bias=settings.gyro_bias)
-        return cls(settings, cfg.wheel_radius, Mount(kind=cfg.mount).rolling_sign, cfg.gnss_lever_b,
-                   cfg.gnss_until, cfg.gnss_sigma_h, cfg.gnss_time_sigma, cfg.heading_from_gnss,
-                   cfg.gnss_lever_sigma)
+def filter_settings(cfg: NavConfig, settings: FilterSettings = DEFAULT_SETTINGS) -> FilterSettings:
+    """The filter's settings for ``cfg``: its heading, radius and noise, and without an index sensor
+    the axis gyro's scale and bias left to the filter (no closure finds them)."""
+    settings = dataclasses.replace(settings, heading=cfg.heading_sigma, radius_scale=cfg.wheel_radius_sigma)
+    if cfg.odometry_sigma is not None:
+        settings = dataclasses.replace(settings, odometry=cfg.odometry_sigma)
+    if cfg.gyro_noise is not None:
+        settings = dataclasses.replace(settings, gyro_noise=cfg.gyro_noise)
+    if not cfg.index_sensor:
+        settings = dataclasses.replace(settings, axis_scale=settings.encoderless_axis_scale,
+                                       axis_gyro_bias=settings.gyro_bias)
+    return settings
 
 
 class RevolutionNavigator:
@@ -125,26 +84,21 @@ class RevolutionNavigator:
 
     def __init__(self, state: NavState, c_bm: Rotation, policy: MountPolicy,
                  vertical: str = "free", closure: ClosureCalibrator | None = None,
-                 aiding_setup: Aiding | None = None) -> None:
+                 cfg: NavConfig | None = None, settings: FilterSettings | None = None) -> None:
         self.sins = Strapdown(state, vertical)
-        self.aiding = aiding_setup or Aiding()
+        #: what the filter needs beyond the policy: the wheel, the GNSS antenna and window
+        self.cfg = cfg or NavConfig()
+        self.settings = settings or filter_settings(self.cfg)
+        self.wheel_radius = self.cfg.wheel_radius  #: nominal, m
+        self.rolling_sign = Mount(kind=self.cfg.mount).rolling_sign
         #: the aiding filter (None: the plain SINS of the paper)
-        self.filter = ErrorStateFilter(self.aiding.settings, vertical == "hold") if policy.filtering else None
+        self.filter = ErrorStateFilter(self.settings, vertical == "hold") if policy.filtering else None
         self.gyro_bias = np.zeros(3)  #: rad/s, sensor frame (x, y across the axis, z the axis)
         self.accel_bias = np.zeros(3)  #: m/s^2, sensor frame
         self.axis_scale = 0.0  #: what closure left of the axis gyro's scale factor
         self.radius_scale = 0.0  #: the wheel's rolling radius is nominal times (1 + this)
         self.spin_tilt = np.zeros(2)  #: rad, the spin axis in the sensor frame is (x, y, 1)
-        self.fixes: deque[PositionFix] = deque()  #: GNSS fixes not yet used
-        #: the first fix and the solution there, while the heading waits for the GNSS course
-        self._course_anchor: tuple[PositionFix, NDArray] | None = None
-        self.heading_found = not self.aiding.heading_from_gnss  #: the heading is the GNSS course's
-        self.fixes_used = 0  #: GNSS fixes the filter took
-        self.fixes_for_course = 0  #: GNSS fixes that only found the heading
-        self.fixes_rejected = 0  #: GNSS fixes the innovation test kept out
-        self.fixes_stale = 0  #: GNSS fixes older than :data:`FIX_MAX_AGE_S` when their increment ended
-        self._fix_heading: float | None = None  #: rad, the vehicle's heading at the first fix taken
-        self._odo = {"turn": 0.0, "time": 0.0, "nav": 0.0, "ok": True, "started": False}
+        self.odometry = OdometryChain()  #: since the last index pulse
         self._pulse_seen = False
         self._queued: list[tuple[NDArray, NDArray, NDArray]] = []
         #: the vehicle-frame velocity and its H at this increment's end, while its updates are made
@@ -158,22 +112,14 @@ class RevolutionNavigator:
         self._axle_b = np.copysign(1.0, self._axis_b[1]) * self._axis_b if policy.vehicle_from_axle else None
         self.policy = policy
         #: one slot per position of a reoriented module's main IMU (:mod:`rotmod.reorientation`)
-        self.closure = (closure or ClosureCalibrator(slots=4)) if policy.closure else None
-        # closure bookkeeping, in the navigation frame: sums of the axis direction times
-        # the measured axis component, the duration and the component as corrected
-        # (per position of a reoriented module's main IMU, whose own estimate applies)
-        self._raw_sum = np.zeros((4, 3))
-        self._time_sum = np.zeros((4, 3))
-        self._applied_sum = np.zeros(3)
+        self.closure = (closure or ClosureCalibrator(slots=CLOSURE_SLOTS)) if policy.closure else None
+        self.chain = ClosureChain(self.closure.slots if self.closure is not None else CLOSURE_SLOTS)
         #: closure's updates take back what the earlier revolutions integrated
-        #: (:meth:`_retro_correct`); on a wheel with the filter its own bias state gives way
-        #: instead (:meth:`_closure_replaces_axle_bias`)
+        #: (:meth:`ClosureChain.retro_correction`); on a wheel with the filter its own bias state
+        #: gives way instead (:meth:`_closure_replaces_axle_bias`)
         self._retro = self.closure is not None and not (self.filter is not None and policy.standstill_hold)
-        # the chain since the last index pulse: raw axis component, turn, duration, r
-        self._chain = [0.0, 0.0, 0.0, 0.0]
-        self._chain_ok = True
-        self._chain_started = False  # the record may open between pulses
         self.position = 0  #: the main IMU's position (a reoriented module), the closure slot in use
+        self.gnss = GnssAiding(self.cfg, self.settings, self._axle_b)
 
     def frame_rotation_m(self) -> NDArray:
         """Rotation rate of the navigation frame (Earth + transport) in the mount frame, rad/s."""
@@ -207,7 +153,7 @@ class RevolutionNavigator:
         back). A chain, or a single revolution, from pulse to pulse is one closure
         measurement; the policy says which increments may take part.
         """
-        if inc.t0 - self.sins.t > COAST_TOLERANCE_S:
+        if inc.t0 - self.sins.t > self.cfg.restart_tolerance:
             self.coast(inc.t0 - self.sins.t)
         if inc.position != self.position:
             self._reposition(inc.position, inc.t0)
@@ -225,16 +171,9 @@ class RevolutionNavigator:
             raw = dtheta[2]
             dtheta[2] = self.closure.correct(raw, duration, self.position)
             if self._retro:
-                axis_n = self.sins.C @ self._axis_b
-                self._raw_sum[self.position] += axis_n * raw
-                self._time_sum[self.position] += axis_n * duration
-                self._applied_sum += axis_n * dtheta[2]
-            ch = self._chain
-            ch[0] += raw
-            ch[1] += turn
-            ch[2] += duration
-            ch[3] += self.expected_axis_rotation(duration, dtheta, turn, w_frame)
-            self._chain_ok &= self.policy.may_calibrate(inc)
+                self.chain.add_sums(self.position, self.sins.C @ self._axis_b, raw, duration, dtheta[2])
+            self.chain.add(raw, turn, duration, self.expected_axis_rotation(duration, dtheta, turn, w_frame),
+                           self.policy.may_calibrate(inc))
         if kf is not None:
             dtheta -= bias_h @ self.gyro_bias * duration
             dtheta[:2] -= bias_h[:2, :2] @ self.spin_tilt * turn
@@ -266,8 +205,7 @@ class RevolutionNavigator:
                     # the first pulse replaces the wheel's start angle (from gravity, off by the
                     # accelerometer bias over g): a step about the axle the filter must allow for
                     axle_n = c_nm[:, 2]
-                    sigma = self.aiding.settings.accel_bias / 9.81
-                    kf.P[ATT, ATT] += np.outer(axle_n, axle_n) * sigma**2
+                    kf.P[ATT, ATT] += np.outer(axle_n, axle_n) * self.settings.start_angle**2
             gyro_h = bias_h.copy()
             if held:
                 gyro_h[:2] = 0.0  # the held attitude was not integrated
@@ -276,22 +214,19 @@ class RevolutionNavigator:
                 # composed to first order only, and without its sensor-frame sums: the tilt, which
                 # gravity shows to the odometry and the NHC, may be off by more (not the heading,
                 # which they do not observe: loosened, it would only wander)
-                q = MERGED_TILT_NOISE**2 * duration
+                q = self.settings.merged_tilt_noise**2 * duration
                 kf.P[ATT.start, ATT.start] += q
                 kf.P[ATT.start + 1, ATT.start + 1] += q
             self._aid(inc, bias_h, still_residual, v0, vehicle_xy)
         if self.closure is not None and inc.end_pulse:
-            raw_c, turn_c, dur_c, r_c = self._chain
-            # a chain that made no net turn (a reversal through the mark) measures nothing
-            if self._chain_ok and self._chain_started and abs(turn_c) > np.pi:
-                self.closure.update(raw_c, turn_c, dur_c, r_c, self.position)
+            ch = self.chain
+            if ch.measures():
+                self.closure.update(ch.raw, ch.turn, ch.time, ch.r, self.position)
                 if self._retro:
-                    self._retro_correct()
+                    self.sins.C = ch.retro_correction(self.closure.x) @ self.sins.C
                 else:
                     self._closure_replaces_axle_bias()
-            self._chain = [0.0, 0.0, 0.0, 0.0]
-            self._chain_ok = True
-            self._chain_started = True
+            ch.restart()
         state = self.sins.state
         if kf is not None:
             state.p_horizontal = kf.P[:2, :2].copy()
@@ -310,11 +245,11 @@ class RevolutionNavigator:
         h0, h1 = aiding.vehicle_heading(c0, self._axle_b), aiding.vehicle_heading(sd.C, self._axle_b)
         dpsi = (h1 - h0 + np.pi) % (2.0 * np.pi) - np.pi
         mean = h0 + 0.5 * dpsi
-        arc = abs(turn) * self.aiding.wheel_radius * (1.0 + self.radius_scale)
+        arc = abs(turn) * self.wheel_radius * (1.0 + self.radius_scale)
         if not self.policy.index_sensor:  # the turn is the module's axis gyro, 1 + s times the true one
             arc /= 1.0 + self.axis_scale
         chord = arc * np.sinc(dpsi / (2.0 * np.pi))  # sin(dpsi / 2) / (dpsi / 2)
-        sense = np.sign(self.aiding.rolling_sign * turn) or 1.0  # -1: the wheel rolled backwards
+        sense = np.sign(self.rolling_sign * turn) or 1.0  # -1: the wheel rolled backwards
         want = np.array([np.cos(mean), np.sin(mean), 0.0]) * chord * sense
         d = earth.lla_difference_ned(sd.lat, sd.lon, 0.0, lat0, lon0, 0.0)
         d[2] = 0.0
@@ -333,11 +268,10 @@ class RevolutionNavigator:
             if position >= self.closure.slots:
                 raise ValueError(f"increment at {t:.3f} s in position {position}: closure has "
                                  f"{self.closure.slots} slot(s)")
-            if self._chain[2] > 0.0:
-                self._chain = [0.0, 0.0, 0.0, 0.0]
-                self._chain_ok = False
+            if self.chain.time > 0.0:
+                self.chain.break_off()
         if self.filter is not None:
-            s, P = self.aiding.settings, self.filter.P
+            s, P = self.settings, self.filter.P
             for states, values, sigma in ((BG, self.gyro_bias, (s.gyro_bias, s.axis_gyro_bias)),
                                           (BA, self.accel_bias, (s.accel_bias, s.accel_bias))):
                 idx = np.arange(states.start, states.stop)[1:]
@@ -358,29 +292,26 @@ class RevolutionNavigator:
 
         Dead reckoning at the last velocity; with the filter, the uncertainty grows by
         what the vehicle could have done meanwhile: the whole displacement in position,
-        its speed (at least 1 m/s) in velocity, 0.3 rad/s of heading. The chains in
-        progress (odometry, closure) end unused.
+        its speed (at least ``coast_speed``) in velocity, ``coast_heading_rate`` of heading.
+        The chains in progress (odometry, closure) end unused.
         """
         sd = self.sins
         sd.correct(-sd.v * gap, np.zeros(3), np.zeros(3))
         sd.t += gap
-        self._odo["ok"] = False
-        self._chain_ok = False
+        self.odometry.ok = False
+        self.chain.ok = False
         if self.filter is not None:
-            P, speed = self.filter.P, float(np.linalg.norm(sd.v))
+            s, P, speed = self.settings, self.filter.P, float(np.linalg.norm(sd.v))
             P[POS, POS] += np.eye(3) * (speed * gap) ** 2
-            P[VEL, VEL] += np.eye(3) * max(speed, 1.0) ** 2
+            P[VEL, VEL] += np.eye(3) * max(speed, s.coast_speed) ** 2
             heading = ATT.start + 2  # the attitude error about down
-            P[heading, heading] += min(np.pi, 0.3 * gap) ** 2
-            self.filter._pin()
+            P[heading, heading] += min(np.pi, s.coast_heading_rate * gap) ** 2
+            self.filter.pin()
 
     def add_fix(self, fix: PositionFix) -> bool:
         """A GNSS position, used at the end of the increment that holds its time; False when
         it falls after the GNSS window (and is dropped)."""
-        if not self.aiding.in_window(fix):
-            return False
-        self.fixes.append(fix)
-        return True
+        return self.gnss.add(fix)
 
     def _update(self, residual: NDArray, H: NDArray, R: NDArray) -> None:
         """Queue a measurement; :meth:`_flush` makes the increment's updates in one (they are linear)."""
@@ -404,7 +335,7 @@ class RevolutionNavigator:
     def _aid(self, inc: Increment, bias_h: NDArray, still_residual: NDArray, v0: NDArray,
              vehicle_xy: NDArray) -> None:
         """The updates the policy allows at the end of ``inc``."""
-        s, sd, pol = self.aiding.settings, self.sins, self.policy
+        s, sd, pol = self.settings, self.sins, self.policy
         if pol.zero_velocity(inc):
             self._update(*aiding.zupt(sd.v, s))
             self._update(*aiding.zaru(still_residual, bias_h, inc.duration, s,
@@ -420,82 +351,10 @@ class RevolutionNavigator:
                 and math.isfinite(sums[1]):
             self._update(*aiding.sensor_sums(sums, vehicle_xy, self.gyro_bias[:2], self.spin_tilt,
                                                      bias_h[:2, :2], inc.duration, inc.turn, s))
-        while "gnss" in pol.updates and self.fixes and self.fixes[0].t <= sd.t + 1e-9:
-            fix = self.fixes.popleft()
-            if sd.t - fix.t > FIX_MAX_AGE_S:
-                self.fixes_stale += 1
-                continue
-            predicted_minus_fix = self._predicted_minus_fix(fix)
-            if not self.heading_found:
-                predicted_minus_fix = self._course(fix, predicted_minus_fix)
-                if not self.heading_found:  # a fix against a heading not yet known teaches the filter wrong
-                    self.fixes_for_course += 1
-                    continue
-            sigma_h = float(np.hypot(np.hypot(self.aiding.gnss_sigma_h or fix.sigma_h,
-                                              np.hypot(sd.v[0], sd.v[1]) * self.aiding.gnss_time_sigma),
-                                     self._lever_uncertainty()))
-            r, H, R = aiding.position_fix(predicted_minus_fix, sd.C, self.aiding.gnss_lever_b, sigma_h,
-                                          max(fix.sigma_v, sigma_h))
-            if self._outlier(r[:2], H[:2], R[:2, :2]):
-                self.fixes_rejected += 1
-                continue
-            self.fixes_used += 1
-            self._update(r, H, R)
+        if "gnss" in pol.updates:
+            for update in self.gnss.updates(sd, self.filter.P):
+                self._update(*update)
         self._flush()
-
-    def _course(self, fix: PositionFix, predicted_minus_fix: NDArray) -> NDArray:
-        """The heading from the GNSS course: once a fix lies :data:`COURSE_DISTANCE_M` from the
-        first, the solution is turned about down (attitude, velocity, and position about where
-        it was at the first fix) so that its displacement between the two fixes' times points
-        the way theirs does. Returns the fix's residual after the turn."""
-        sd = self.sins
-        if self._course_anchor is None:
-            self._course_anchor = (fix, predicted_minus_fix.copy())
-            return predicted_minus_fix
-        first, a1 = self._course_anchor  # a1: the solution at the first fix's time, from that fix
-        g = earth.lla_difference_ned(fix.lat, fix.lon, 0.0, first.lat, first.lon, 0.0)
-        n = g + predicted_minus_fix - a1  # the solution's displacement between the two fix times
-        if np.hypot(g[0], g[1]) < COURSE_DISTANCE_M or np.hypot(n[0], n[1]) < 0.5 * COURSE_DISTANCE_M:
-            return predicted_minus_fix
-        turn = np.arctan2(g[1], g[0]) - np.arctan2(n[1], n[0])
-        rz = rotation_z(turn).as_matrix()
-        rel = earth.lla_difference_ned(sd.lat, sd.lon, 0.0, first.lat, first.lon, 0.0) - a1
-        rel[2] = 0.0
-        sd.correct(rel - rz @ rel, sd.v - rz @ sd.v, np.zeros(3))
-        sd.C = rz @ sd.C
-        self.heading_found = True
-        if self.filter is not None:
-            heading = ATT.start + 2
-            self.filter.P[heading, heading] = max(self.filter.P[heading, heading], COURSE_SIGMA**2)
-        return self._predicted_minus_fix(fix)
-
-    def _lever_uncertainty(self) -> float:
-        """m: how far an unknown antenna lever arm (``gnss_lever_sigma`` long, horizontal) has moved
-        the fixes against the navigated point since the first fix, ``2 l sin(dpsi / 2)`` with
-        ``dpsi`` the vehicle's turn since then. The start position came from the antenna, so
-        the lever arm is in it; what the fixes then say of the heading is wrong by as much as
-        the lever arm turned with the vehicle, and their sigma takes it (0 where it is known)."""
-        lever = self.aiding.gnss_lever_sigma
-        if lever <= 0.0:
-            return 0.0
-        heading = aiding.vehicle_heading(self.sins.C, self._axle_b)
-        if self._fix_heading is None:
-            self._fix_heading = heading
-        dpsi = (heading - self._fix_heading + math.pi) % (2.0 * math.pi) - math.pi
-        return 2.0 * lever * abs(math.sin(0.5 * dpsi))
-
-    def _predicted_minus_fix(self, fix: PositionFix) -> NDArray:
-        """The antenna's predicted position (navigated point plus the lever arm, taken back to
-        the fix's time at the present velocity) less the fix, NED, m."""
-        sd = self.sins
-        at_fix = earth.lla_difference_ned(sd.lat, sd.lon, sd.alt, fix.lat, fix.lon, fix.alt)
-        return at_fix + sd.C @ self.aiding.gnss_lever_b - sd.v * (sd.t - fix.t)
-
-    def _outlier(self, residual: NDArray, H: NDArray, R: NDArray) -> bool:
-        """True when a measurement's innovation is beyond :data:`GATE_CHI2` (a GNSS jump)."""
-        assert self.filter is not None
-        S = H @ self.filter.P @ H.T + R
-        return float(residual @ np.linalg.solve(S, residual)) > GATE_CHI2
 
     def _odometry(self, inc: Increment, v0: NDArray) -> None:
         """Odometry over the chain of increments from one index pulse to the next.
@@ -509,30 +368,25 @@ class RevolutionNavigator:
         one) is used up to :data:`MERGED_CHAIN_S`: its mean speed against the present one,
         with what the speed may have changed by across it (:data:`MERGED_ACCEL`) as noise.
         """
-        ch = self._odo
+        ch, s = self.odometry, self.settings
         forward = float(aiding.vehicle_forward(self.sins.C, self._axle_b) @ (0.5 * (v0 + self.sins.v)))
-        ch["turn"] += inc.turn
-        ch["time"] += inc.duration
-        ch["nav"] += forward * inc.duration
-        ch["ok"] &= not inc.stopped
-        ch["merged"] = ch.get("merged", False) or inc.merged > 1
+        ch.add(inc.turn, inc.duration, forward, inc.stopped, inc.merged > 1)
         if not inc.end_pulse:
             return
-        limit = MERGED_CHAIN_S if ch["merged"] else ODOMETRY_CHAIN_S
-        if ch["ok"] and ch["started"] and 0.0 < ch["time"] <= limit:
-            speed = self.aiding.rolling_sign * ch["turn"] * self.aiding.wheel_radius / ch["time"]
-            sd, s = self.sins, self.aiding.settings
+        if ch.usable(s.merged_chain if ch.merged else s.odometry_chain):
+            speed = self.rolling_sign * ch.turn * self.wheel_radius / ch.time
+            sd = self.sins
             # the chain's mean forward speed against its mean rolled speed (the present speed
             # differs by a T / 2 accelerating at a); across lost increments only the present one
             r, H, R = aiding.odometry(sd.C, sd.v, speed, self.radius_scale, s, self._axle_b,
                                       None if self.policy.index_sensor else self.axis_scale, self._vehicle,
-                                      None if ch["merged"] else ch["nav"] / ch["time"])
-            if ch["merged"]:
+                                      None if ch.merged else ch.nav / ch.time)
+            if ch.merged:
                 # across lost increments only the mean speed is known: the present one may differ
                 # by what the vehicle can accelerate in half the span
-                R = R + (MERGED_ACCEL * 0.5 * ch["time"]) ** 2
+                R = R + (s.merged_accel * 0.5 * ch.time) ** 2
             self._update(r, H, R)
-        self._odo = {"turn": 0.0, "time": 0.0, "nav": 0.0, "ok": True, "started": True}
+        ch.restart()
 
     def _apply(self, dx: NDArray) -> None:
         """Take an error estimate off the solution and the sensor-error estimates (closed loop)."""
@@ -547,7 +401,7 @@ class RevolutionNavigator:
         """Closure's axle-gyro bias replaces the filter's: its axle bias state is what closure
         leaves, and starts again from its prior (``axis_gyro_bias``), uncorrelated.
 
-        Instead of :meth:`_retro_correct` on a wheel with the filter: at the stops its
+        Instead of the retro-correction on a wheel with the filter: at the stops its
         zero-velocity and zero-rate updates have already taken back the tilt that the axle
         gyro's bias built before closure knew it (they see it in gravity), so a retro-correction
         would take it back twice (4 deg at the first pulse on a simulated wheel whose axle gyro
@@ -559,27 +413,7 @@ class RevolutionNavigator:
         P = self.filter.P
         P[k] = 0.0
         P[:, k] = 0.0
-        P[k, k] = self.aiding.settings.axis_gyro_bias**2
-
-    def _retro_correct(self) -> None:
-        """Take back what the earlier revolutions were under- or over-corrected by.
-
-        Closure is linear in the measurement, so the total axis rotation the SINS should
-        have integrated so far is ``(sum raw - b sum T) / (1 + s)`` with today's
-        estimate, each term along the axis as it pointed in the navigation frame then;
-        the difference from what it did integrate is an attitude error in the
-        navigation frame, removed here. The early revolutions and the initial
-        standstill, before the estimate settles, would otherwise leave a permanent
-        tilt (0.08 deg/s of axle-gyro bias over a 10 s stop is 0.8 deg).
-        """
-        x = self.closure.x  # per slot: scale, bias
-        ideal = (self._raw_sum[0] - x[1] * self._time_sum[0]) / (1.0 + x[0])
-        for k in range(1, len(x) // 2):  # a slot at a time: mostly one, at every revolution
-            ideal = ideal + (self._raw_sum[k] - x[2 * k + 1] * self._time_sum[k]) / (1.0 + x[2 * k])
-        delta_n = self._applied_sum - ideal
-        self.sins.C = rotvec_matrix(-delta_n) @ self.sins.C
-        self._applied_sum = ideal
-
+        P[k, k] = self.settings.axis_gyro_bias**2
 
 def navigate(state: NavState, inc: Increments, c_bm: Rotation, policy: MountPolicy,
              vertical: str = "free") -> NavTrack:
@@ -602,7 +436,7 @@ class LevelledNavigator:
         self.c_bm = cfg.c_bm
         self.buffer: list[Increment] = []
         self.nav: RevolutionNavigator | None = None
-        self.aiding = Aiding.from_config(cfg)
+        self.settings = filter_settings(cfg)
         self._fixes: list[PositionFix] = []
 
     def add_fix(self, fix: PositionFix) -> bool:
@@ -610,20 +444,20 @@ class LevelledNavigator:
         after the GNSS window."""
         if self.nav is not None:
             return self.nav.add_fix(fix)
-        if not self.aiding.in_window(fix):
+        if fix.t > self.cfg.gnss_until:  # after the GNSS window
             return False
         self._fixes.append(fix)
         return True
 
     def _levelling_count(self) -> int:
         """How many of the buffered increments to level on: ``align_s`` of them (the one reaching
-        it included), on a wheel up to a merged one in which it turned by :data:`LEVELLING_TURN`;
+        it included), on a wheel up to a merged one in which it turned by ``NavConfig.levelling_turn``;
         at least the first. A merged increment across lost frames may run on into the drive: 8 s
         of pulling away in one tilted the levelling by 2.4-3 deg."""
         wheel = Mount(kind=self.cfg.mount).is_wheel
         total, n = 0.0, 0
         for inc in self.buffer:
-            if n and wheel and inc.merged > 1 and abs(inc.turn) > LEVELLING_TURN:
+            if n and wheel and inc.merged > 1 and abs(inc.turn) > self.cfg.levelling_turn:
                 break
             n += 1
             total += inc.duration
@@ -638,7 +472,8 @@ class LevelledNavigator:
         dv = np.array([s.dv_m for s in self.buffer[:n]])
         c_nb = align(self.c_bm.apply(th), self.c_bm.apply(dv), cfg.heading)
         st = NavState(self.buffer[0].t0, cfg.lat, cfg.lon, cfg.alt, np.zeros(3), c_nb)
-        self.nav = RevolutionNavigator(st, self.c_bm, cfg.policy, cfg.vertical, aiding_setup=self.aiding)
+        self.nav = RevolutionNavigator(st, self.c_bm, cfg.policy, cfg.vertical, cfg=cfg,
+                                       settings=self.settings)
         for fix in self._fixes:
             self.nav.add_fix(fix)
         self._fixes.clear()

@@ -35,13 +35,12 @@ from dataclasses import dataclass
 
 from rotmod.mount import Mount
 from rotmod.types import Increment
+from rotmod.vocabulary import AIDING_MODES
+
+__all__ = ["AIDING_MODES", "UPDATES", "MountPolicy"]
 
 UPDATES = ("zupt", "nhc", "odometry", "gnss")  #: the aiding filter's updates
-#: named sets of updates: ``none`` the paper's SINS (no filter); ``unaided`` the module's own
-#: data only (bias estimation, zero-velocity and zero-rate updates at stops); ``constrained`` with
-#: the non-holonomic constraint; ``aided`` with odometry and GNSS too
-AIDING_MODES = {"none": (), "unaided": ("zupt",), "constrained": ("zupt", "nhc"),
-                "aided": ("zupt", "nhc", "odometry", "gnss")}
+
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ at an index pulse. Composing sample by sample in the mount frame telescopes to t
 same product, so within a revolution the per-sample angles cancel; they matter only
 at cuts that are not index pulses (stall cuts). Errors fixed in the sensor frame are
 rotated through a full turn by ``R_S`` and so integrate to zero on the axes
-perpendicular to the rotation (DESIGN §2).
+perpendicular to the rotation (docs/design.md, The physics).
 
 Units: s, rad, m/s. Frames: s sensor, m mount (z = rotation axis).
 """

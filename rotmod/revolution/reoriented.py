@@ -7,7 +7,7 @@ IMU standing in over each turn), :class:`ReorientedStream` (the same one
 sample at a time, the module's form) and :func:`increment_flags` (what the frames say
 of an increment: the position, a turn in it, auxiliary samples in it).
 
-Along the axis a sensor is not modulated (DESIGN §2); across it, its integral over a
+Along the axis a sensor is not modulated (docs/design.md, The physics); across it, its integral over a
 full revolution isolates its own error. So each sensor's error is estimated while it lies
 across the axis (revolution sums of clean revolutions: one position throughout, no
 turn) and taken off: across, its own stay's mean; along, for the accelerometer, the mean

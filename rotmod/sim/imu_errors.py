@@ -86,9 +86,9 @@ class ImuSpec:
 
 
 PRESETS: dict[str, ImuSpec] = {
-    # Xsens MTi-1 datasheet (DESIGN §3): gyro +-2000 deg/s, 10 deg/h in-run, 0.007
+    # Xsens MTi-1 datasheet (docs/design.md, the source paper's system): gyro +-2000 deg/s, 10 deg/h, 0.007
     # deg/s/sqrt(Hz); accel +-16 g, 0.03 mg in-run, 120 ug/sqrt(Hz); float output.
-    # Chosen here: gyro turn-on bias 0.12 deg/s (DESIGN §3: the paper's unrotated
+    # Chosen here: gyro turn-on bias 0.12 deg/s (docs/design.md, the source paper's system: its unrotated
     # column implies residuals of 0.05 to 0.18 deg/s), gyro scale factor 0.03 %
     # (reproduces the paper's rotation-axis residual of 0.03 to 0.05 deg/s at
     # 0.5 Hz), accel turn-on bias 2 mg, misalignment 0.05 deg.
@@ -102,7 +102,7 @@ PRESETS: dict[str, ImuSpec] = {
                          bias_instability=0.03 * MG, bias_correlation_time=100.0,
                          scale_factor=1e-3, misalignment=0.05 * DEG),
         rate_hz=100.0,
-        source="Xsens MTi-1 series datasheet; turn-on figures chosen per DESIGN §3",
+        source="Xsens MTi-1 series datasheet; turn-on figures chosen from the paper's (docs/design.md)",
     ),
     # ST LSM9DS1 datasheet (DocID025715): gyro +-245/500/2000 dps (500 used), zero-rate
     # level +-30 dps (taken as 3 sigma), 17.50 mdps/LSB at 500 dps; accel +-2..16 g (+-4 g

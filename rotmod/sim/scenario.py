@@ -37,18 +37,19 @@ from numpy.typing import NDArray
 from rotmod import earth
 from rotmod.frames import euler_from_attitude
 from rotmod.mount import Mount, fixed_mount, platform_mount, wheel_mount
-from rotmod.nav.config import NavConfig
+from rotmod.nav.config import NavConfig, config_from_json, config_to_json
 from rotmod.reorientation import Reorientation
-from rotmod.revolution.cuts import encoderless_pulses
 from rotmod.revolution.demodulation import start_angle_from_gravity
+from rotmod.revolution.encoderless_index import encoderless_pulses
 from rotmod.sim.imu_errors import ImuErrorState, ImuSpec, corrupt, preset
 from rotmod.sim.imu_sim import PointTruth, axis_point_truth, sample_times, simulate_imu
 from rotmod.sim.rotation import FixedProfile, RotationProfile, WheelProfile, constant_rate, index_pulses
 from rotmod.sim.servo import Servo
 from rotmod.sim.trajectory import GroundTrajectory, field_route, simulate_gnss, static
 from rotmod.types import ImuSamples, IndexPulses, PositionFix
+from rotmod.vocabulary import FIELD_MOUNTS, MOUNTS
+from rotmod.vocabulary import STATIC_MOUNTS as STATIC_MOUNT_NAMES
 
-FIELD_MOUNTS = ("chassis", "vertical", "longitudinal", "wheel", "wheel-encoderless", "reoriented")
 #: the reoriented platform: the longitudinal one with the two-position mechanism and the auxiliary IMU
 REORIENTED = Reorientation(dwell_s=20.0, turn_s=0.5, sequence="four", startup_s=2.0)
 AUX_PRESET = "lsm9ds1-2000dps"  #: the auxiliary IMU of a reoriented module
@@ -56,7 +57,7 @@ SERVO_SEED, AUX_SEED = 3000, 4000  #: a run's servo timing and auxiliary IMU err
 #: field mounts without an index sensor: the module indexes on its own integrated axis gyro
 ENCODERLESS = ("wheel-encoderless",)
 GNSS_SIGMA_H, GNSS_SIGMA_V = 0.5, 1.0  #: simulated GNSS noise, m (1 sigma)
-STATIC_MOUNTS = {"none": "none", "vertical": "vertical", "horizontal": "longitudinal"}
+STATIC_MOUNTS = {name: MOUNTS[name].kind for name in STATIC_MOUNT_NAMES}  #: static mount: its geometry
 WHEEL_GYRO_RANGE = np.deg2rad(4000.0)  #: rad/s; 50 km/h on a 0.3 m wheel is 2650 deg/s
 WHEEL_RADIUS = 0.3  #: nominal radius, m: what the host is told
 WHEEL_RADIUS_TRUE = 1.01 * WHEEL_RADIUS  #: the effective rolling radius, 1 % off: the filter must learn it
@@ -154,20 +155,25 @@ def _mount_and_profile(kind: str, mount: str, traj: GroundTrajectory, seed: int,
 def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps: int = 1,
           duration: float = 300.0, closure: bool = True, wheel_range: bool = True,
           updates: tuple[str, ...] = (), gnss_until: float = float("inf"), aux_preset: str = AUX_PRESET,
-          reorientation: Reorientation = REORIENTED) -> Scenario:
+          reorientation: Reorientation = REORIENTED, spec: ImuSpec | None = None,
+          aux_spec: ImuSpec | None = None) -> Scenario:
     """The ``static`` (``none|vertical|horizontal``) or ``field`` (``chassis|vertical|
     longitudinal|wheel``) scenario, seeded; ``duration`` (s) is the static record's length;
     ``wheel_range=False`` keeps the preset's own gyro range on the wheel; ``updates`` and
     ``gnss_until`` configure the navigation's aiding filter (:class:`NavConfig`); ``aux_preset``
-    is the auxiliary IMU of the ``reoriented`` mount and ``reorientation`` its schedule.
+    is the auxiliary IMU of the ``reoriented`` mount and ``reorientation`` its schedule; ``spec``
+    an IMU model in place of the preset's (an error budget's one source alone), ``aux_spec`` in place
+    of the auxiliary one's.
 
     Raises ``ValueError`` for an unknown kind, mount or preset, or a length out of range.
     """
-    try:
-        spec = preset(preset_name)
-    except KeyError as e:
-        raise ValueError(e.args[0]) from None
+    if spec is None:
+        try:
+            spec = preset(preset_name)
+        except KeyError as e:
+            raise ValueError(e.args[0]) from None
     if kind == "static":
+        mount = "horizontal" if mount == "longitudinal" else mount  # the turntable's name for it
         if not 20.0 <= duration <= MAX_DURATION_S:
             raise ValueError(f"--duration must be 20 to {MAX_DURATION_S:.0f} s, not {duration:g}")
         traj = static(duration + 12.0)
@@ -188,7 +194,7 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
     schedule, aux = (reorientation, exact) if mount == "reoriented" else (None, None)
     if schedule is not None:  # the main IMU turned by the servo; the auxiliary one reads the rotating frame
         exact = simulate_imu(traj, m, prof, t, run_servo(schedule, seed).sensor_turn)
-        a = corrupt(aux_imu_errors(preset(aux_preset), seed), aux.dt, aux.dtheta, aux.dv)
+        a = corrupt(aux_imu_errors(aux_spec or preset(aux_preset), seed), aux.dt, aux.dtheta, aux.dv)
         aux = ImuSamples(t, *a)
     dth, dv, sat = corrupt(ImuErrorState.draw(spec, seed), exact.dt, exact.dtheta, exact.dv)
     samples = ImuSamples(t, dth, dv, sat)
@@ -294,9 +300,9 @@ SCENARIO_KEYS = ("name", "seed", "frames", "host", "truth")
 def write_scenario_file(sc: Scenario, path: str | Path, frames: int, truth_file: str = "truth.csv") -> Path:
     """``scenario.json``: what the host must know (``host``: the :class:`NavConfig`), and the truth file."""
     path = Path(path)
-    meta = {"name": sc.name, "seed": sc.seed, "frames": frames, "host": dataclasses.asdict(sc.nav),
+    meta = {"name": sc.name, "seed": sc.seed, "frames": frames, "host": config_to_json(sc.nav),
             "truth": truth_file}
-    path.write_text(json.dumps(meta, indent=1))
+    path.write_text(json.dumps(meta, indent=1, allow_nan=False))
     return path
 
 
@@ -315,12 +321,10 @@ def read_nav_config(path: str | Path) -> tuple[NavConfig, Path | None]:
     if not isinstance(meta, dict) or not isinstance(meta.get("host"), dict):
         raise ValueError(f"{path}: no 'host' object (the navigation's configuration)")
     unknown = sorted(set(meta) - set(SCENARIO_KEYS))
-    names = {f.name for f in dataclasses.fields(NavConfig)}
-    unknown += sorted(f"host.{k}" for k in set(meta["host"]) - names)
     if unknown:
         raise ValueError(f"{path}: unknown key(s) {', '.join(unknown)}")
     try:
-        cfg = NavConfig(**meta["host"])
+        cfg = config_from_json(meta["host"])
     except (TypeError, ValueError) as e:
         raise ValueError(f"{path}: bad 'host' ({e})") from None
     truth_file = path.parent / str(meta.get("truth", "truth.csv"))

@@ -175,7 +175,7 @@ class _MotionPlanner:
         return self
 
 
-# Haifa, where the WID recordings were made (DESIGN §3 and data/wid/README.md)
+# Haifa, where the WID recordings were made (docs/design.md, Evaluation)
 DEFAULT_SITE = (np.deg2rad(32.7675), np.deg2rad(35.0495), 42.0)
 
 
@@ -240,7 +240,7 @@ def _field_half() -> list[tuple[float, float, float]]:
 
 
 def field_route(laps: int = 1, site: tuple[float, float, float] = DEFAULT_SITE) -> GroundTrajectory:
-    """The source paper's field test (DESIGN §3, §6): a ~2 km closed loop at up to 50 km/h.
+    """The source paper's field test (docs/design.md, Evaluation): a ~2 km closed loop at up to 50 km/h.
 
     Each lap: start from rest heading east, a straight with an S-bend, four left
     corners taken at 25 km/h, a stop at a junction on the second side, a 15 m

@@ -1,10 +1,10 @@
 """Evaluation figures: asymptotic error estimates, errors against truth, autonomy time.
 
-Holds :func:`asymptotic` (DESIGN §1: attitude, velocity and position error growth
+Holds :func:`asymptotic` (docs/design.md, Why rotate: attitude, velocity and position error growth
 from residual gyro and accelerometer errors), :func:`navigation_errors`
 (position, velocity and attitude error of a navigation track against truth),
 :func:`autonomy_time` (time until the horizontal error first exceeds each
-threshold, DESIGN §6) and :func:`path_length`.
+threshold, docs/design.md, Evaluation) and :func:`path_length`.
 
 Units: SI and radians; the figures dictionaries state theirs in their keys.
 """
@@ -18,7 +18,7 @@ from rotmod import earth
 from rotmod.frames import euler_from_attitude
 from rotmod.types import NavTrack
 
-G_ASYMPTOTIC = 9.81  #: g of the asymptotic estimates, m/s^2 (DESIGN §1)
+G_ASYMPTOTIC = 9.81  #: g of the asymptotic estimates, m/s^2 (docs/design.md, Why rotate)
 
 
 def asymptotic(dw: ArrayLike, da: ArrayLike, t: ArrayLike) -> dict[str, NDArray]:

@@ -1,4 +1,4 @@
-"""The field protocol (DESIGN §6): the ~2 km route with four mounts, unaided and aided.
+"""The field protocol (``docs/design.md``, "Evaluation"): the ~2 km route, every mount, every mode.
 
 Holds :func:`core_navigation` (a scenario through the module's algorithm and the
 host's navigator, without CAN: the batch cut schedule and demodulation, then
@@ -36,14 +36,15 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from evaluation.metrics import navigation_errors, path_length
+from evaluation.scoring import horizontal_figures
 from rotmod import earth
 from rotmod.nav.navigator import LevelledNavigator
 from rotmod.nav.policy import AIDING_MODES
-from rotmod.protocols.metrics import autonomy_time, navigation_errors, path_length
 from rotmod.revolution.cuts import make_cuts
 from rotmod.revolution.demodulation import revolution_increments
 from rotmod.revolution.reoriented import increment_flags, rotor_samples
-from rotmod.sim.imu_errors import PRESETS
+from rotmod.sim.imu_errors import ImuSpec
 from rotmod.sim.imu_errors import preset as imu_preset
 from rotmod.sim.imu_sim import axis_point_truth
 from rotmod.sim.scenario import AUX_PRESET, FIELD_MOUNTS, Scenario, build, gnss_fixes
@@ -87,12 +88,13 @@ def core_navigation(sc: Scenario, angle_quantum: float = 0.0) -> NavTrack:
     return track
 
 
-MODES = ("paper", "unaided", "aided")
-#: the navigation of each mode: the paper's SINS (no filter), the module's own data (bias
-#: estimation, zero-velocity and zero-rate updates at stops), and every update the mount can
-#: take with GNSS for the first :data:`GNSS_S` seconds
+MODES = ("paper", "unaided", "constrained", "aided")
+#: the navigation of each mode: the paper's SINS (no filter); the module's own data (bias
+#: estimation, zero-velocity and zero-rate updates at stops); ``constrained``, every update the
+#: mount can take without GNSS (stops, NHC, odometry: the GNSS-denied figure, the start heading
+#: given); and those with GNSS for the first :data:`GNSS_S` seconds
 MODE_UPDATES = {"paper": AIDING_MODES["none"], "unaided": AIDING_MODES["unaided"],
-                "aided": AIDING_MODES["aided"]}
+                "constrained": AIDING_MODES["constrained"], "aided": AIDING_MODES["aided"]}
 GNSS_S = 30.0  #: s of GNSS in the aided mode (10 s at rest, 20 s of driving)
 FIGURE_KEYS = ("final_pct", "max_pct", "autonomy_10m_s", "autonomy_50m_s", "autonomy_100m_s")
 
@@ -103,20 +105,19 @@ def score(sc: Scenario, nav: NavTrack) -> tuple[dict, NDArray]:
     err = navigation_errors(nav, truth)
     dist = path_length(truth.lat, truth.lon, truth.alt)
     hz = err["horizontal_m"]
-    auto = autonomy_time(nav.t, hz)
-    return {"final_pct": float(100 * hz[-1] / dist[-1]), "max_pct": float(100 * hz.max() / dist[-1]),
-            "final_m": float(hz[-1]), "max_m": float(hz.max()), "distance_m": float(dist[-1]),
-            **{f"autonomy_{int(k)}m_s": v for k, v in auto.items()},
+    return {**horizontal_figures(nav.t, hz, float(dist[-1])),
             "final_attitude_deg": np.rad2deg(err["attitude_rad"][-1]).tolist(),
             "saturated_samples": int(sc.samples.saturated.sum())}, hz
 
 
 def run_mount(name: str, mode: str = "paper", laps: int = 1, preset_name: str = "mti1", seed: int = 0,
               closure: bool = True, wheel_range: bool = True, scenario: Scenario | None = None,
-              aux_preset: str = AUX_PRESET) -> MountResult:
-    """One field mount in one mode: simulate (or take ``scenario``), navigate, score against truth."""
+              aux_preset: str = AUX_PRESET, spec: ImuSpec | None = None,
+              aux_spec: ImuSpec | None = None) -> MountResult:
+    """One field mount in one mode: simulate (or take ``scenario``), navigate, score against truth;
+    ``spec`` (``aux_spec``) an IMU model in place of the (auxiliary) preset's."""
     sc = scenario or build("field", name, seed, preset_name, laps, closure=closure, wheel_range=wheel_range,
-                           aux_preset=aux_preset)
+                           aux_preset=aux_preset, spec=spec, aux_spec=aux_spec)
     nav_cfg = dataclasses.replace(sc.nav, updates=MODE_UPDATES[mode], gnss_until=GNSS_S)
     sc = dataclasses.replace(sc, nav=nav_cfg)
     nav = core_navigation(sc)
@@ -162,7 +163,7 @@ def run_field_test(seeds: int = 1, laps: int = 1, preset: str = "mti1",
 ERROR_STEP_S = 0.5  #: s, the grid on which the median error growth is drawn
 COLOURS = {"chassis": "tab:red", "vertical": "tab:blue", "longitudinal": "tab:green", "wheel": "tab:purple",
            "wheel-encoderless": "tab:orange", "reoriented": "tab:brown"}
-STYLES = {"paper": ":", "unaided": "--", "aided": "-"}
+STYLES = {"paper": ":", "unaided": "--", "constrained": "-.", "aided": "-"}
 
 
 def error_budget(seeds: int = 5, mode: str = "unaided", mount: str = "wheel", preset: str = "mti1",
@@ -184,18 +185,13 @@ def error_budget(seeds: int = 5, mode: str = "unaided", mount: str = "wheel", pr
                 sources[f"{triad} {field.replace('_', ' ')}"] = dataclasses.replace(perfect, **{triad: one})
     out: dict[str, dict[str, float]] = {}
     for key, spec in sources.items():
-        PRESETS[BUDGET_PRESET] = spec
         rows = []
         for seed in range(seeds):
             if progress:
                 progress(f"error budget: {key}, seed {seed + 1}/{seeds}")
-            rows.append(run_mount(mount, mode, seed=seed, preset_name=BUDGET_PRESET).figures)
+            rows.append(run_mount(mount, mode, seed=seed, spec=spec).figures)
         out[key] = {f: _median([r[f] for r in rows]) for f in ("final_pct", "max_pct")}
-    PRESETS.pop(BUDGET_PRESET, None)
     return out
-
-
-BUDGET_PRESET = "_error-budget"
 
 
 MOUNT_WIDTH = max(len(m) for m in FIELD_MOUNTS) + 2
@@ -236,7 +232,8 @@ def write_outputs(result: dict, out_dir: Path) -> list[Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     js = out_dir / "field_test.json"
     tmp = js.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps({k: v for k, v in result.items() if not k.startswith("_")}, indent=1))
+    tmp.write_text(json.dumps({k: v for k, v in result.items() if not k.startswith("_")}, indent=1,
+                              allow_nan=False))
     tmp.replace(js)
     truth = result["_truth"]
     lat0, lon0 = truth.lat[0], truth.lon[0]
@@ -280,3 +277,13 @@ def write_outputs(result: dict, out_dir: Path) -> list[Path]:
     fig.savefig(e, dpi=100)
     plt.close(fig)
     return [js, m, e]
+
+
+def run(seeds: int, laps: int, preset: str, budget: int, out_dir: Path,
+        progress: Callable[[str], None] | None = None) -> str:
+    """The whole protocol (and the error budget over ``budget`` seeds, when not 0): run it, write its
+    outputs into ``out_dir``; returns the table and what was written."""
+    result = run_field_test(seeds=seeds, laps=laps, preset=preset, progress=progress)
+    if budget:
+        result["error_budget"] = error_budget(budget, preset=preset, progress=progress)
+    return "\n".join([format_table(result), *(f"wrote {p}" for p in write_outputs(result, out_dir))])

@@ -1,4 +1,6 @@
-"""The source paper's static turntable test (DESIGN §3, §6), reproduced in simulation.
+"""The source paper's static turntable test, reproduced in simulation.
+
+``docs/design.md``: "The source paper's system" and "Evaluation".
 
 Holds the paper's table (:data:`PAPER`), the test's settings
 (:class:`StaticTestSettings`), one simulated run (:func:`simulate_run`), the
@@ -49,10 +51,10 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
+from evaluation.metrics import asymptotic
 from rotmod.mount import Mount
 from rotmod.nav.navigator import RevolutionNavigator
 from rotmod.nav.policy import MountPolicy
-from rotmod.protocols.metrics import asymptotic
 from rotmod.reorientation import Reorientation
 from rotmod.revolution.comparison import point_sample_increments
 from rotmod.revolution.cuts import Cuts, make_cuts
@@ -70,7 +72,7 @@ AXES = ("x", "y", "z")
 FIGURES = ("e_deg", "dV_mps", "dS_km")
 MODES = ("integral", "point", "closure", "integral_white", "point_white")
 
-# DESIGN §3: the paper's figures at 300 s, signed, per configuration and axis
+# docs/design.md, The source paper's system: the paper's figures at 300 s, signed, per configuration and axis
 PAPER: dict[str, dict[str, dict[str, float]]] = {
     "static": {"x": {"e_deg": 16.35, "dV_mps": 415.37, "dS_km": 41.46},
                "y": {"e_deg": -53.11, "dV_mps": -332.5, "dS_km": -33.29},
@@ -86,7 +88,7 @@ PAPER: dict[str, dict[str, dict[str, float]]] = {
 
 @dataclass(frozen=True)
 class StaticTestSettings:
-    """The static test's parameters (DESIGN §3)."""
+    """The static test's parameters (docs/design.md, The source paper's system)."""
 
     duration_s: float = 300.0
     rotation_hz: float = 0.5
@@ -319,3 +321,10 @@ def plot_growth(result: dict, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def run(seeds: int, st: StaticTestSettings, out_dir: Path, progress: Callable[[str], None] | None = None
+        ) -> str:
+    """The whole test: run it, write its outputs into ``out_dir``; returns the tables and what was written."""
+    result = run_static_test(seeds, st, progress)
+    return "\n".join([format_tables(result), *(f"wrote {p}" for p in write_outputs(result, out_dir))])

@@ -27,10 +27,10 @@ from numpy.typing import NDArray
 from scipy.ndimage import median_filter, uniform_filter1d
 from scipy.spatial.transform import Rotation
 
-from host_stack.gnss_input import WID_ROW_S, read_wid_gnss
+from evaluation.scoring import Reference, horizontal_figures, track_arrays
+from evaluation.wid.reader import WID_ROW_S, read_wid_gnss
 from host_stack.navigate import NavRecord
 from host_stack.outputs import plot_track
-from host_stack.pipeline import Reference, track_arrays
 from host_stack.track import Track
 from rotmod import earth
 from rotmod.motion import first_distance_time, fitted_time_offset, time_offset
@@ -171,17 +171,12 @@ class WidReference:
                          gyro_noise=GYRO_NOISE)
 
     def score(self, records: list[NavRecord] | Track) -> tuple[dict, NDArray]:
-        """Error figures against the GNSS track (interpolated at the records' times), and the error (m)."""
-        t, lat, lon, _ = track_arrays(records)
-        rlat, rlon, _ = self.track.at(t)
-        d = earth.lla_difference_ned(lat, lon, 0.0, rlat, rlon, 0.0)
-        hz = np.hypot(d[:, 0], d[:, 1])
+        """The scorer's figures against the GNSS track (interpolated at the records' times), the
+        distance the fixes' path after the start of motion, and the error (m)."""
+        t, hz = self.track.horizontal_error(records)
         moving = self.track.t > self.motion_s  # the path of the fixes after the start of motion
         distance = float(self.path_m[-1] - self.path_m[np.argmax(moving) - 1]) if moving.any() else 0.0
-        return {"distance_m": distance, "horizontal_error_end_m": float(hz[-1]),
-                "horizontal_error_max_m": float(hz.max()),
-                "horizontal_error_rms_m": float(np.sqrt(np.mean(hz**2))),
-                "error_end_pct_of_distance": float(100 * hz[-1] / distance),
+        return {**horizontal_figures(t, hz, distance),
                 "imu_to_gnss_offset_s": self.offset_s, "motion_start_s": self.motion_s,
                 "gnss_until_s": self.gnss_until_s, "heading_deg": float(np.rad2deg(self.heading))}, hz
 

@@ -1,4 +1,4 @@
-"""The evaluation protocols (DESIGN §6), run through the host's navigator.
+"""The evaluation protocols (docs/design.md, Evaluation), run through the host's navigator.
 
 - :mod:`rotmod.protocols.metrics`     asymptotic estimates, errors against truth, autonomy time
 - :mod:`rotmod.protocols.static_test` the paper's static turntable test

@@ -3,8 +3,7 @@
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from host_stack.navigate import NavRecord
-from host_stack.wid_reference import (
+from evaluation.wid.reference import (
     axle_heading,
     chassis_yaw,
     clean_track,
@@ -12,6 +11,7 @@ from host_stack.wid_reference import (
     rear_pair,
     steering_departure,
 )
+from host_stack.navigate import NavRecord
 from rotmod.types import NavState
 
 T = np.arange(0.0, 60.0, 0.1)

@@ -1,0 +1,188 @@
+"""``docs/results.md``: every measured figure, generated from the protocols' and benchmarks' outputs.
+
+Holds :func:`render` (the page from what ``make results`` left under ``out/``: the static
+test's and the field test's JSON, the WID wheels' reports, the benchmarks' printed figures)
+and :func:`main` (``python -m evaluation.results [OUT] [PAGE]``, which also rewrites the README's headline
+table, :func:`headline`). Each section names the
+command that regenerates it; a section whose input is missing says so instead of a figure,
+so the page never shows a number that its inputs do not hold.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from evaluation.field_test import MODES as FIELD_MODES
+from evaluation.static_test import AXES, CONFIGS, FIGURES, PAPER
+
+UNITS = {"e_deg": "attitude e, deg", "dV_mps": "velocity dV, m/s", "dS_km": "position dS, km"}
+MOUNT_NAMES = {"chassis": "chassis", "vertical": "vertical platform", "longitudinal": "longitudinal platform",
+               "reoriented": "reoriented longitudinal platform", "wheel": "wheel",
+               "wheel-encoderless": "wheel, no index sensor"}
+
+
+def _load(path: Path) -> dict | None:
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def _num(v: float | None, spec: str = ".2f") -> str:
+    return "never" if v is None else format(v, spec)
+
+
+def static_section(out: Path) -> list[str]:
+    """The paper's static table beside ours (``make static-test``)."""
+    res = _load(out / "static-test" / "static_test.json")
+    lines = ["## Static test (`make static-test`)", ""]
+    if res is None:
+        return lines + ["Not measured: run `make static-test`.", ""]
+    st = res["settings"]
+    lines += [f"The paper's turntable, {st['duration_s']:.0f} s, {st['preset']}, {st['rotation_hz']} rev/s; "
+              f"ours the median |figure| at 300 s over {res['seeds']} seeds, with the host's closure "
+              "(`closure` mode); the paper's its single run. `reoriented`: the horizontal axis, the main IMU "
+              f"turned 90 deg every {st['reorientation_s']:g} s ({st['sequence']} positions).", "",
+              "| figure at 300 s | axis | " + " | ".join(f"{c}: paper | {c}: ours" for c in CONFIGS) + " |",
+              "|---|---|" + "---|---|" * len(CONFIGS)]
+    closure = res["modes"]["closure"]
+    for f in FIGURES:
+        for axis in AXES:
+            cells = []
+            for c in CONFIGS:
+                paper = f"{PAPER[c][axis][f]:.2f}" if c in PAPER else "-"
+                cells += [paper, f"{closure[c][axis][f]:.2f}"]
+            label = UNITS[f] if axis == "x" else ""
+            lines.append(f"| {label} | {axis.upper()} | " + " | ".join(cells) + " |")
+    modes = res["modes"]
+    lines += ["", "Attitude figure e at 300 s (deg) in every mode (`point`: the paper's point-sample method; "
+              "`integral`: revolution integrals; `closure`: with closure; `_white`: white noise only):", "",
+              "| config | axis | " + " | ".join(modes) + " |", "|---|---|" + "---|" * len(modes)]
+    for c in CONFIGS:
+        for axis in AXES:
+            cells = " | ".join(f"{modes[m][c][axis]['e_deg']:.3f}" for m in modes)
+            lines.append(f"| {c} | {axis.upper()} | {cells} |")
+    return lines + [""]
+
+
+def field_section(out: Path) -> list[str]:
+    """The field table (``make field-test``)."""
+    res = _load(out / "field-test" / "field_test.json")
+    lines = ["## Field test (`make field-test`)", ""]
+    if res is None:
+        return lines + ["Not measured: run `make field-test`.", ""]
+    lines += [f"{res['laps']} lap(s) of the {res['route_length_m'] / 1000:.2f} km route, {res['preset']}, "
+              f"medians over {res['seeds']} seeds; `aided` has GNSS for the first {res['gnss_s']:.0f} s, "
+              "`constrained` none at all (the start heading given). The route is a closed loop, so the "
+              "final figure flatters: the maximum is the honest one.", "",
+              "| mount | mode | final % of distance | max % | to 10 m, s | to 50 m, s | to 100 m, s |",
+              "|---|---|---|---|---|---|---|"]
+    for mount, modes in res["medians"].items():
+        for mode in FIELD_MODES:
+            if mode not in modes:
+                continue
+            f = modes[mode]
+            lines.append(f"| {MOUNT_NAMES.get(mount, mount)} | {mode} | {_num(f['final_pct'])} | "
+                         f"{_num(f['max_pct'])} | {_num(f['autonomy_10m_s'], '.1f')} | "
+                         f"{_num(f['autonomy_50m_s'], '.1f')} | {_num(f['autonomy_100m_s'], '.1f')} |")
+    if "error_budget" in res:
+        lines += ["", "The wheel's unaided error by source, each alone (median final / max % of distance):",
+                  "", "| source | final % | max % |", "|---|---|---|"]
+        lines += [f"| {k} | {v['final_pct']:.2f} | {v['max_pct']:.2f} |"
+                  for k, v in res["error_budget"].items()]
+    return lines + [""]
+
+
+def wid_section(out: Path) -> list[str]:
+    """Every wheel of the WID trials (``rotmod wid TRIAL --wheel all``)."""
+    lines = ["## Real wheels: WID (`rotmod wid $WID/TRIAL --wheel all --out out/wid/TRIAL`)", ""]
+    trials = sorted(p.parent for p in (out / "wid").glob("*/wheels.json"))
+    if not trials:
+        return lines + ["Not measured: run `make results`.", ""]
+    lines += ["One run per trial and wheel (real data: no seeds); the encoder-less module, the GNSS-RTK used "
+              "until one second after the car first exceeds 2 m/s, the rest of the drive scored against it.",
+              "", "| trial | wheel | rear | distance, m | end, m | end % | max, m | max % | RMS, m |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for trial in trials:
+        wheels = json.loads((trial / "wheels.json").read_text())
+        for wheel in sorted(wheels["figures"]):
+            rep = json.loads((trial / wheel / "report.json").read_text())
+            rear = "yes" if wheel in wheels["rear"] else "no"
+            lines.append(f"| {trial.name} | {wheel} ({rep['mount']}) | {rear} | "
+                         f"{rep['distance_m']:.0f} | {rep['final_m']:.2f} | {rep['final_pct']:.2f} | "
+                         f"{rep['max_m']:.2f} | {rep['max_pct']:.2f} | {rep['rms_m']:.2f} |")
+        for wheel, why in wheels.get("failed", {}).items():
+            lines.append(f"| {trial.name} | {wheel} | | not run: {why} | | | | | |")
+    return lines + [""]
+
+
+def bench_section(out: Path) -> list[str]:
+    """What ``make bench`` printed, as it printed it."""
+    lines = ["## Benchmarks (`make bench`)", ""]
+    text = out / "bench" / "bench.txt"
+    if not text.exists():
+        return lines + ["Not measured: run `make bench`.", ""]
+    return lines + ["Ratios are against baselines measured in the same run; these machines are shared, so "
+                    "read the ratios rather than the absolute figures ([benchmarks.md](benchmarks.md)).", "",
+                    "```", text.read_text().rstrip(), "```", ""]
+
+
+def headline(out: Path) -> list[str]:
+    """The README's small table: the wheel in each mode, a platform, the real rear wheels."""
+    rows = ["| what | end % | max % |", "|---|---|---|"]
+    res = _load(out / "field-test" / "field_test.json")
+    if res is not None:
+        n = res["seeds"]
+        for mount, mode, what in (("wheel", "paper", "the paper's SINS"),
+                                  ("wheel", "constrained", "no GNSS at all: stops, NHC, odometry"),
+                                  ("wheel", "aided", f"GNSS for the first {res['gnss_s']:.0f} s")):
+            f = res["medians"][mount][mode]
+            rows.append(f"| simulated wheel, {what} ({n} seeds) | {_num(f['final_pct'])} | "
+                        f"{_num(f['max_pct'])} |")
+    for trial in sorted(p.parent for p in (out / "wid").glob("*/wheels.json")):
+        wheels = json.loads((trial / "wheels.json").read_text())
+        for wheel in wheels["rear"]:
+            f = wheels["figures"][wheel]
+            rows.append(f"| real rear wheel, WID {trial.name} {wheel} (GNSS at the start only) | "
+                        f"{f['final_pct']:.2f} | {f['max_pct']:.2f} |")
+    if len(rows) == 2:
+        rows.append("| not yet measured: run `make results` | | |")
+    return rows
+
+
+def update_readme(readme: Path, out: Path) -> None:
+    """Replace the README's headline block (between its ``results`` markers) with :func:`headline`."""
+    text = readme.read_text()
+    begin, end = "<!-- results:begin -->\n", "<!-- results:end -->"
+    a, b = text.index(begin) + len(begin), text.index(end)
+    readme.write_text(text[:a] + "\n".join(headline(out)) + "\n" + text[b:])
+
+
+def render(out: Path) -> str:
+    """The whole page from the outputs under ``out``."""
+    lines = ["# Results", "",
+             "Generated by `python -m evaluation.results` (`make results`) from the outputs the commands "
+             "below wrote under `out/`; do not edit by hand. Simulated figures are medians over seeds. What "
+             "the figures mean: [design.md](design.md), \"Evaluation\"; their history: "
+             "[CHANGELOG.md](../CHANGELOG.md).", ""]
+    for section in (field_section, wid_section, static_section, bench_section):
+        lines += section(out)
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m evaluation.results [OUT [PAGE]]``: write the page (default ``out`` into
+    ``docs/results.md``)."""
+    args = sys.argv[1:] if argv is None else argv
+    out = Path(args[0]) if args else Path("out")
+    page = Path(args[1]) if len(args) > 1 else Path("docs/results.md")
+    page.write_text(render(out) + "\n")
+    print(f"wrote {page}")
+    readme = page.parent.parent / "README.md"
+    if readme.exists():
+        update_readme(readme, out)
+        print(f"wrote {readme} (its headline results)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

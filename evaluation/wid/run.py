@@ -1,0 +1,125 @@
+"""A WID trial's wheels through the encoder-less module and the host, scored against its GNSS-RTK.
+
+Holds :class:`WidOptions` (what ``rotmod wid`` may change), :func:`run_wheel` (one wheel
+IMU: its module traffic as a candump log, the host on it, the figures, ``report.json`` and
+``map.png``) and :func:`run_trial` (every wheel, and which are the rear ones, found from the
+data: ``wheels.json``). The data path is the product's: :func:`module_fw.recording.recorded_traffic`
+makes the frames a real module would have sent, :func:`host_stack.pipeline.run_host` reads
+them back from the log.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from dbc import candump
+from evaluation.wid.reader import read_wid
+from evaluation.wid.reference import WidReference, chassis_yaw, rear_pair, steering_departure
+from host_stack.front_end import LogFile
+from host_stack.outputs import write_json
+from host_stack.pipeline import run_host
+from module_fw.recording import recorded_traffic, rest_period, wheel_distance, wheel_side
+from rotmod.mount import Mount
+
+WHEELS = ("IMU1", "IMU2", "IMU3", "IMU4")  #: a trial's wheel IMU files
+#: m: the WID car's effective rolling radius as its dataset states it (1.81 m a revolution)
+WHEEL_RADIUS = 0.288
+
+
+@dataclass(frozen=True)
+class WidOptions:
+    """How a trial is run: the host's aiding, what it is told, how the clocks are aligned."""
+
+    aiding: str = "aided"  #: a :data:`rotmod.vocabulary.AIDING_MODES` name
+    wheel_radius: float = WHEEL_RADIUS  #: the car's rolling radius, m (known to 1 %)
+    gnss_sigma: float = 0.05  #: the GNSS-RTK's horizontal sigma, m
+    gnss_whole_drive: bool = False  #: GNSS throughout (a calibration run), not only at the start
+    clock_align: str = "fit"  #: :data:`evaluation.wid.reference.CLOCK_ALIGNMENTS`
+    clock_offset: float | None = None  #: s, the IMU-to-GNSS clock offset when known
+
+
+class WidError(ValueError):
+    """A wheel that could not be run, and why."""
+
+
+def trial_chassis_yaw(trial: Path) -> tuple | None:
+    """The trial's chassis IMU (``CAR.csv``) as ``(t, yaw)``, or None where there is none."""
+    if not (trial / "CAR.csv").exists():
+        return None
+    car = read_wid(trial / "CAR.csv")
+    return car.t, chassis_yaw(car.t, car.gyro, car.accel, car.corrupt)
+
+
+def run_wheel(trial: str | Path, wheel: str, out: str | Path, opts: WidOptions = WidOptions(),
+              chassis: tuple | None = None, say: Callable[[str], None] = print) -> dict:
+    """One wheel of a trial into ``out``; returns the report written. ``chassis`` is
+    :func:`trial_chassis_yaw` of the trial (read here when not given). ``WidError`` when the
+    wheel's file is not there or nothing navigated."""
+    trial, out = Path(trial), Path(out)
+    path = trial / f"{wheel}.csv"
+    if not path.exists():
+        valid = ", ".join(w for w in WHEELS if (trial / f"{w}.csv").exists()) or "none"
+        raise WidError(f"{path}: no such wheel file (wheels in {trial}: {valid}; or all)")
+    rec = read_wid(path)
+    rolled = wheel_distance(rec, opts.wheel_radius)
+    ref = WidReference.load(trial / "GNSS.csv", rec.t, rolled, opts.gnss_sigma, opts.clock_align,
+                            opts.clock_offset)
+    side = wheel_side(rec)
+    frames, _ = recorded_traffic(rec, Mount(kind=side), ref.lat, ref.alt)
+    out.mkdir(parents=True, exist_ok=True)
+    n = candump.write_log(frames, out / "module.log")
+    cfg = ref.nav_config(side, rest_period(rec), opts.wheel_radius, opts.aiding, opts.gnss_sigma)
+    if opts.gnss_whole_drive:
+        cfg = dataclasses.replace(cfg, gnss_until=math.inf)
+    run = run_host(LogFile(out / "module.log"), cfg, out / "host", fixes=ref.fixes, keep_records=False)
+    if not run.navigated:
+        raise WidError(f"{path}: nothing navigated")
+    figures, hz = ref.score(run.track)
+    report = {"trial": trial.name, "wheel": wheel, "mount": side, "frames": n, "aiding": opts.aiding,
+              **figures, **run.navigator.wheel_estimates}
+    chassis = chassis if chassis is not None else trial_chassis_yaw(trial)
+    if chassis is not None:  # the chassis IMU, on the wheels' clock: does this wheel steer?
+        departure = steering_departure(run.track, *chassis, cfg.gnss_until)
+        report["steering_departure_deg"] = math.degrees(departure)
+    write_json(out / "report.json", report)
+    ref.write_map(out / "map.png", run.track, hz)
+    say(f"{trial.name} {wheel} ({side}): {figures['distance_m']:.0f} m driven; horizontal error at the end "
+        f"{figures['final_m']:.1f} m ({figures['final_pct']:.1f} %), max {figures['max_m']:.1f} m "
+        f"({figures['max_pct']:.1f} %), RMS {figures['rms_m']:.1f} m; GNSS until {cfg.gnss_until:.1f} s "
+        f"(motion from {ref.motion_s:.1f} s)")
+    say(f"wrote {out / 'report.json'}, {out / 'map.png'}, {out / 'module.log'}")
+    return report
+
+
+def run_trial(trial: str | Path, out: str | Path, opts: WidOptions = WidOptions(),
+              say: Callable[[str], None] = print) -> tuple[dict, dict[str, str]]:
+    """Every wheel of a trial, each into ``out/IMUk``, and ``out/wheels.json``: which are the rear
+    (non-steering) wheels, each wheel's departure from the chassis yaw, its side and figures.
+    Returns that summary and the wheels that failed, with why (the others go on)."""
+    trial, out = Path(trial), Path(out)
+    departure, side, figures, failed = {}, {}, {}, {}
+    chassis = trial_chassis_yaw(trial)
+    for wheel in WHEELS:
+        try:
+            report = run_wheel(trial, wheel, out / wheel, opts, chassis, say)
+        except (WidError, ValueError, OSError) as e:
+            failed[wheel] = str(e)
+            say(f"{trial.name} {wheel}: not run: {e}")
+            continue
+        departure[wheel] = report.get("steering_departure_deg", float("nan"))
+        side[wheel] = report["mount"]
+        figures[wheel] = {k: report[k] for k in ("final_pct", "max_pct", "final_m", "max_m", "rms_m")}
+    rear = rear_pair(departure, side)
+    if rear:
+        front = sorted(set(departure) - set(rear))
+        say(f"rear (non-steering) wheels, from the data: {', '.join(rear)}: their heading departs "
+            f"{', '.join(f'{departure[w]:.1f}' for w in rear)} deg RMS from the chassis IMU's yaw, the "
+            f"steered {', '.join(front)} {', '.join(f'{departure[w]:.1f}' for w in front)} deg")
+    summary = {"rear": rear, "steering_departure_deg": departure, "mount": side, "figures": figures,
+               "failed": failed}
+    write_json(out / "wheels.json", summary)
+    return summary, failed

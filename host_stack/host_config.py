@@ -1,0 +1,83 @@
+"""What the host is told before it navigates: one configuration from a scenario file and options.
+
+Holds :func:`host_config`: the :class:`rotmod.nav.config.NavConfig` of a run from, in order,
+``scenario.json`` (given, or found beside the log), or the start given by hand (mount name from
+:data:`rotmod.vocabulary.MOUNTS`, position and heading in degrees); then the options that
+override it. The aiding defaults to the best the inputs allow
+(:func:`rotmod.vocabulary.best_aiding`): the paper's plain SINS only on request.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from pathlib import Path
+
+from host_stack.gnss_input import read_fixes
+from rotmod.nav.config import NavConfig
+from rotmod.sim.scenario import read_nav_config
+from rotmod.types import PositionFix
+from rotmod.vocabulary import AIDING_MODES, MOUNTS, best_aiding
+
+#: rad: the heading's uncertainty at least, when it is to be found from the GNSS course (the given
+#: one then a placeholder)
+COURSE_HEADING_SIGMA = math.radians(10.0)
+
+
+class HostConfigError(ValueError):
+    """Options that do not make a configuration (a usage error)."""
+
+
+def host_config(log: Path | None = None, scenario_file: str | Path | None = None, mount: str | None = None,
+                lat_deg: float | None = None, lon_deg: float | None = None, alt_m: float = 0.0,
+                heading_deg: float = 0.0, aiding: str | None = None, has_gnss: bool = False,
+                gnss_until: float | None = None, wheel_radius: float | None = None,
+                heading_from_gnss: bool = False) -> tuple[NavConfig, Path | None]:
+    """The navigation's configuration and the scenario's truth file (None without one).
+
+    ``aiding`` names a :data:`AIDING_MODES` set; without it a scenario file's own updates apply,
+    or else every update the mount can take, GNSS among them when ``has_gnss``.
+    """
+    beside = log.parent / "scenario.json" if log is not None else None
+    if scenario_file:
+        cfg, truth = read_nav_config(scenario_file)
+    elif beside is not None and beside.exists():
+        cfg, truth = read_nav_config(beside)
+    elif lat_deg is None or lon_deg is None:
+        where = f"no scenario.json beside {log}: " if log is not None else ""
+        raise HostConfigError(f"{where}give --scenario-file, or --mount, --lat, --lon (and --alt, --heading)")
+    else:
+        name = MOUNTS[mount or "wheel"]
+        cfg, truth = NavConfig(mount=name.kind, index_sensor=name.index_sensor, closure=name.index_sensor,
+                               lat=math.radians(lat_deg), lon=math.radians(lon_deg), alt=alt_m,
+                               heading=math.radians(heading_deg)), None
+    changes: dict = {}
+    if aiding is not None:
+        changes["updates"] = AIDING_MODES[aiding]
+    elif not cfg.updates:
+        changes["updates"] = best_aiding(cfg.mount, has_gnss)
+    if gnss_until is not None:
+        changes["gnss_until"] = gnss_until
+    if wheel_radius is not None:
+        changes["wheel_radius"] = wheel_radius
+    if heading_from_gnss:
+        if not has_gnss:
+            raise HostConfigError("--heading-from-gnss needs --gnss")
+        changes["heading_from_gnss"] = True
+        changes["heading_sigma"] = max(cfg.heading_sigma, COURSE_HEADING_SIGMA)
+    return dataclasses.replace(cfg, **changes), truth
+
+
+def host_inputs(gnss: str | None, gnss_time_offset: float, say: Callable[[str], None], **options
+                ) -> tuple[NavConfig, Path | None, list[PositionFix]]:
+    """:func:`host_config` with ``options`` and the GNSS fixes of the file ``gnss`` (none without one);
+    says through ``say`` what aiding it uses and how many fixes it read."""
+    cfg, truth = host_config(has_gnss=bool(gnss), **options)
+    fixes: list[PositionFix] = []
+    if gnss:
+        fixes, counts = read_fixes(gnss, gnss_time_offset)
+        say(f"gnss: {counts['fixes']} fixes from {gnss} ({counts['invalid']} without a position, "
+            f"{counts['unreadable']} unreadable lines); used up to module time {cfg.gnss_until:g} s")
+    say(f"aiding: {', '.join(cfg.updates) or 'none (the paper SINS)'}")
+    return cfg, truth, fixes

@@ -1,0 +1,60 @@
+"""The names every command and configuration shares, kept free of heavy imports.
+
+Holds :data:`MOUNTS` (the one vocabulary of mount names: what each is, the mount geometry it
+means and whether the module has an index sensor), :data:`AIDING_MODES` (the aiding filter's
+named sets of updates), :data:`IMU_PRESETS` and :data:`REORIENTATION_SEQUENCES` (the names of
+:data:`rotmod.sim.imu_errors.PRESETS` and :data:`rotmod.reorientation.SEQUENCES`, which a test
+holds equal). The command line builds its choices from here, so that ``rotmod --help`` needs
+neither numpy nor scipy.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+
+class MountName(NamedTuple):
+    """What a mount name means: its geometry (:data:`rotmod.mount.MOUNT_AXES`) and its sensors."""
+
+    kind: str  #: the geometry's kind
+    index_sensor: bool  #: revolutions end at an index sensor (False: the module's own gyro)
+    help: str
+
+
+MOUNTS: dict[str, MountName] = {
+    "none": MountName("none", True, "no rotation (the static test's reference)"),
+    "chassis": MountName("chassis", True, "fixed to the chassis, no rotation"),
+    "vertical": MountName("vertical", True, "a platform turning about the vertical axis"),
+    "longitudinal": MountName("longitudinal", True, "a platform turning about the longitudinal axis"),
+    "horizontal": MountName("longitudinal", True, "the static turntable's horizontal axis (longitudinal)"),
+    "reoriented": MountName("longitudinal", True,
+                            "the longitudinal platform with the two-position mechanism and auxiliary IMU"),
+    "wheel": MountName("wheel-right", True, "the right (non-steering) wheel, with an index sensor"),
+    "wheel-right": MountName("wheel-right", True, "the right wheel, with an index sensor"),
+    "wheel-left": MountName("wheel-left", True, "the left wheel, with an index sensor"),
+    "wheel-encoderless": MountName("wheel-right", False, "the right wheel, no index sensor"),
+    "wheel-left-encoderless": MountName("wheel-left", False, "the left wheel, no index sensor"),
+}
+STATIC_MOUNTS = ("none", "vertical", "horizontal")  #: the static turntable test's mounts
+FIELD_MOUNTS = ("chassis", "vertical", "longitudinal", "wheel", "wheel-encoderless", "reoriented")
+
+#: named sets of the aiding filter's updates: ``none`` the paper's SINS (no filter); ``unaided``
+#: the module's own data only (bias estimation, zero-velocity and zero-rate updates at stops);
+#: ``constrained`` with the non-holonomic constraint and odometry (no GNSS); ``aided`` with GNSS too
+AIDING_MODES: dict[str, tuple[str, ...]] = {
+    "none": (), "unaided": ("zupt",), "constrained": ("zupt", "nhc", "odometry"),
+    "aided": ("zupt", "nhc", "odometry", "gnss")}
+
+IMU_PRESETS = ("mti1", "lsm9ds1", "lsm9ds1-2000dps", "xsens-dot", "tactical")
+REORIENTATION_SEQUENCES = ("two", "four")
+
+
+def mount_help(names: tuple[str, ...] | None = None) -> str:
+    """One line listing mount names (all of :data:`MOUNTS` by default)."""
+    return "; ".join(f"{n}: {MOUNTS[n].help}" for n in (names or tuple(MOUNTS)))
+
+
+def best_aiding(kind: str, has_gnss: bool) -> tuple[str, ...]:
+    """The updates a host uses by default: every one the mount can take from its own data
+    (stops, non-holonomic constraint, odometry on a wheel), and GNSS when fixes are given."""
+    return AIDING_MODES["aided"] if has_gnss else AIDING_MODES["constrained"]

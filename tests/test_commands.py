@@ -1,0 +1,77 @@
+"""The commands end to end: navigate's outputs and exit codes, the demo on the virtual bus, the
+live ECU and host on a shared bus."""
+
+import time
+import xml.etree.ElementTree as ET
+
+from can_helpers import received
+
+from host_stack.pipeline import run_host
+from module_fw import simulation
+from rotmod.sim import scenario
+from rotmod_cli.main import main
+
+
+def test_cli_navigate_exit_codes_and_outputs(tmp_path, wheel, capsys):
+    sc, _frames = wheel
+    paths = simulation.write(sc, tmp_path / "sim")
+    assert main(["navigate", str(paths["log"]), "--out", str(tmp_path / "nav")]) == 0
+    out = tmp_path / "nav"
+    rows = (out / "nav.csv").read_text().splitlines()
+    assert rows[0].startswith("t_s,lat_deg") and len(rows) > 1000
+    ET.parse(out / "track.gpx")
+    import json
+
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["errors"]["final_m"] >= 0 and rep["increments"] > 1000
+    garbage = tmp_path / "garbage.log"
+    garbage.write_text("nothing here\n(1.0) can0 123#00\n")
+    assert main(["navigate", str(garbage), "--out", str(tmp_path / "g"), "--scenario-file",
+                 str(paths["scenario"])]) == 1
+    assert "no usable increment" in capsys.readouterr().err
+
+
+def test_gpx_is_valid_xml_after_every_point(tmp_path, wheel):
+    from host_stack.outputs import GpxWriter
+
+    sc, frames = wheel
+    run = run_host(received(frames[:3000]), sc.nav)
+    g = GpxWriter(tmp_path / "t.gpx")
+    assert len(run.records) >= 5  # else the loop below would check nothing
+    for r in run.records[:5]:
+        g.write(r)
+        ET.parse(tmp_path / "t.gpx")  # as a crash would leave it
+    g.close()
+
+
+def test_demo_runs_on_the_virtual_bus(tmp_path, capsys):
+    assert main(["demo", "--scenario", "static", "--mount", "vertical", "--duration", "30",
+                 "--out", str(tmp_path), "--channel", "test-demo"]) == 0
+    out = capsys.readouterr().out
+    assert "horizontal error" in out and (tmp_path / "host" / "nav.png").exists()
+
+
+# -- property tests -----------------------------------------------------------
+
+
+def test_live_ecu_and_host_commands_on_a_shared_bus(tmp_path, capsys):
+    import threading
+
+    paths = simulation.write(scenario.build("static", "vertical", seed=2, duration=30.0), tmp_path / "sim")
+    host_rc = {}
+
+    def host() -> None:
+        host_rc["rc"] = main(["host", "--interface", "virtual", "--channel", "live-test", "--scenario-file",
+                              str(paths["scenario"]), "--idle-stop", "1.5", "--publish", "--out",
+                              str(tmp_path / "host")])
+
+    t = threading.Thread(target=host)
+    t.start()
+    time.sleep(0.5)
+    assert main(["ecu", "static", "--mount", "vertical", "--seed", "2", "--duration", "30", "--fast",
+                 "--interface", "virtual", "--channel", "live-test"]) == 0
+    t.join(30)
+    assert host_rc["rc"] == 0
+    out = capsys.readouterr().out
+    assert "sent " in out and "navigation records" in out
+    assert (tmp_path / "host" / "nav.csv").read_text().count("\n") > 10
