@@ -1,6 +1,13 @@
-"""The evaluation protocols (docs/design.md, Evaluation), run through the host's navigator.
+"""The evaluation: the protocols, the real data, the one scorer (``docs/design.md``, "Evaluation").
 
-- :mod:`rotmod.protocols.metrics`     asymptotic estimates, errors against truth, autonomy time
-- :mod:`rotmod.protocols.static_test` the paper's static turntable test
-- :mod:`rotmod.protocols.field_test`  the ~2 km field route with four mounts
+It runs the product (``rotmod``, ``module_fw``, ``host_stack``) and judges it; nothing in the
+product imports it.
+
+- :mod:`evaluation.metrics`      asymptotic estimates, errors against truth, autonomy time, path length
+- :mod:`evaluation.scoring`      the one scorer: a track against a reference, the figures every protocol reports
+- :mod:`evaluation.static_test`  the paper's static turntable test
+- :mod:`evaluation.field_test`   the ~2 km field route, every mount in every aiding mode
+- :mod:`evaluation.wid`          the WID recordings: reader, reference and clocks, a trial's wheels
+- :mod:`evaluation.demo`         the module ECU and the host together on a bus
+- :mod:`evaluation.results`      ``docs/results.md`` from the protocols' and benchmarks' outputs
 """

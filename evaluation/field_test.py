@@ -203,7 +203,7 @@ def format_table(result: dict) -> str:
              f"per lap, {result['duration_s']:.0f} s, {result['preset']}; medians over {result['seeds']} "
              f"seed(s); aided: GNSS for the first {result['gnss_s']:.0f} s",
              "",
-             f"{'mount':{MOUNT_WIDTH}s}{'mode':10s}{'final %':>9s}{'max %':>9s}{'t>10m s':>10s}"
+             f"{'mount':{MOUNT_WIDTH}s}{'mode':13s}{'final %':>9s}{'max %':>9s}{'t>10m s':>10s}"
              f"{'t>50m s':>10s}{'t>100m s':>10s}"]
 
     def fmt(v: float | None) -> str:
@@ -211,7 +211,7 @@ def format_table(result: dict) -> str:
 
     for mount, modes in result["medians"].items():
         for mode, f in modes.items():
-            lines.append(f"{mount:{MOUNT_WIDTH}s}{mode:10s}{f['final_pct']:9.2f}{f['max_pct']:9.2f}"
+            lines.append(f"{mount:{MOUNT_WIDTH}s}{mode:13s}{f['final_pct']:9.2f}{f['max_pct']:9.2f}"
                          f"{fmt(f['autonomy_10m_s'])}{fmt(f['autonomy_50m_s'])}{fmt(f['autonomy_100m_s'])}")
     if "error_budget" in result:
         lines += ["", "Error budget, wheel, unaided: each error source alone "

@@ -13,6 +13,7 @@ each sample's start (rad, m/s).
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
@@ -21,11 +22,9 @@ from numpy.typing import NDArray
 
 from rotmod.reorientation import Reorientation
 from rotmod.sim.imu_errors import ImuErrorState, preset
-from rotmod.sim.live import LivePlatform, SetpointMotor
+from rotmod.sim.live import LivePlatform
 from rotmod.sim.scenario import AUX_PRESET, Scenario, aux_imu_errors, run_servo
 from rotmod.types import TWO_PI, ImuSamples, IndexPulses
-
-MOTOR_ACCEL_REV_S2 = 4.0  #: the platform motor's acceleration, rev/s^2
 
 
 @dataclass
@@ -109,24 +108,63 @@ class ReplaySource:
 
 
 class PlatformSource:
-    """A powered platform simulated as time passes: its motor follows the rate setpoint."""
+    """A powered platform: its motor follows the rate setpoint, its IMU model and two-position
+    mechanism what the module is told.
 
-    def __init__(self, platform: LivePlatform, end: float = np.inf) -> None:
+    Given the scenario's own events (``recorded``), it serves them for as long as nothing changes
+    (the setpoint, the IMU preset, the mechanism's schedule are the scenario's ``rate``,
+    ``preset`` and ``schedule``): a live capture then equals ``rotmod simulate``'s traffic bit for
+    bit. From the first change on, ``platform`` is simulated as time passes, from the last sample
+    served, its motor (the scenario's own, commanded) carrying on from where it was.
+    """
+
+    def __init__(self, platform: LivePlatform, end: float = np.inf, recorded: Iterable[Event] | None = None,
+                 rate: float | None = None, preset: str | None = None,
+                 schedule: Reorientation | None = None) -> None:
         self.platform = platform
         self.end = end
+        self.start = float(platform.t)  #: module time of the first sample, s
+        self._recorded = ReplaySource(recorded, end) if recorded is not None else None
+        self._served_to = self.start  #: the end of the last sample served from the record, s
+        self.rate, self.preset = rate, preset  #: rev/s and the preset's name as running now
+        self._schedule = schedule_key(schedule)
+
+    @property
+    def live(self) -> bool:
+        """True once the platform is simulated as it runs (something changed)."""
+        return self._recorded is None
+
+    def _go_live(self) -> None:
+        if self._recorded is not None:
+            self._recorded = None
+            self.platform.t = self._served_to
 
     def advance(self, t: float) -> list[Event]:
+        if self._recorded is not None:
+            events = self._recorded.advance(t)
+            samples = [e for e in events if isinstance(e, Sample)]
+            if samples:
+                self._served_to = samples[-1].t1
+            return events
         samples, pulses = self.platform.advance(min(t, self.end))
         return list(simulated(samples, pulses, self.platform.aux)) if len(samples) else []
 
     def set_rate(self, t: float, rev_s: float) -> bool:
-        """A new setpoint (rev/s) from module time ``t`` (s) on."""
+        """A new setpoint (rev/s) from module time ``t`` (s) on; the same one changes nothing."""
+        if rev_s == self.rate:
+            return True
+        self._go_live()
         self.platform.motor.command(max(t, self.platform.t), TWO_PI * rev_s)
+        self.rate = rev_s
         return True
 
     def set_preset(self, name: str) -> bool:
         """Another IMU model from now on (its errors drawn anew, seeded by the preset's name)."""
+        if name == self.preset:
+            return True
+        self._go_live()
         self.platform.errors = ImuErrorState.draw(preset(name), sum(map(ord, name)))
+        self.preset = name
         return True
 
     def set_reorientation(self, schedule: Reorientation | None, seed: int = 0) -> bool:
@@ -137,23 +175,33 @@ class PlatformSource:
             self.platform.reorient(None, None)
         else:
             self.platform.reorient(run_servo(schedule, seed), aux_imu_errors(preset(AUX_PRESET), seed))
+        if schedule_key(schedule) != self._schedule:
+            self._go_live()
+            self._schedule = schedule_key(schedule)
         return True
+
+
+def schedule_key(s: Reorientation | None) -> tuple | None:
+    """What of a schedule the module's dictionary can change (its start is the module's)."""
+    return None if s is None else (s.dwell_s, s.sequence, s.use_aux)
 
 
 LiveSource = ReplaySource | PlatformSource
 
 
 def platform_source(sc: Scenario, rev_s: float | None = None) -> PlatformSource:
-    """The scenario's platform, live: same trajectory, mount and IMU errors, a setpoint motor."""
+    """The scenario's platform, live: its own samples while nothing changes, then simulated as it
+    runs with the same trajectory, mount, motor and IMU errors; ``rev_s`` a setpoint from the start."""
     if not sc.mount.rotating or sc.mount.is_wheel:
         raise ValueError(f"mount {sc.mount.kind!r} has no motor: replay the scenario instead")
-    rate = sc.rotation_hz if rev_s is None else rev_s
-    motor = SetpointMotor(TWO_PI * rate, TWO_PI * MOTOR_ACCEL_REV_S2)
-    live = LivePlatform(sc.traj, sc.mount, motor, ImuErrorState.draw(sc.spec, sc.seed), sc.sample_rate_hz,
-                        float(sc.samples.t[0]))
-    source = PlatformSource(live, float(sc.samples.t[-1]))
+    live = LivePlatform(sc.traj, sc.mount, copy.deepcopy(sc.profile), ImuErrorState.draw(sc.spec, sc.seed),
+                        sc.sample_rate_hz, float(sc.samples.t[0]))
+    source = PlatformSource(live, float(sc.samples.t[-1]), simulated(sc.samples, sc.pulses, sc.aux_samples),
+                            sc.rotation_hz, sc.spec.name, sc.reorientation)
     if sc.reorientation is not None:  # the scenario's mechanism, as the module commands it
         source.set_reorientation(sc.reorientation, sc.seed)
+    if rev_s is not None:
+        source.set_rate(source.start, rev_s)
     return source
 
 

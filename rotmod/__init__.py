@@ -12,7 +12,9 @@ navigation -> evaluation:
 - :mod:`rotmod.sim`           the simulator (trajectories, rotation, IMU errors, scenarios)
 - :mod:`rotmod.revolution`    the module firmware's algorithm (cut schedule, demodulation)
 - :mod:`rotmod.nav`           strapdown, levelling, closure, the navigator and its policy
-- :mod:`rotmod.protocols`     the static and field evaluation protocols
+- :mod:`rotmod.vocabulary`    the names every command shares (mounts, aiding modes, presets)
+
+The evaluation protocols that run it are the top-level package ``evaluation``.
 """
 
 __version__ = "0.1.0"

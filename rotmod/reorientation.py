@@ -143,8 +143,14 @@ def position_rotation(quarter_turns: int) -> Rotation:
 
 
 def position_matrix(quarter_turns: int) -> NDArray:
-    """:func:`position_rotation` as an exact signed permutation matrix (no rounding residue)."""
-    return np.rint(position_rotation(quarter_turns).as_matrix())
+    """:func:`position_rotation` as an exact signed permutation matrix (no rounding residue;
+    read-only, shared: the module asks for it at every sample)."""
+    return _POSITION_MATRICES[int(quarter_turns) % 4]
+
+
+_POSITION_MATRICES = [np.rint(position_rotation(q).as_matrix()) for q in range(4)]
+for _m in _POSITION_MATRICES:
+    _m.flags.writeable = False
 
 
 def along_axis(quarter_turns: int) -> tuple[int, float]:

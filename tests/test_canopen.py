@@ -291,7 +291,7 @@ def test_reorientation_is_configured_over_canopen_and_the_frames_say_where_the_i
     assert sum(f["Reorientation"] for f in flags) < 0.5 * len(flags)
     assert device.ecu.cfg.reorientation is not None and device.ecu.cfg.reorientation.dwell_s == 2.0
     assert device.ecu.aux_samples > 0
-    assert {f["BootCount"] for f in flags} == {2}  # booted at start, restarted by the new schedule
+    assert {f["BootCount"] for f in flags} == {1}  # booted (boot 0) at start, restarted by the new schedule
     with pytest.raises(ConfigError, match="0x08000022"):
         master.set("Reorientation interval", 10)
     assert master.get("Reorientation interval") == 2

@@ -33,7 +33,8 @@ def test_the_worked_example_runs_as_written():
 def test_nothing_points_outside_the_repository_for_the_design():
     dirs = ("rotmod", "module_fw", "host_stack", "dbc", "evaluation", "rotmod_cli", "tests", "bench",
             "vcan_tests", "docs")
-    files = [p for d in dirs for p in (ROOT / d).rglob("*") if p.suffix in (".py", ".md") and p != Path(__file__)]
+    files = [p for d in dirs for p in (ROOT / d).rglob("*")
+             if p.suffix in (".py", ".md") and p != Path(__file__)]
     files += [ROOT / "README.md", ROOT / "CHANGELOG.md"]
     bad = [p.relative_to(ROOT) for p in files if re.search(r"DESIGN(\.md)? ?§|shared/DESIGN", p.read_text())]
     assert not bad

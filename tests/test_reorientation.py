@@ -9,7 +9,7 @@ from dbc.increment_codec import IncrementCodec
 from evaluation import static_test
 from module_fw.ecu import EcuConfig
 from rotmod.reorientation import QUARTER, Reorientation, along_axis, position_matrix, position_rotation
-from rotmod.revolution.reoriented import ReorientedStream, SensorBiasEstimator, rotor_samples
+from rotmod.revolution.reoriented import SensorBiasEstimator, rotor_samples
 from rotmod.sim.imu_errors import ImuErrorState, SensorSpec, corrupt, preset
 from rotmod.sim.servo import Servo
 from rotmod.types import ImuSamples, Increment
@@ -82,27 +82,6 @@ def test_zero_error_sensors_give_the_rotating_frame_exactly(run):
     assert not tags.aux.any() and tags.standin.any()
     assert np.abs(rotor.dtheta - run.exact.dtheta).max() < 1e-9
     assert np.abs(rotor.dv - run.exact.dv).max() < 1e-9
-
-
-@pytest.mark.parametrize("use_aux", [True, False])
-def test_the_modules_stream_equals_the_batch_form(run, use_aux):
-    main = _with_errors(run, preset("mti1"), 1, run.main_exact)
-    aux = _with_errors(run, preset("lsm9ds1-2000dps"), 2, run.exact)
-    schedule = dataclasses.replace(run.schedule, use_aux=use_aux)
-    batch, tags = rotor_samples(main, aux, run.pulse_t, schedule)
-    stream = ReorientedStream(schedule)
-    out, j, p = [], 0, run.pulse_t
-    for k in range(len(main)):
-        while j < len(p) and p[j] < main.t[k + 1]:
-            stream.add_pulse(p[j])
-            j += 1
-        out.append(stream.add_sample(main.t[k], main.t[k + 1], main.dtheta[k], main.dv[k],
-                                     aux.dtheta[k], aux.dv[k]))
-    assert np.abs(np.array([o[0] for o in out]) - batch.dtheta).max() < 1e-12
-    assert np.abs(np.array([o[1] for o in out]) - batch.dv).max() < 1e-12
-    got = np.array([o[2] for o in out])
-    assert np.array_equal(got[:, 0], tags.position) and np.array_equal(got[:, 1], tags.standin)
-    assert np.array_equal(got[:, 2].astype(bool), tags.aux)
 
 
 def _along_axis_residual(run, spec, schedule):

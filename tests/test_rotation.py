@@ -54,14 +54,29 @@ def test_encoder_quantisation():
     assert np.all((err >= 0) & (err < 2 * np.pi / 1024))
 
 
-def test_setpoint_motor_slews_at_its_acceleration_and_holds_the_setpoint():
-    from rotmod.sim.live import SetpointMotor
-
-    m = SetpointMotor(setpoint=2.0, max_accel=4.0)
-    m.command(1.0, 10.0)  # from 2 to 10 rad/s at 4 rad/s^2: 2 s of slewing
+def test_a_commanded_motor_slews_at_its_acceleration_and_keeps_its_past():
+    """A new setpoint at t: the rate ramps at max_accel from the old one and holds the new; what
+    the motor did before t is unchanged (the samples already sent stay true)."""
+    m = rotation.MotorProfile(setpoints=[(0.0, 2.0)], duration=10.0, max_accel=4.0)
     t = np.array([0.5, 1.0, 2.0, 3.0, 4.0])
-    assert np.allclose(m.rate(t), [2.0, 2.0, 6.0, 10.0, 10.0])
+    before = m.angle(t[:2])
+    m.command(1.0, 10.0)  # from 2 to 10 rad/s at 4 rad/s^2: 2 s of slewing
+    # the grid (0.5 ms) rounds the kinks at the ramp's ends by a grid step's worth of acceleration
+    assert np.allclose(m.rate(t), [2.0, 2.0, 6.0, 10.0, 10.0], atol=4.0 * m.grid_dt)
     # angle: 2 t to t = 1, then 2 + 2 tau + 2 tau^2, then linear at 10 rad/s
-    assert np.allclose(m.angle(t), [1.0, 2.0, 2 + 2 + 2, 2 + 4 + 8, 14 + 10])
+    assert np.allclose(m.angle(t), [1.0, 2.0, 2 + 2 + 2, 2 + 4 + 8, 14 + 10], atol=1e-6)
+    assert np.array_equal(m.angle(t[:2]), before)
     m.command(3.5, 0.0)  # a later command replaces what follows it
-    assert np.isclose(m.rate(6.0), 0.0) and np.isclose(m.angle(3.0), 14.0)
+    assert np.isclose(m.rate(7.0), 0.0) and np.isclose(m.angle(3.0), 14.0)
+
+
+def test_an_open_ended_motor_equals_a_finite_one():
+    """A motor running until stopped (its grid built in chunks as time is asked for) turns as one
+    of a known duration; it keeps only the recent grid."""
+    spin = [(0.0, 2 * np.pi * 4.0)]
+    endless = rotation.MotorProfile(setpoints=spin, duration=np.inf, max_accel=25.0)
+    finite = rotation.MotorProfile(setpoints=spin, duration=400.0, max_accel=25.0)
+    t = np.arange(0.0, 390.0, 0.01)
+    angle = np.concatenate([endless.angle(t[i:i + 1000]) for i in range(0, len(t), 1000)])
+    assert np.abs(angle - finite.angle(t)).max() < 1e-6
+    assert endless.grid_span[1] - endless.grid_span[0] < 250.0  # a bounded grid, however long it runs

@@ -53,11 +53,12 @@ from module_fw.canopen.objects import OperatingMode
 from module_fw.canopen.storage import ParameterStore
 from module_fw.ecu import EcuConfig, ModuleEcu
 from module_fw.encoder import STATE
-from module_fw.sources import LiveSource, PlatformSource
+from module_fw.sources import LiveSource, PlatformSource, schedule_key
 from rotmod.mount import platform_mount
 from rotmod.reorientation import Reorientation
 from rotmod.sim.imu_errors import ImuErrorState, preset
-from rotmod.sim.live import LivePlatform, SetpointMotor
+from rotmod.sim.live import LivePlatform
+from rotmod.sim.rotation import MotorProfile
 from rotmod.sim.scenario import Scenario
 from rotmod.sim.trajectory import static
 from rotmod.types import TWO_PI
@@ -67,20 +68,14 @@ FAST_CHUNK_S = 1.0  #: module time per loop pass when running as fast as possibl
 DEFAULT_DAY = 24 * 3600.0  #: how long the default turntable runs, s
 
 
-def _schedule_key(s: Reorientation | None) -> tuple | None:
-    """What of a schedule a change of the dictionary can change (its start is the module's)."""
-    return None if s is None else (s.dwell_s, s.sequence, s.use_aux)
-
-
 def default_source(rev_s: float = 4.0) -> PlatformSource:
-    """A vertical platform at rest on the bench, MTi-1, turning at ``rev_s``: the module alone."""
-    from module_fw.sources import MOTOR_ACCEL_REV_S2
-
+    """A vertical platform at rest on the bench, MTi-1, turning at ``rev_s`` until stopped: the
+    module alone (its motor the simulation's, open-ended)."""
     spec = preset("mti1")
-    live = LivePlatform(static(DEFAULT_DAY), platform_mount("vertical"),
-                        SetpointMotor(TWO_PI * rev_s, TWO_PI * MOTOR_ACCEL_REV_S2),
-                        ImuErrorState.draw(spec, 0), spec.rate_hz)
-    return PlatformSource(live, DEFAULT_DAY - 1.0)
+    motor = MotorProfile(setpoints=[(0.0, TWO_PI * rev_s)], duration=float("inf"))
+    live = LivePlatform(static(DEFAULT_DAY), platform_mount("vertical"), motor, ImuErrorState.draw(spec, 0),
+                        spec.rate_hz)
+    return PlatformSource(live, DEFAULT_DAY - 1.0, rate=rev_s, preset=spec.name)
 
 
 class ModuleDevice:
@@ -147,6 +142,8 @@ class ModuleDevice:
         d[(objects.OPERATING_MODE, 0)] = int(OperatingMode.INDEX_SENSOR if sc.mount.rotating
                                             else OperatingMode.FIXED)
         d[(objects.STALL_TIMEOUT_MS, 0)] = round(sc.stall_timeout * 1000)
+        if sc.spec.name in objects.IMU_PRESETS:  # the IMU the scenario simulates
+            d[(objects.IMU_PRESET, 0)] = objects.IMU_PRESETS.index(sc.spec.name)
         if sc.reorientation is not None:  # the record's own: a replay cannot change it
             d[(objects.REORIENTATION_S, 0)] = round(sc.reorientation.dwell_s)
             sequence = objects.REORIENTATION_SEQUENCES.index(sc.reorientation.sequence)
@@ -263,7 +260,7 @@ class ModuleDevice:
             self.source.set_rate(t, float(self._raw(objects.RATE_SETPOINT)))
             self.source.set_preset(objects.IMU_PRESETS[int(self._raw(objects.IMU_PRESET))])
             schedule = self.reorientation(t)
-            if _schedule_key(schedule) != _schedule_key(self.ecu.cfg.reorientation) and \
+            if schedule_key(schedule) != schedule_key(self.ecu.cfg.reorientation) and \
                     self.source.set_reorientation(schedule):
                 self._reboot = True
                 self._schedule = schedule
@@ -315,7 +312,7 @@ class ModuleDevice:
 
     def _first_time(self) -> float:
         src = self.source
-        return float(src.platform.t) if isinstance(src, PlatformSource) else 0.0
+        return src.start if isinstance(src, PlatformSource) else 0.0
 
     def start(self) -> None:
         """Boot and run the loop in a thread."""

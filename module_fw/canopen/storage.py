@@ -41,12 +41,14 @@ class ParameterStore:
 
     def count_boot(self) -> int:
         """One more boot in the non-volatile boot counter (beside the parameters, never
-        restored to a default); returns the new count. The frames carry it modulo 8."""
+        restored to a default); returns this boot's number, 0 at the first power-up (as the batch
+        simulation's module, :class:`module_fw.ecu.ModuleEcu`, counts it). The frames carry it
+        modulo 8."""
         path = self.path.with_suffix(".boots")
         try:
             boots = int(path.read_text()) + 1
         except (OSError, ValueError):
-            boots = 1
+            boots = 0
         tmp = path.with_suffix(".boots.tmp")
         tmp.write_text(str(boots))
         tmp.replace(path)

@@ -3,9 +3,10 @@
 Holds :class:`SensorBiasEstimator` (each sensor's bias from its revolution sums while it
 lay across the axis), :func:`rotor_samples` (a whole record: the main IMU's samples
 mapped into the rotating frame for each position, the sensors corrected, the auxiliary
-IMU standing in over each turn), :class:`ReorientedStream` (the same one
-sample at a time, the module's form) and :func:`increment_flags` (what the frames say
-of an increment: the position, a turn in it, auxiliary samples in it).
+IMU standing in over each turn: :class:`ReorientedStream` driven over it),
+:class:`ReorientedStream` (one sample at a time, the module's form) and
+:func:`increment_flags` (what the frames say of an increment: the position, a turn in it,
+auxiliary samples in it).
 
 Along the axis a sensor is not modulated (docs/design.md, The physics); across it, its integral over a
 full revolution isolates its own error. So each sensor's error is estimated while it lies
@@ -209,17 +210,11 @@ def mount_means(t_mid: NDArray, rotor: NDArray, t_a: float, t_b: float, index_an
     return out / (t_b - t_a), rate
 
 
-def _revolution_sums(t: NDArray, values: NDArray, t_a: NDArray, t_b: NDArray) -> NDArray:
-    """Plain sums of per-sample ``values`` over ``[t_a, t_b]``, the end samples pro rata."""
-    cum = np.vstack([np.zeros(values.shape[1]), np.cumsum(values, axis=0)])
-    at = np.stack([np.interp(np.concatenate([t_a, t_b]), t, cum[:, i]) for i in range(cum.shape[1])], axis=1)
-    return at[len(t_a):] - at[:len(t_a)]
-
-
 def rotor_samples(main: ImuSamples, aux: ImuSamples | None, pulse_t: NDArray, schedule: Reorientation,
                   correct: bool = True, index_angle: float = 0.0,
                   estimator: SensorBiasEstimator | None = None) -> tuple[ImuSamples, SampleTags]:
-    """The main IMU's record in the rotating frame (see the module docstring).
+    """The main IMU's record in the rotating frame (see the module docstring): the module's own
+    :class:`ReorientedStream` driven over the record, each pulse before the sample holding it.
 
     ``aux``: the auxiliary IMU's samples at the same instants (rotating frame); ``pulse_t``
     the index pulses (s) at ``index_angle`` (rad); ``correct=False`` leaves the sensors as
@@ -232,85 +227,31 @@ def rotor_samples(main: ImuSamples, aux: ImuSamples | None, pulse_t: NDArray, sc
     t, n = main.t, len(main)
     if aux is not None and not np.array_equal(aux.t, t):
         raise ValueError("the auxiliary IMU's samples must share the main IMU's instants")
-    trans = schedule.in_transit(t[:-1], t[1:])
-    pos = schedule.position(t[:-1])
-    step = schedule.step(t[:-1])
-    standin = trans.copy()
-    used = pos.copy()  # the position whose errors each sample carries
-    stands_in = schedule.use_aux and aux is not None
-    if stands_in:
-        edges = np.diff(np.concatenate([[0], trans.astype(int), [0]]))
-        for a, b in zip(np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]):
-            later = pulse_t[pulse_t >= t[b]]
-            k = min(int(np.searchsorted(t, later[0], side="right") - 1) if len(later) else n, n)
-            standin[b:k] = True
-            used[a:k] = pos[a]
-    dth, dv = main.dtheta.copy(), main.dv.copy()
-    if correct:
-        # clean revolutions: one position, one step, no turn between two pulses
-        ka = np.searchsorted(t, pulse_t[:-1], side="right") - 1
-        kb = np.minimum(np.searchsorted(t, pulse_t[1:], side="left"), n) - 1
-        ok = (ka >= 0) & (kb < n) & (ka <= kb)
-        cum_trans = np.concatenate([[0], np.cumsum(trans)])
-        ka, kb = np.clip(ka, 0, n - 1), np.clip(kb, 0, n - 1)
-        ok &= (cum_trans[kb + 1] - cum_trans[ka] == 0) & (step[ka] == step[kb])
-        sums_th = _revolution_sums(t, main.dtheta, pulse_t[:-1], pulse_t[1:])
-        sums_dv = _revolution_sums(t, main.dv, pulse_t[:-1], pulse_t[1:])
-        est = estimator or SensorBiasEstimator(index_angle, schedule.sequence == "four")
-        t_mid = 0.5 * (t[:-1] + t[1:])
-        lo, hi = np.searchsorted(t_mid, pulse_t[:-1]), np.searchsorted(t_mid, pulse_t[1:])
-        ok &= hi - lo >= MIN_SAMPLES
-        rows = np.nonzero(ok)[0]
-        series = np.zeros((len(rows) + 1, 4, 3, 2))  # the corrections after each clean revolution
-        for i, r in enumerate(rows):
-            q = int(pos[ka[r]])
-            m = position_matrix(q)
-            raw = np.hstack([main.dtheta[lo[r]:hi[r]] @ m.T, main.dv[lo[r]:hi[r]] @ m.T])
-            mean_m, rate = mount_means(t_mid[lo[r]:hi[r]], raw, pulse_t[r], pulse_t[r + 1], index_angle)
-            est.add_revolution(int(step[ka[r]]), q, float(pulse_t[r + 1] - pulse_t[r]),
-                               np.concatenate([sums_th[r], sums_dv[r]]), mean_m, rate)
-            series[i + 1] = est.corrections()
-        # the corrections known when each sample starts (the revolutions complete by then)
-        c = series[np.searchsorted(pulse_t[1:][ok], t[:-1], side="right"), pos]  # (n, 3, 2)
-        c[standin] = 0.0
-        dth -= c[:, :, 0] * main.dt[:, None]
-        dv -= c[:, :, 1] * main.dt[:, None]
-    out_th, out_dv = np.empty_like(dth), np.empty_like(dv)
-    for q in range(4):
-        sel = (pos == q) & ~trans
-        out_th[sel], out_dv[sel] = _map_hold(q, dth[sel], dv[sel])
+    stream = ReorientedStream(schedule, correct, index_angle, estimator)
+    # the schedule's answers are functions of time alone: asked once for the whole record
+    transit, step, position = (schedule.in_transit(t[:-1], t[1:]), schedule.step(t[:-1]),
+                               schedule.position(t[:-1]))
+    out_th, out_dv = np.empty_like(main.dtheta), np.empty_like(main.dv)
     sat = main.saturated.copy()
-    from_aux = np.zeros(n, dtype=bool)
-    if stands_in:
-        assert aux is not None
-        _stand_in(t, standin, step, out_th, out_dv, sat, aux, from_aux)
-    elif np.any(trans):
-        a = schedule.commanded_angle(t)
-        out_th[trans], out_dv[trans] = _map_commanded(a[:-1][trans], a[1:][trans], dth[trans], dv[trans])
-    return ImuSamples(t.copy(), out_th, out_dv, sat), SampleTags(used, standin, from_aux)
-
-
-def _stand_in(t: NDArray, standin: NDArray, step: NDArray, out_th: NDArray, out_dv: NDArray, sat: NDArray,
-              aux: ImuSamples, from_aux: NDArray) -> None:
-    """Put the calibrated auxiliary samples in over every run of stand-in samples (in place),
-    each calibrated on the main IMU's samples of the stay it ends (its last ``CALIBRATION_S``)."""
-    edges = np.diff(np.concatenate([[0], standin.astype(int), [0]]))
-    starts, stops = np.nonzero(edges == 1)[0], np.nonzero(edges == -1)[0]
-    for a, b in zip(starts, stops):
-        cal = ((t[:-1] >= t[a] - CALIBRATION_S) & (np.arange(len(standin)) < a) & ~standin
-               & (step == step[a]))
-        span = float(np.sum(np.diff(t)[cal]))
-        off_th = (aux.dtheta[cal] - out_th[cal]).sum(axis=0) / span if span > 0 else np.zeros(3)
-        off_dv = (aux.dv[cal] - out_dv[cal]).sum(axis=0) / span if span > 0 else np.zeros(3)
-        dt = np.diff(t)[a:b, None]
-        out_th[a:b] = aux.dtheta[a:b] - off_th * dt
-        out_dv[a:b] = aux.dv[a:b] - off_dv * dt
-        sat[a:b] = aux.saturated[a:b]
-        from_aux[a:b] = True
+    tags = np.zeros((n, 3), dtype=int)
+    j = 0
+    for k in range(n):
+        while j < len(pulse_t) and pulse_t[j] < t[k + 1]:
+            stream.add_pulse(pulse_t[j])
+            j += 1
+        out_th[k], out_dv[k], tag = stream.add_sample(
+            t[k], t[k + 1], main.dtheta[k], main.dv[k], None if aux is None else aux.dtheta[k],
+            None if aux is None else aux.dv[k], (bool(transit[k]), int(step[k]), int(position[k])))
+        tags[k] = tag
+        if tag[2]:
+            sat[k] = aux.saturated[k]
+    return ImuSamples(t.copy(), out_th, out_dv, sat), SampleTags(tags[:, 0], tags[:, 1].astype(bool),
+                                                                 tags[:, 2].astype(bool))
 
 
 class ReorientedStream:
-    """:func:`rotor_samples` one sample at a time, in bounded memory (the module's form).
+    """The mapping one sample at a time, in bounded memory: the module's form, which
+    :func:`rotor_samples` drives over a whole record.
 
     Feed index pulses with :meth:`add_pulse` as they happen and samples of both IMUs with
     :meth:`add_sample`; each sample comes back in the rotating frame. A revolution's sums
@@ -319,11 +260,12 @@ class ReorientedStream:
     as measured.
     """
 
-    def __init__(self, schedule: Reorientation, correct: bool = True, index_angle: float = 0.0) -> None:
+    def __init__(self, schedule: Reorientation, correct: bool = True, index_angle: float = 0.0,
+                 estimator: SensorBiasEstimator | None = None) -> None:
         self.schedule = schedule
         self.correct = correct
         self.index_angle = index_angle
-        self.estimator = SensorBiasEstimator(index_angle, schedule.sequence == "four")
+        self.estimator = estimator or SensorBiasEstimator(index_angle, schedule.sequence == "four")
         #: the open revolution's samples: mid time, rotating frame
         self._window: list[tuple[float, NDArray]] = []
         self._corr = np.zeros((4, 3, 2))
@@ -363,14 +305,18 @@ class ReorientedStream:
         self._clean &= not transit and (self._open is None or self._open[1] == step)
 
     def add_sample(self, t0: float, t1: float, dtheta: NDArray, dv: NDArray,
-                   aux_dtheta: NDArray | None = None, aux_dv: NDArray | None = None
+                   aux_dtheta: NDArray | None = None, aux_dv: NDArray | None = None,
+                   where: tuple[bool, int, int] | None = None
                    ) -> tuple[NDArray, NDArray, tuple[int, bool, bool]]:
         """One sample of the main IMU (and the auxiliary one) over ``[t0, t1]`` (rad, m/s);
         returns it in the rotating frame and its tags ``(position, stand-in, auxiliary)``
-        (:class:`SampleTags`)."""
+        (:class:`SampleTags`). ``where`` is the schedule's ``(in transit, step, position)`` of
+        the sample when the caller has them for a whole record already (they are functions of
+        time only)."""
         s = self.schedule
-        transit = bool(s.in_transit(t0, t1))
-        step, position = int(s.step(t0)), int(s.position(t0))
+        if where is None:
+            where = bool(s.in_transit(t0, t1)), int(s.step(t0)), int(s.position(t0))
+        transit, step, position = where
         have_aux = s.use_aux and aux_dtheta is not None and aux_dv is not None
         if transit and have_aux and self._offset is None:
             cal = [c for c in self._calibration if c[0] >= t0 - CALIBRATION_S]

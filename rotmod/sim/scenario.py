@@ -43,7 +43,14 @@ from rotmod.revolution.demodulation import start_angle_from_gravity
 from rotmod.revolution.encoderless_index import encoderless_pulses
 from rotmod.sim.imu_errors import ImuErrorState, ImuSpec, corrupt, preset
 from rotmod.sim.imu_sim import PointTruth, axis_point_truth, sample_times, simulate_imu
-from rotmod.sim.rotation import FixedProfile, RotationProfile, WheelProfile, constant_rate, index_pulses
+from rotmod.sim.rotation import (
+    FixedProfile,
+    RotationProfile,
+    WheelProfile,
+    captured,
+    constant_rate,
+    index_pulses,
+)
 from rotmod.sim.servo import Servo
 from rotmod.sim.trajectory import GroundTrajectory, field_route, simulate_gnss, static
 from rotmod.types import ImuSamples, IndexPulses, PositionFix
@@ -75,10 +82,6 @@ SIM_WHEEL_GYRO_NOISE_FLOOR = np.deg2rad(0.01)
 STALL_S = 0.5  #: stall timeout of a rotating module, s
 FIXED_STEP_S = 0.1  #: increment period of a fixed IMU, s
 MAX_DURATION_S = 24 * 3600.0  #: longest scenario simulated in one piece
-#: resolution of the module's index-pulse timer capture, s: a 16 MHz timer, as the nRF52840 of the
-#: paper's Arduino Nano 33 BLE has. Microsecond capture costs 4 m on an error-free longitudinal lap
-#: (grid rounding is not zero-mean over a revolution's split), 62.5 ns about as much as none.
-PULSE_CAPTURE_S = 1.0 / 16e6
 
 
 @dataclass
@@ -206,7 +209,7 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
     else:
         pulses = index_pulses(prof, t[-1]) if m.rotating else None
         if pulses is not None:  # the module's timer captures them (the wire carries microseconds)
-            pulses.t = np.round(pulses.t / PULSE_CAPTURE_S) * PULSE_CAPTURE_S
+            pulses = captured(pulses)
     first = t[0] if (start_angle is not None or not m.rotating) else float(pulses.t[pulses.t > t[0]][0])
     truth0 = axis_point_truth(traj, m, [first])
     heading = float(euler_from_attitude(truth0.c_nb[0])[2])
