@@ -5,7 +5,7 @@ navigator: per seed the mean position NEES (2 degrees of freedom, 2 for a consis
 filter) during the GNSS window (after levelling) and after it, and the along- and
 cross-track NEES (1 degree of freedom each) in and after it; then the medians.
 ``tests/test_field_test.py`` holds the after-window bound on seeds 0 and 1; these are the
-figures the README quotes.
+figures the changelog records.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The reoriented platform's road figures in the README (``python bench/reoriented_field_figures.py``).
+"""The reoriented platform's road figures (``python bench/reoriented_field_figures.py``).
 
 Medians over seeds of the field route's horizontal error at the end (% of distance) and the
 time to 100 m, the paper's SINS and aided, for the reoriented longitudinal platform as it is

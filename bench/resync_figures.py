@@ -6,7 +6,7 @@ of its frames lost at random. Prints per seed and the medians: the change of the
 SINS's final error through the outage (closure on and off), the aided maximum error with
 and without it, and the aided final error under random loss as a share of the distance.
 The tests (``tests/test_resync.py``) hold the bounds on seed 0; these are the figures the
-README quotes.
+changelog records.
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ the navigation cannot have: the GNSS speed over the whole drive fitted to the wh
 (``whole drive``). Then the error at the end (% of distance) with each, and with the fitted
 offset moved by -0.1 and +0.1 s; last, the rear wheels' error with the fit's own settings
 changed (its span 3 and 8 m instead of 5, its loss scale 0.05 and 0.3 m instead of 0.1). Real
-data: one run per trial and wheel, no seeds. The README's WID alignment figures are this
+data: one run per trial and wheel, no seeds. The WID alignment figures of the changelog are this
 script's.
 """
 

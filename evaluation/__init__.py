@@ -4,7 +4,7 @@ It runs the product (``rotmod``, ``module_fw``, ``host_stack``) and judges it; n
 product imports it.
 
 - :mod:`evaluation.metrics`      asymptotic estimates, errors against truth, autonomy time, path length
-- :mod:`evaluation.scoring`      the one scorer: a track against a reference, the figures every protocol reports
+- :mod:`evaluation.scoring`      the one scorer: a track against a reference, every protocol's figures
 - :mod:`evaluation.static_test`  the paper's static turntable test
 - :mod:`evaluation.field_test`   the ~2 km field route, every mount in every aiding mode
 - :mod:`evaluation.wid`          the WID recordings: reader, reference and clocks, a trial's wheels

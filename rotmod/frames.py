@@ -70,7 +70,7 @@ def quat_multiply(p: NDArray, q: NDArray) -> NDArray:
 
     Equal to ``(Rotation.from_quat(p) * Rotation.from_quat(q)).as_quat()`` up to
     sign and normalisation; kept because scipy's product carries a per-call cost
-    that dominates the prefix scans below (measured ~20x slower on 30k rotations).
+    that dominates the prefix scans below.
     """
     px, py, pz, pw = np.moveaxis(p, -1, 0)
     qx, qy, qz, qw = np.moveaxis(q, -1, 0)

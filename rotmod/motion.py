@@ -56,11 +56,11 @@ def fitted_time_offset(t_a: ArrayLike, distance_a: ArrayLike, t_b: ArrayLike, no
     a straight start, ``p(t) = p0 + u(psi) (d_a(t - offset) - d_a(t_rest))``: the rest position
     ``p0``, the direction ``psi`` and the offset, by least squares with a soft-L1 loss of scale
     ``loss_scale`` (m). A threshold crossing dates the motion by one point of each record; a
-    receiver that wanders at rest (trial06's by 0.2 m from its first fix before the car moves)
-    crosses early, by 0.2 to 0.3 s there. The road's curvature over ``span`` (a 13 deg turn over
-    trial06's first 5 m) bends the start by a decimetre, which the loss tolerates. The fit is
-    local: from a guess up to half a second early or two late it finds the offset (a simulated
-    drive, 3 ms), from one a second early the span it takes is mostly rest and it does not.
+    receiver that wanders at rest by decimetres before the car moves crosses early. The road's
+    curvature over ``span`` (a car pulling out turns in its first metres) bends the start by a
+    decimetre, which the loss tolerates. The fit is
+    local: from a guess up to half a second early or two late it finds the offset, from one a
+    second early the span it takes is mostly rest and it does not.
     Returns ``guess`` when fewer than 8 points fall in the span.
     """
     t_a, d_a = np.asarray(t_a, dtype=float), np.asarray(distance_a, dtype=float)

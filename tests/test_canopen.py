@@ -235,7 +235,7 @@ def test_rotmod_config_changes_the_running_ecus_index_period(tmp_path):
 
 def test_a_refused_heartbeat_period_changes_nothing(link):
     """0x1017 beyond its EDS limit: aborted with 0x06090031, and the heartbeat keeps its 100 ms
-    (canopen's own 0x1017 handler used to switch to the refused period first)."""
+    (canopen's own 0x1017 handler, run first, would switch to the refused period)."""
     _device, master, spy, *_ = link
     with pytest.raises(ConfigError, match="0x06090031"):
         master.set("Producer heartbeat time", 20000)

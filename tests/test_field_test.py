@@ -31,8 +31,7 @@ def test_error_free_sensors_navigate_every_mount_to_centimetres(perfect, mode):
 
 def test_error_free_sensors_on_the_reoriented_platform(perfect):
     """Both IMUs error-free. What remains is the module's own estimate of the accelerometer along
-    the axis, from 20 s stays of vehicle dynamics (1e-5 m/s^2 along the track): 0.1-0.3 % of the
-    distance, not centimetres (noted in the README); with the estimates switched off it is
+    the axis, from 20 s stays of vehicle dynamics: a share of a percent of the distance, not
     centimetres."""
     r = field_test.run_mount("reoriented", "paper", spec=perfect, aux_spec=perfect)
     assert r.figures["final_pct"] < 0.7
@@ -60,7 +59,7 @@ def test_the_mti1_range_saturates_on_a_wheel_at_50_kmh():
 
 
 def test_the_wheel_aided_and_unaided_against_the_issue_targets():
-    """Three seeds (the README's figures are medians over ten): aided end under 0.5 %, maximum
+    """Three seeds (the published figures are medians over ten): aided end under 0.5 %, maximum
     under 1 %; unaided (the module's own data: stops only) under 40 %, where the paper's SINS
     is over it."""
     rows = {m: [field_test.run_mount("wheel", m, seed=s).figures for s in range(3)]
@@ -116,7 +115,7 @@ def test_the_encoder_less_wheel_navigates_as_well_as_with_an_index_sensor():
     """No index sensor: the module's angle is its own integrated axis gyro, so the mount frame
     drifts about the axle by the gyro's bias and scale factor (tens of degrees over the drive);
     odometry and the non-holonomic constraint in a vehicle frame built from the axle and gravity
-    keep the navigation to the aided wheel's targets (it was 6.7 % with the mount frame's)."""
+    keep the navigation to the aided wheel's targets."""
     rows = [field_test.run_mount("wheel-encoderless", "aided", seed=s).figures for s in range(3)]
     assert np.median([r["final_pct"] for r in rows]) < 0.5
     assert np.median([r["max_pct"] for r in rows]) < 1.0
@@ -142,9 +141,9 @@ def test_the_heading_found_from_the_gnss_course():
 
 def test_the_radius_scale_learnt_in_the_gnss_window_is_unbiased(perfect):
     """Error-free sensors, the wheel's radius 1 % off, GNSS for 30 s: at the window's end the radius
-    scale lies within 2.5 sigma of the truth on every seed (within 1.7 sigma now, seeds 0-3). With the
-    odometry update's old bias (the present speed taken off as the last increment's mean, a T / 2 off
-    accelerating at a) it read 1.4-1.7 %, 3.0 to 4.6 sigma off."""
+    scale lies within 2.5 sigma of the truth on every seed: the odometry compares mean speeds over
+    the same chain (the present speed taken off as the last increment's mean would be ``a T / 2``
+    off accelerating at ``a``, and the scale several sigma off)."""
     import dataclasses
 
     from rotmod.nav.ekf import RADIUS
@@ -178,9 +177,8 @@ def test_the_radius_scale_learnt_in_the_gnss_window_is_unbiased(perfect):
 def test_an_axle_gyro_bias_is_taken_back_once(perfect, mode):
     """Error-free sensors but for a 0.3 deg/s axle-gyro bias through the initial 10 s stop: the
     filter levels at the stop (it sees the tilt in gravity) and closure, at the first pulse, then
-    knows the bias; had closure's retro-correction taken the stop's tilt back as well, the
-    attitude would be 4 deg off at the first pulse (4.0-4.7 deg seen, 10 m/s of velocity error
-    unaided). Now under 0.9 deg."""
+    knows the bias; were closure's retro-correction to take the stop's tilt back as well, the
+    attitude would be degrees off at the first pulse. Pulling away it stays within 1.5 deg."""
     import dataclasses
 
     from evaluation.metrics import navigation_errors

@@ -40,23 +40,22 @@ from rotmod.nav.policy import AIDING_MODES
 from rotmod.types import PositionFix
 
 HEADING_DISTANCE_M = 5.0  #: the heading comes from the GNSS track's first metres of motion
-#: its uncertainty, rad: the first metres at walking pace give a few degrees (trial06's first 5 m
-#: point 13 deg off the course that follows); the GNSS window then refines it
+#: its uncertainty, rad: the first metres at walking pace fix the heading to a few degrees at best
+#: (a car pulling out of a parking place turns in them); the GNSS window then refines it
 HEADING_SIGMA = np.deg2rad(15.0)
 #: s: the GNSS file's fixes appear on its 10 ms rows at an irregular ~5 Hz, their time tags uncertain
 #: by tens of milliseconds (0.2 m at 4 m/s): the fixes' sigma grows with the speed
 GNSS_TIME_SIGMA = 0.05
 #: the nominal radius's uncertainty: the car's rolling radius, measured, moves by about 1 % with
-#: pressure, load and wear (a 5 to 11 s GNSS window, a few metres of jittering fixes, cannot
-#: learn it to better than a few per cent: trial06's says 8 % less than the wheel rolled)
+#: pressure, load and wear (a GNSS window of a few seconds, metres of jittering fixes, cannot
+#: learn it to better than a few per cent)
 RADIUS_SIGMA = 0.01
 #: m: the antenna's lever arm to the wheel hub is not in the dataset; a roof antenna amid a car
 #: of this size (wheelbase 2.6 m, track 1.45 m: the Roomster's) is about 1.5 m from every hub
 LEVER_SIGMA = 1.5
 #: rad/sqrt(s): the filter's attitude noise density on these drives, half its default (which also
-#: covers the platform mounts' vibration and uneven turns): the rear wheels' end errors with the
-#: default 0.2 deg/sqrt(s) are 1.1-2.7 %, with this 0.7-1.5 %, with 0.07 0.1-2.1 % (chosen on the
-#: two trials there are: README, "What limits it now")
+#: covers the platform mounts' vibration and uneven turns); chosen on the two trials there are, so
+#: a third drive would be its first test (the sensitivity: CHANGELOG.md, 0.1.0)
 GYRO_NOISE = np.deg2rad(0.1)
 CLOCK_ALIGNMENTS = ("fit", "threshold")  #: how :meth:`WidReference.load` may align the clocks
 GNSS_UNTIL_SPEED = 2.0  #: m/s: GNSS is used until one second after the car first exceeds this

@@ -185,6 +185,18 @@ class ErrorStateFilter:
         self.P = P
         self.pin()
 
+    def coast(self, gap: float, speed: float) -> None:
+        """Grow the uncertainty across ``gap`` s with no measurement of the motion (a module
+        restart) by what a vehicle at ``speed`` (m/s) could have done meanwhile: the whole
+        displacement in position, its speed (at least ``coast_speed``) in velocity,
+        ``coast_heading_rate`` of turning in heading (at most half a turn)."""
+        s, P = self.settings, self.P
+        P[POS, POS] += np.eye(3) * (speed * gap) ** 2
+        P[VEL, VEL] += np.eye(3) * max(speed, s.coast_speed) ** 2
+        heading = ATT.start + 2  # the attitude error about down
+        P[heading, heading] += min(np.pi, s.coast_heading_rate * gap) ** 2
+        self.pin()
+
     def update(self, residual: NDArray, H: NDArray, R: NDArray) -> NDArray:
         """One measurement (or several stacked): ``residual = h(x_est) - z`` (m,) is ``H dx + noise``
         (``H`` m x N, covariance ``R`` m x m).

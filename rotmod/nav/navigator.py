@@ -199,38 +199,50 @@ class RevolutionNavigator:
         if inc.merged > 1 and self.policy.rolled(inc):
             self._span_rolled(lat0, lon0, c0, turn)
         if kf is not None:
-            if inc.end_pulse and not self._pulse_seen:
-                self._pulse_seen = True
-                if self.policy.standstill_hold:
-                    # the first pulse replaces the wheel's start angle (from gravity, off by the
-                    # accelerometer bias over g): a step about the axle the filter must allow for
-                    axle_n = c_nm[:, 2]
-                    kf.P[ATT, ATT] += np.outer(axle_n, axle_n) * self.settings.start_angle**2
-            gyro_h = bias_h.copy()
-            if held:
-                gyro_h[:2] = 0.0  # the held attitude was not integrated
-            kf.predict(duration, c_nm @ dv, c_nm, gyro_h, bias_h, turn, self.policy.standstill_hold)
-            if inc.merged > 1:
-                # composed to first order only, and without its sensor-frame sums: the tilt, which
-                # gravity shows to the odometry and the NHC, may be off by more (not the heading,
-                # which they do not observe: loosened, it would only wander)
-                q = self.settings.merged_tilt_noise**2 * duration
-                kf.P[ATT.start, ATT.start] += q
-                kf.P[ATT.start + 1, ATT.start + 1] += q
+            self._predict(inc, c_nm, dv, bias_h, held)
             self._aid(inc, bias_h, still_residual, v0, vehicle_xy)
         if self.closure is not None and inc.end_pulse:
-            ch = self.chain
-            if ch.measures():
-                self.closure.update(ch.raw, ch.turn, ch.time, ch.r, self.position)
-                if self._retro:
-                    self.sins.C = ch.retro_correction(self.closure.x) @ self.sins.C
-                else:
-                    self._closure_replaces_axle_bias()
-            ch.restart()
+            self._close_chain()
         state = self.sins.state
         if kf is not None:
             state.p_horizontal = kf.P[:2, :2].copy()
         return state
+
+    def _predict(self, inc: Increment, c_nm: NDArray, dv: NDArray, bias_h: NDArray, held: bool) -> None:
+        """The filter over ``inc``: ``dv`` its velocity increment (mount frame, biases off),
+        ``bias_h`` the sensor-to-mount bias map, ``held`` the cross-axis attitude held."""
+        kf, duration, turn = self.filter, inc.duration, inc.turn
+        assert kf is not None
+        if inc.end_pulse and not self._pulse_seen:
+            self._pulse_seen = True
+            if self.policy.standstill_hold:
+                # the first pulse replaces the wheel's start angle (from gravity, off by the
+                # accelerometer bias over g): a step about the axle the filter must allow for
+                axle_n = c_nm[:, 2]
+                kf.P[ATT, ATT] += np.outer(axle_n, axle_n) * self.settings.start_angle**2
+        gyro_h = bias_h.copy()
+        if held:
+            gyro_h[:2] = 0.0  # the held attitude was not integrated
+        kf.predict(duration, c_nm @ dv, c_nm, gyro_h, bias_h, turn, self.policy.standstill_hold)
+        if inc.merged > 1:
+            # composed to first order only, and without its sensor-frame sums: the tilt, which
+            # gravity shows to the odometry and the NHC, may be off by more (not the heading,
+            # which they do not observe: loosened, it would only wander)
+            q = self.settings.merged_tilt_noise**2 * duration
+            kf.P[ATT.start, ATT.start] += q
+            kf.P[ATT.start + 1, ATT.start + 1] += q
+
+    def _close_chain(self) -> None:
+        """An index pulse ends the closure chain: one closure measurement when it is whole."""
+        assert self.closure is not None
+        ch = self.chain
+        if ch.measures():
+            self.closure.update(ch.raw, ch.turn, ch.time, ch.r, self.position)
+            if self._retro:
+                self.sins.C = ch.retro_correction(self.closure.x) @ self.sins.C
+            else:
+                self._closure_replaces_axle_bias()
+        ch.restart()
 
     def _span_rolled(self, lat0: float, lon0: float, c0: NDArray, turn: float) -> None:
         """A merged increment's horizontal displacement from the distance the wheel rolled.
@@ -301,12 +313,7 @@ class RevolutionNavigator:
         self.odometry.ok = False
         self.chain.ok = False
         if self.filter is not None:
-            s, P, speed = self.settings, self.filter.P, float(np.linalg.norm(sd.v))
-            P[POS, POS] += np.eye(3) * (speed * gap) ** 2
-            P[VEL, VEL] += np.eye(3) * max(speed, s.coast_speed) ** 2
-            heading = ATT.start + 2  # the attitude error about down
-            P[heading, heading] += min(np.pi, s.coast_heading_rate * gap) ** 2
-            self.filter.pin()
+            self.filter.coast(gap, float(np.linalg.norm(sd.v)))
 
     def add_fix(self, fix: PositionFix) -> bool:
         """A GNSS position, used at the end of the increment that holds its time; False when
@@ -404,8 +411,8 @@ class RevolutionNavigator:
         Instead of the retro-correction on a wheel with the filter: at the stops its
         zero-velocity and zero-rate updates have already taken back the tilt that the axle
         gyro's bias built before closure knew it (they see it in gravity), so a retro-correction
-        would take it back twice (4 deg at the first pulse on a simulated wheel whose axle gyro
-        is 0.3 deg/s off, and a 1.1 m/s velocity error pulling away).
+        would take it back twice (``tests/test_field_test.py``,
+        ``test_an_axle_gyro_bias_is_taken_back_once``).
         """
         assert self.filter is not None
         k = BG.start + 2

@@ -121,8 +121,7 @@ class Strapdown:
         def velocity(lat_e: float, alt_e: float, ux: float, uy: float, uz: float) -> tuple:
             """``v + f_n - (w_in h / 2) x f_n + (g - (2 w_ie + w_en) x u) h``, the Earth terms at
             ``lat_e, alt_e, u`` (:func:`earth_rates`), in scalars: numpy's per-call cost on
-            3-vectors is many times their arithmetic (the step 8 % faster, the same to the
-            last bit)."""
+            3-vectors is many times their arithmetic (the same result to the last bit)."""
             ie_x, ie_z, en_x, en_y, en_z, g, rn, re = earth_rates(lat_e, alt_e, ux, uy)
             wx, wy, wz = ie_x + en_x, en_y, ie_z + en_z  # w_in
             cx, cy, cz = 2.0 * ie_x + en_x, en_y, 2.0 * ie_z + en_z  # 2 w_ie + w_en
