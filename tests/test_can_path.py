@@ -6,17 +6,18 @@ import dataclasses
 import numpy as np
 import pytest
 from can_helpers import received
-from rotmod.protocols.field_test import core_navigation
 
 from dbc import candump
+from evaluation.field_test import core_navigation
 from host_stack.assemble import IncrementAssembler
 from host_stack.decode import FrameDecoder
 from host_stack.pipeline import run_host
 from module_fw import simulation
 from rotmod import earth
 from rotmod.mount import platform_mount
-from rotmod.revolution.cuts import AxisGyroIndex, make_cuts, pulses_from_axis_gyro
+from rotmod.revolution.cuts import make_cuts
 from rotmod.revolution.demodulation import revolution_increments
+from rotmod.revolution.encoderless_index import AxisGyroIndex, pulses_from_axis_gyro
 from rotmod.revolution.stream import RevolutionStream
 from rotmod.sim import rotation, scenario
 

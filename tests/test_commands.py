@@ -4,6 +4,7 @@ live ECU and host on a shared bus."""
 import time
 import xml.etree.ElementTree as ET
 
+import numpy as np
 from can_helpers import received
 
 from host_stack.pipeline import run_host
@@ -19,6 +20,17 @@ def test_cli_navigate_exit_codes_and_outputs(tmp_path, wheel, capsys):
     out = tmp_path / "nav"
     rows = (out / "nav.csv").read_text().splitlines()
     assert rows[0].startswith("t_s,lat_deg") and len(rows) > 1000
+    # yaw in -180..180 deg, as truth.csv gives it: the two read alike (within the solution's error)
+    header = rows[0].split(",")
+    nav = np.array([[float(x) for x in r.split(",")[:10]] for r in rows[1:]])
+    truth_rows = (tmp_path / "sim" / "truth.csv").read_text().splitlines()
+    truth = np.array([[float(x) for x in r.split(",")] for r in truth_rows[1:]])
+    yaw, true_yaw = header.index("yaw_deg"), truth_rows[0].split(",").index("yaw_deg")
+    assert np.all(np.abs(nav[:, yaw]) <= 180.0) and np.all(np.abs(truth[:, true_yaw]) <= 180.0)
+    assert nav[:, yaw].min() < -90.0 < 90.0 < nav[:, yaw].max()  # the route turns through south
+    at = np.interp(nav[:, 0], truth[:, 0], np.unwrap(np.deg2rad(truth[:, true_yaw])))
+    off = (nav[:, yaw] - np.rad2deg(at) + 180.0) % 360.0 - 180.0
+    assert np.median(np.abs(off)) < 2.0
     ET.parse(out / "track.gpx")
     import json
 
