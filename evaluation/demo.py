@@ -17,8 +17,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-import can
-
+from dbc.bus import open_bus
 from dbc.increment_codec import IncrementCodec
 from evaluation.field_test import core_navigation
 from evaluation.scoring import Reference
@@ -53,6 +52,8 @@ def run_demo(sc: Scenario, out: str | Path, interface: str = "virtual", channel:
         sc = dataclasses.replace(sc, nav=dataclasses.replace(sc.nav, updates=AIDING_MODES[aiding],
                                                              gnss_until=GNSS_S))
     fixes = gnss_fixes(sc) if "gnss" in sc.nav.updates else []
+    host_bus = open_bus(interface, channel)  # first: a bus that cannot open fails at once
+    ecu_bus = open_bus(interface, channel)
     if progress:
         progress(f"demo: {sc.name} on {interface}:{channel} "
                  f"({'real time' if realtime else 'as fast as the bus takes it'})")
@@ -60,8 +61,6 @@ def run_demo(sc: Scenario, out: str | Path, interface: str = "virtual", channel:
     out = Path(out)
     simulation.write(sc, out / "simulated")  # the same traffic as a log, with truth and GNSS
     ref = Reference.from_csv(out / "simulated" / "truth.csv")
-    host_bus = can.Bus(interface=interface, channel=channel)
-    ecu_bus = can.Bus(interface=interface, channel=channel)
     sender = threading.Thread(target=send_on_bus, args=(frames, ecu_bus, realtime), daemon=True)
     count = [0]
 

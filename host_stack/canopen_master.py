@@ -19,6 +19,7 @@ import canopen
 from canopen.sdo.exceptions import SdoAbortedError, SdoCommunicationError
 
 import dbc
+from dbc.bus import open_bus
 from dbc.cia301 import NmtState, SdoAbort, Signature
 
 NMT = {"start": "OPERATIONAL", "stop": "STOPPED", "preop": "PRE-OPERATIONAL", "reset": "RESET"}
@@ -207,7 +208,7 @@ def configure(interface: str, channel: str, node_id: int | None, timeout: float,
               names: list[str], duration: float = 5.0) -> tuple[list[str], bool]:
     """:func:`run_action` on a python-can bus of its own: the lines to show and whether it succeeded;
     :class:`ConfigError` for a request that fails."""
-    bus = can.Bus(interface=interface, channel=channel)
+    bus = open_bus(interface, channel)
     master = ModuleMaster(bus, node_id, timeout=timeout)
     try:
         return run_action(master, action, names, duration)

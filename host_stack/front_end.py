@@ -20,7 +20,7 @@ from pathlib import Path
 import dbc
 from host_stack.assemble import IncrementAssembler
 from host_stack.decode import FrameDecoder
-from host_stack.receive import Received, Unreadable, read_log
+from host_stack.receive import LOG_FORMATS, Received, Unreadable, read_log
 from rotmod.types import Increment
 
 MODULE_FRAMES = tuple(m.name for m in dbc.database().messages if "ROTMOD" in m.senders)
@@ -100,6 +100,8 @@ class LogFile:
         if not self.path.is_file():  # named before any worker starts on it
             what = "a folder, not a log file" if self.path.is_dir() else "no such file"
             raise OSError(f"{self.path}: {what}")
+        if self.path.suffix.lower() not in LOG_FORMATS:
+            raise ValueError(f"{self.path}: not a log format this host reads ({', '.join(LOG_FORMATS)})")
 
     def __iter__(self) -> Iterator[Received | Unreadable]:
         return read_log(self.path)

@@ -18,15 +18,11 @@ from host_stack.gnss_input import read_fixes
 from rotmod.nav.config import NavConfig
 from rotmod.sim.scenario import read_nav_config
 from rotmod.types import PositionFix
-from rotmod.vocabulary import AIDING_MODES, MOUNTS, best_aiding
+from rotmod.vocabulary import AIDING_MODES, MOUNTS, UsageError, best_aiding
 
 #: rad: the heading's uncertainty at least, when it is to be found from the GNSS course (the given
 #: one then a placeholder)
 COURSE_HEADING_SIGMA = math.radians(10.0)
-
-
-class HostConfigError(ValueError):
-    """Options that do not make a configuration (a usage error)."""
 
 
 def host_config(log: Path | None = None, scenario_file: str | Path | None = None, mount: str | None = None,
@@ -46,7 +42,7 @@ def host_config(log: Path | None = None, scenario_file: str | Path | None = None
         cfg, truth = read_nav_config(beside)
     elif lat_deg is None or lon_deg is None:
         where = f"no scenario.json beside {log}: " if log is not None else ""
-        raise HostConfigError(f"{where}give --scenario-file, or --mount, --lat, --lon (and --alt, --heading)")
+        raise UsageError(f"{where}give --scenario-file, or --mount, --lat, --lon (and --alt, --heading)")
     else:
         name = MOUNTS[mount or "wheel"]
         cfg, truth = NavConfig(mount=name.kind, index_sensor=name.index_sensor, closure=name.index_sensor,
@@ -63,7 +59,7 @@ def host_config(log: Path | None = None, scenario_file: str | Path | None = None
         changes["wheel_radius"] = wheel_radius
     if heading_from_gnss:
         if not has_gnss:
-            raise HostConfigError("--heading-from-gnss needs --gnss")
+            raise UsageError("--heading-from-gnss needs --gnss")
         changes["heading_from_gnss"] = True
         changes["heading_sigma"] = max(cfg.heading_sigma, COURSE_HEADING_SIGMA)
     return dataclasses.replace(cfg, **changes), truth

@@ -70,14 +70,21 @@ class HostRun:
     def navigated(self) -> bool:
         return len(self.track) > 0
 
-    def outcome(self, source: str) -> tuple[int, str | None]:
+    def outcome(self, source: str, strict: bool = False) -> tuple[int, str | None]:
         """The exit status of the run and its one line for standard error (None: nothing to say):
         0 navigated (damaged input a warning, counted in the report), 1 nothing usable found,
-        130 interrupted (the outputs valid up to the last record). The one rule of every command."""
+        3 navigated but ``strict`` and some input was rejected or unreadable, 130 interrupted (the
+        outputs valid up to the last record). The one rule of every command."""
         if self.interrupted:
             return 130, "interrupted; the outputs are valid up to the last record"
         if not self.navigated:
+            if self.front.unreadable_count:  # the first unreadable line says why, with its place
+                return 1, f"{self.front.unreadable[0]}; no usable increment found"
             return 1, f"{source}: no usable increment found"
+        rejected = int(sum(self.front.decoder.rejected.values()))
+        if strict and (rejected or self.front.unreadable_count):
+            return 3, (f"strict: {source}: {rejected} frame(s) rejected, {self.front.unreadable_count} "
+                       "unreadable line(s) or record(s) (report.json counts them by reason)")
         if self.front.unreadable_count:
             return 0, (f"warning: {source}: {self.front.unreadable_count} unreadable line(s) or record(s), "
                        f"the first {self.front.unreadable[0]}")

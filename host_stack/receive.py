@@ -5,10 +5,12 @@ log line or record that could not be read, with file and line), :func:`read_log`
 and :func:`from_bus`.
 
 candump ``-L`` logs are read line by line (:mod:`dbc.candump`) so that one bad line
-is reported (file and line) and skipped rather than ending the read; ``.asc`` and ``.blf`` go through
-``can.LogReader``, and an error there ends the read with the position reached. What that reader
-would pass over without a word is reported too: ASC frame lines it cannot take (checked line by
-line as it reads), a BLF file shorter than its header says.
+is reported (file and line) and skipped rather than ending the read; every other format of
+:data:`LOG_FORMATS` (Vector ASC and BLF, ASAM MDF4 through asammdf, PEAK TRC, python-can's CSV)
+goes through ``can.LogReader``, and an error there ends the read with the position reached. What
+that reader would pass over without a word is reported too: ASC frame lines it cannot take
+(checked line by line as it reads), an ASC file without its header, a BLF file shorter than its
+header says; a binary file given as a candump log is named as one, never echoed.
 """
 
 from __future__ import annotations
@@ -25,6 +27,10 @@ from pathlib import Path
 import can
 
 from dbc import candump
+from rotmod import vocabulary
+
+LOG_FORMATS = tuple(f".{f}" for f in vocabulary.LOG_FORMATS)  #: the log files the host reads, by suffix
+SNIFF_BYTES = 4096  #: how much of a candump log is looked at to tell it is text
 
 
 @dataclass
@@ -47,6 +53,9 @@ def read_log(path: str | Path) -> Iterator[Received | Unreadable]:
     """Frames of a log file, with every unreadable line reported in place."""
     path = Path(path)
     if path.suffix.lower() == ".log":
+        if _is_binary(path):
+            yield Unreadable(str(path), "not a candump log: binary data (a BLF or MF4 log needs its suffix)")
+            return
         try:
             for lineno, text, frame in candump.read_lines(path):
                 if isinstance(frame, ValueError):
@@ -59,10 +68,10 @@ def read_log(path: str | Path) -> Iterator[Received | Unreadable]:
     bad: list[Unreadable] = []
     n = 0
     reader = None
+    # ASC through a line filter: python-can's reader stops at a frame line it cannot take
+    asc = _AscLines(path, bad) if path.suffix.lower() == ".asc" else None
     try:
-        # ASC through a line filter: python-can's reader stops at a frame line it cannot take
-        reader = can.ASCReader(_AscLines(path, bad)) if path.suffix.lower() == ".asc" else \
-            can.LogReader(str(path))
+        reader = can.ASCReader(asc) if asc is not None else can.LogReader(str(path))
         for msg in reader:
             while bad:
                 yield bad.pop(0)
@@ -72,8 +81,26 @@ def read_log(path: str | Path) -> Iterator[Received | Unreadable]:
         yield Unreadable(f"{path}#{n + 1}", f"unreadable record, reading stopped ({type(e).__name__}: {e})")
         return
     yield from bad
+    if asc is not None and not n and not asc.header_seen:
+        yield Unreadable(f"{path}:1", "not an ASC log: no 'date' or 'base' header line")
     if isinstance(reader, can.BLFReader):
         yield from _blf_check(path, reader, n)
+
+
+def _is_binary(path: Path) -> bool:
+    """True when the start of ``path`` is not text (a NUL byte, or not UTF-8)."""
+    try:
+        with path.open("rb") as f:
+            head = f.read(SNIFF_BYTES)
+    except OSError:
+        return False  # the reader names what is wrong
+    if b"\0" in head:
+        return True
+    try:
+        head.decode("utf-8")
+    except UnicodeDecodeError as e:
+        return e.start < len(head) - 4  # not a character cut at the end of the sniff
+    return False
 
 
 #: an ASC line that starts as a classic CAN frame does: time, channel number, identifier
@@ -87,6 +114,7 @@ class _AscLines:
 
     def __init__(self, path: Path, bad: list[Unreadable]) -> None:
         self.path, self.bad = path, bad
+        self.header_seen = False  #: a ``date`` or ``base`` line: the file is an ASC log
         self._f = path.open(errors="replace")
         self._lineno = 0  # kept here: the reader iterates twice (its header, then the frames)
 
@@ -94,6 +122,7 @@ class _AscLines:
         for text in self._f:
             self._lineno += 1
             lineno = self._lineno
+            self.header_seen |= text.lstrip().lower().startswith(("date ", "base "))
             if _ASC_FRAME_START.match(text):
                 m = _ASC_FRAME.match(text.rstrip("\n"))
                 if m is None or (m.group("dlc") is not None

@@ -7,7 +7,7 @@ order) and :func:`write` (``module.log`` as a candump ``-L`` log, ``truth.csv``,
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import can
@@ -23,12 +23,27 @@ def ecu_frames(sc: Scenario) -> Iterator[can.Message]:
     return ModuleEcu(EcuConfig.for_scenario(sc)).run(simulated(sc.samples, sc.pulses, sc.aux_samples))
 
 
-def write(sc: Scenario, out_dir: str | Path, channel: str = "can0") -> dict[str, Path]:
-    """Write ``module.log``, ``truth.csv``, ``gnss.csv`` and ``scenario.json`` into ``out_dir``."""
+def write_frames(frames: Iterable[can.Message], path: Path, channel: str = "can0") -> int:
+    """Frames into a log file of the format its suffix names (:data:`rotmod.vocabulary.LOG_FORMATS`):
+    candump ``-L`` by our writer, the others by python-can's own; returns the frames written."""
+    if path.suffix == ".log":
+        return candump.write_log(frames, path, channel=channel)
+    n = 0
+    with can.Logger(str(path)) as writer:
+        for msg in frames:
+            writer.on_message_received(msg)
+            n += 1
+    return n
+
+
+def write(sc: Scenario, out_dir: str | Path, channel: str = "can0", log_format: str = "log"
+          ) -> dict[str, Path]:
+    """Write ``module.LOG_FORMAT`` (a candump ``-L`` log by default), ``truth.csv``, ``gnss.csv`` and
+    ``scenario.json`` into ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    log = out / "module.log"
-    n = candump.write_log(ecu_frames(sc), log, channel=channel)
+    log = out / f"module.{log_format}"
+    n = write_frames(ecu_frames(sc), log, channel)
     paths = {"log": log, **write_reference_files(sc, out)}
     paths["scenario"] = write_scenario_file(sc, out / "scenario.json", n)
     return paths

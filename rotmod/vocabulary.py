@@ -13,6 +13,10 @@ from __future__ import annotations
 from typing import NamedTuple
 
 
+class UsageError(ValueError):
+    """An option, or a combination of them, that a command cannot use (its exit status is 2)."""
+
+
 class MountName(NamedTuple):
     """What a mount name means: its geometry (:data:`rotmod.mount.MOUNT_AXES`) and its sensors."""
 
@@ -45,6 +49,9 @@ AIDING_MODES: dict[str, tuple[str, ...]] = {
     "none": (), "unaided": ("zupt",), "constrained": ("zupt", "nhc", "odometry"),
     "aided": ("zupt", "nhc", "odometry", "gnss")}
 
+#: the CAN log formats read and written (python-can's: candump, Vector ASC and BLF, ASAM MDF4, PEAK
+#: TRC, python-can's CSV), by suffix
+LOG_FORMATS = ("log", "asc", "blf", "mf4", "trc", "csv")
 IMU_PRESETS = ("mti1", "lsm9ds1", "lsm9ds1-2000dps", "xsens-dot", "tactical")
 REORIENTATION_SEQUENCES = ("two", "four")
 

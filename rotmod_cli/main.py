@@ -7,7 +7,6 @@ a failure is one line on stderr, never a traceback (``ROTMOD_DEBUG=1`` for one).
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import os
 import sys
@@ -40,21 +39,16 @@ def _cmd_field_test(args: argparse.Namespace) -> int:
 
 
 def _scenario(args: argparse.Namespace):
-    from rotmod.sim import scenario
+    from rotmod.sim import scenario  # a scenario that is not one there is: its UsageError
 
-    try:
-        return scenario.build(args.scenario, args.mount, seed=args.seed, preset_name=args.preset,
-                              laps=args.laps, duration=args.duration)
-    except ValueError as e:  # the scenario asked for is not one there is
-        raise UsageError(str(e)) from None
+    return scenario.build(args.scenario, args.mount, seed=args.seed, preset_name=args.preset, laps=args.laps,
+                          duration=args.duration)
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from module_fw import simulation
 
-    sc = _scenario(args)
-    paths = simulation.write(sc, args.out)
-    print(f"{sc.name}: {json.loads(paths['scenario'].read_text())['frames']} frames")
+    paths = simulation.write(_scenario(args), args.out, log_format=args.log_format)  # with its frame count
     print("\n".join(f"wrote {p}" for p in paths.values()))
     return 0
 
@@ -62,28 +56,25 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 def _host_setup(args: argparse.Namespace, log: Path | None):
     """The navigation's configuration, the reference to score against (or None) and the GNSS fixes."""
     from evaluation.scoring import Reference
-    from host_stack.host_config import HostConfigError, host_inputs
+    from host_stack.host_config import host_inputs
 
-    try:
-        cfg, truth, fixes = host_inputs(
-            args.gnss, args.gnss_time_offset, _progress, log=log, scenario_file=args.scenario_file,
-            mount=args.mount, lat_deg=args.lat, lon_deg=args.lon, alt_m=args.alt, heading_deg=args.heading,
-            aiding=args.aiding, gnss_until=args.gnss_until, wheel_radius=args.wheel_radius,
-            heading_from_gnss=args.heading_from_gnss)
-    except HostConfigError as e:
-        raise UsageError(str(e)) from None
+    cfg, truth, fixes = host_inputs(
+        args.gnss, args.gnss_time_offset, _progress, log=log, scenario_file=args.scenario_file,
+        mount=args.mount, lat_deg=args.lat, lon_deg=args.lon, alt_m=args.alt, heading_deg=args.heading,
+        aiding=args.aiding, gnss_until=args.gnss_until, wheel_radius=args.wheel_radius,
+        heading_from_gnss=args.heading_from_gnss)
     reference = args.reference or truth
     return cfg, Reference.from_csv(reference) if reference else None, fixes
 
 
-def _finish(command: str, run, ref, source: str) -> int:
+def _finish(args: argparse.Namespace, run, ref, source: str) -> int:
     """The run's summary on stdout, its outcome's line on stderr; the exit status."""
     from host_stack.summary import report_lines
 
     print("\n".join(report_lines(run.report(ref))))
-    status, line = run.outcome(source)
+    status, line = run.outcome(source, args.strict)
     if line:
-        print(f"rotmod {command}: {line}", file=sys.stderr)
+        print(f"rotmod {args.command}: {line}", file=sys.stderr)
     return status
 
 
@@ -94,13 +85,15 @@ def _cmd_navigate(args: argparse.Namespace) -> int:
     log = LogFile(Path(args.log))
     cfg, ref, fixes = _host_setup(args, log.path)
     run = run_host(log, cfg, args.out, ref, fixes=fixes, keep_records=False, stop_on_interrupt=True)
-    status = _finish("navigate", run, ref, str(log.path))
+    status = _finish(args, run, ref, str(log.path))
     print("\n".join(f"wrote {Path(args.out) / n}" for n in OUTPUTS if (Path(args.out) / n).exists()))
     return status
 
 
 def _bus(args: argparse.Namespace):
-    return __import__("can").Bus(interface=args.interface, channel=args.channel, receive_own_messages=False)
+    from dbc.bus import open_bus
+
+    return open_bus(args.interface, args.channel, receive_own_messages=False)
 
 
 def _cmd_ecu(args: argparse.Namespace) -> int:
@@ -124,7 +117,7 @@ def _cmd_host(args: argparse.Namespace) -> int:
         run = run_host(from_bus(bus, module_frame_ids(), idle_stop=args.idle_stop, stats=live), cfg, args.out,
                        ref, NavPublisher(bus) if args.publish else None, fixes=fixes, keep_records=False,
                        stop_on_interrupt=True, live=live)
-    return _finish("host", run, ref, f"{args.interface}:{args.channel}")
+    return _finish(args, run, ref, f"{args.interface}:{args.channel}")
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:

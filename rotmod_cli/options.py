@@ -7,11 +7,10 @@ import math
 import re
 from pathlib import Path
 
-from rotmod.vocabulary import AIDING_MODES, IMU_PRESETS, MOUNTS, REORIENTATION_SEQUENCES, mount_help
+from rotmod import vocabulary as vocab
+from rotmod.vocabulary import MOUNTS, UsageError
 
-
-class UsageError(ValueError):  # an argument the command cannot use (exit status 2)
-    pass
+__all__ = ["UsageError", "build_parser", "parse"]
 
 
 def number(kind: type, lo: float = -math.inf, hi: float = math.inf, lo_open: bool = False):
@@ -47,7 +46,7 @@ def folder(text: str) -> str:
 POSITIVE, FINITE = number(float, 0.0, 1e6, lo_open=True), number(float, -1e9, 1e9)
 SEEDS, NODE_ID = number(int, 1, 10000), number(int, 1, 127)
 RADIUS, DURATION = number(float, 0.05, 2.0), number(float, 20.0, 4 * 3600.0)  #: wheel radius, m; record, s
-AIDING = list(AIDING_MODES)
+AIDING = list(vocab.AIDING_MODES)
 AIDING_HELP = ("the aiding filter: none (the paper's SINS), unaided (stops only), constrained (+ NHC and "
                "odometry), aided (+ GNSS)")
 
@@ -70,15 +69,15 @@ def _scenario(p: argparse.ArgumentParser, positional: bool = True) -> None:
         p.add_argument("--scenario", choices=["static", "field"], default="field")
     p.add_argument("--mount", default="wheel", choices=list(MOUNTS), metavar="MOUNT",
                    help="static: none, vertical, horizontal; field: chassis, vertical, longitudinal, wheel, "
-                        "wheel-encoderless, reoriented. " + mount_help())
+                        "wheel-encoderless, reoriented. " + vocab.mount_help())
     _add(p, ("--seed", number(int, 0, 2**32 - 1), 0, "the run's seed"),
-         ("--preset", IMU_PRESETS, "mti1", "the simulated IMU"),
+         ("--preset", vocab.IMU_PRESETS, "mti1", "the simulated IMU"),
          ("--laps", number(int, 1, 50), 1, "field: laps"), ("--duration", DURATION, 300.0, "static: s"))
 
 
 def _host(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mount", default=None, choices=list(MOUNTS), metavar="MOUNT",
-                   help="without a scenario file: the mount (default wheel). " + mount_help())
+                   help="without a scenario file: the mount (default wheel). " + vocab.mount_help())
     _add(p, ("--scenario-file", str, None, "scenario.json of 'rotmod simulate' (default: beside the log)"),
          ("--reference", str, None, "reference track CSV (t_s,lat_deg,lon_deg,h_m) for error figures"),
          ("--lat", number(float, -90.0, 90.0), None, "start latitude, deg"),
@@ -90,7 +89,8 @@ def _host(p: argparse.ArgumentParser) -> None:
          ("--gnss-until", number(float, 0.0, 1e7), None, "use GNSS up to this module time, s"),
          ("--gnss-time-offset", FINITE, 0.0, "module time minus GNSS time, s (NMEA: from its first fix)"),
          ("--wheel-radius", RADIUS, None, "nominal rolling radius, m"),
-         ("--heading-from-gnss", bool, False, "the heading from the GNSS course once moving"))
+         ("--heading-from-gnss", bool, False, "the heading from the GNSS course once moving"),
+         ("--strict", bool, False, "exit status 3 when any input was rejected or unreadable"))
 
 
 def _bus(p: argparse.ArgumentParser) -> None:
@@ -110,7 +110,8 @@ def build_parser() -> argparse.ArgumentParser:
          ("--aiding", AIDING, "aided", AIDING_HELP + " (for 30 s)"), ("--out", folder, "out/demo", "folder"))
     p = sub.add_parser("simulate", help="a scenario's module traffic as a candump log, with truth and GNSS")
     _scenario(p)
-    _add(p, ("--out", folder, "out/simulate", "output folder"))
+    _add(p, ("--out", folder, "out/simulate", "output folder"),
+         ("--log-format", vocab.LOG_FORMATS, "log", "the module log's format: candump, asc, blf, mf4, ..."))
     p = sub.add_parser("navigate", help="the host offline on a log (candump .log, .asc, .blf)")
     p.add_argument("log")
     _add(p, ("--out", folder, "out/navigate", "output folder"))
@@ -138,16 +139,16 @@ def build_parser() -> argparse.ArgumentParser:
     _add(p, ("--seeds", SEEDS, 20, "seeded runs; figures are medians over them"),
          ("--out", folder, "out/static-test", "output folder"), ("--duration", DURATION, 300.0, "record, s"),
          ("--rotation-hz", number(float, 0.0, 50.0, lo_open=True), 0.5, "rotation rate, rev/s"),
-         ("--preset", IMU_PRESETS, "mti1", "IMU preset"),
+         ("--preset", vocab.IMU_PRESETS, "mti1", "IMU preset"),
          ("--reorientation-s", number(float, 1.0, 3600.0), 20.0, "reoriented: seconds in each position"),
-         ("--sequence", REORIENTATION_SEQUENCES, "four", "reoriented: 0/90 deg (two), 0/90/180/270 (four)"),
-         ("--aux-preset", IMU_PRESETS, "lsm9ds1-2000dps", "reoriented: the auxiliary IMU over the turns"),
+         ("--sequence", vocab.REORIENTATION_SEQUENCES, "four", "reoriented: 0/90 (two), 0/90/180/270 (four)"),
+         ("--aux-preset", vocab.IMU_PRESETS, "lsm9ds1-2000dps", "reoriented: the stand-in over the turns"),
          ("--no-aux", bool, False, "reoriented: the main IMU through the turns"),
          ("--quiet", bool, False, "no progress lines"))
     p = sub.add_parser("field-test", help="the field protocol: the 2 km route, every mount and mode")
     _add(p, ("--seeds", SEEDS, 10, "seeded runs; figures are medians over them"),
          ("--laps", number(int, 1, 50), 1, "laps of the route"), ("--out", folder, "out/field-test", "to"),
-         ("--preset", IMU_PRESETS, "mti1", "IMU preset"),
+         ("--preset", vocab.IMU_PRESETS, "mti1", "IMU preset"),
          ("--budget", number(int, 0, 10000), 0, "also the wheel's error by source, over this many seeds"),
          ("--quiet", bool, False, "no progress lines"))
     p = sub.add_parser("wid", help="a WID trial's wheel IMU through the module and the host, against GNSS")

@@ -67,7 +67,13 @@ def files(tmp_path_factory):
     meta = json.loads((d / "sim" / "scenario.json").read_text())
     meta["host"]["bogus"] = 1
     (d / "unknown.json").write_text(json.dumps(meta))
-    return {"LOG": str(d / "sim" / "module.log"), "BAD_JSON": str(d / "bad.json"),
+    rng = np.random.default_rng(0)
+    (d / "random.log").write_bytes(rng.integers(0, 256, 4000, dtype=np.uint8).tobytes())
+    (d / "binary.csv").write_bytes(b"\xd8\x00" + rng.integers(0, 256, 2000, dtype=np.uint8).tobytes())
+    (d / "garbage.asc").write_text("hello\nnot an asc file\n1 2 3\n")
+    return {"LOG": str(d / "sim" / "module.log"), "BAD_JSON": str(d / "bad.json"), "DIR": str(d / "sim"),
+            "SCENARIO": str(d / "sim" / "scenario.json"), "RANDOM_LOG": str(d / "random.log"),
+            "BINARY": str(d / "binary.csv"), "GARBAGE_ASC": str(d / "garbage.asc"),
             "NO_HOST": str(d / "nohost.json"), "UNKNOWN_KEY": str(d / "unknown.json"),
             "MISSING_TRIAL": str(d / "no-such-trial"), "OUT": str(d / "out")}
 
@@ -119,10 +125,42 @@ def test_no_bad_argument_gives_a_traceback(files, capsys, command, data):
     (["config", "set", "0x2000.5", "1", "--timeout", "0.05"], 1, "no object 0x2000.5"),
     (["config", "get", "0x1000", "--node-id", "0"], 2, "--node-id"),
     (["config", "get", "0x1000", "--interface", "bogus"], 1, "bogus"),
+    (["navigate", "LOG", "--out", "OUT", "--gnss", "BINARY"], 1, "binary.csv: not a text file"),
+    (["navigate", "LOG", "--out", "OUT", "--reference", "BINARY"], 1, "binary.csv: not a text file"),
+    (["navigate", "DIR", "--out", "OUT"], 1, "sim: a folder, not a log file"),
+    (["navigate", "RANDOM_LOG", "--out", "OUT", "--scenario-file", "SCENARIO"], 1, "random.log: not a"),
+    (["navigate", "GARBAGE_ASC", "--out", "OUT", "--scenario-file", "SCENARIO"], 1, "not an ASC log"),
+    (["simulate", "field", "--out", "OUT", "--seed", "-1"], 2, "-1 is out of range (at least 0)"),
+    (["navigate", "LOG.pcap", "--out", "OUT"], 1, "no such file"),
 ])
 def test_named_bad_arguments(files, capsys, argv, code, says):
     got, err = _call([files.get(a, a) for a in argv], capsys)
     assert got == code and says in err, (argv, got, err)
+    assert "Traceback" not in err and len([ln for ln in err.splitlines() if ln.startswith("rotmod")]) == 1
+    assert "\ufffd" not in err and all(c.isprintable() for c in err.replace("\n", ""))  # no binary echoed
+
+
+def test_socketcan_without_kernel_support_says_where_to_get_it(files, capsys):
+    import socket
+
+    try:
+        socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW).close()
+        pytest.skip("this kernel has SocketCAN")
+    except OSError:
+        pass
+    argv = ["demo", "--interface", "socketcan", "--channel", "vcan0", "--out", files["OUT"]]
+    got, err = _call(argv, capsys)
+    assert got == 1 and "vcan_tests/guest.py" in err and "Traceback" not in err
+
+
+def test_an_unknown_wid_wheel_names_the_valid_ones(files, capsys):
+    from pathlib import Path
+
+    trial = Path(__file__).resolve().parents[2] / "shared" / "data" / "wid" / "trial06"
+    if not trial.exists():
+        pytest.skip(f"no WID trial at {trial}")
+    got, err = _call(["wid", str(trial), "--wheel", "IMU9", "--out", files["OUT"]], capsys)
+    assert got == 1 and "IMU9.csv: no such wheel file (wheels in" in err and "IMU1, IMU2, IMU3, IMU4" in err
     assert "Traceback" not in err
 
 

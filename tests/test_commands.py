@@ -87,3 +87,18 @@ def test_live_ecu_and_host_commands_on_a_shared_bus(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "sent " in out and "navigation records" in out
     assert (tmp_path / "host" / "nav.csv").read_text().count("\n") > 10
+
+
+def test_strict_exits_3_when_any_input_was_rejected_or_unreadable(tmp_path, wheel, capsys):
+    """A log that navigates with one unreadable line: exit 0 and a warning; with ``--strict``, 3;
+    a clean log passes ``--strict`` with 0."""
+    sc, _ = wheel
+    paths = simulation.write(sc, tmp_path / "sim")
+    assert main(["navigate", str(paths["log"]), "--out", str(tmp_path / "a"), "--strict"]) == 0
+    damaged = tmp_path / "sim" / "damaged.log"
+    damaged.write_text(paths["log"].read_text() + "not a frame\n")
+    capsys.readouterr()
+    assert main(["navigate", str(damaged), "--out", str(tmp_path / "b")]) == 0
+    assert "warning:" in capsys.readouterr().err
+    assert main(["navigate", str(damaged), "--out", str(tmp_path / "c"), "--strict"]) == 3
+    assert "strict:" in capsys.readouterr().err

@@ -90,3 +90,50 @@ def test_truncated_or_damaged_asc_and_blf_are_reported_not_dropped(tmp_path, cap
     assert main(["navigate", str(path), "--out", str(tmp_path / "o"), "--scenario-file",
                  str(scenario_json(tmp_path, sc))]) == 0
     assert f"warning: {path}: 1 unreadable" in capsys.readouterr().err and where in rep["unreadable_lines"][0]
+
+
+@pytest.mark.parametrize("suffix", [".mf4", ".trc", ".csv"])
+def test_logs_written_by_python_cans_writers_navigate_exactly_as_the_candump_log(tmp_path, wheel, suffix):
+    """A drive written by python-can's own MF4 (asammdf), TRC and CSV writers: the same track, to the
+    last bit, as its candump log's."""
+    from host_stack.front_end import LogFile
+
+    sc, frames = wheel
+    candump_log, other = tmp_path / "drive.log", tmp_path / f"drive{suffix}"
+    candump.write_log(frames, candump_log)
+    with can.Logger(str(other)) as writer:
+        for m in frames:
+            writer.on_message_received(m)
+    a = run_host(LogFile(candump_log), sc.nav, keep_records=False, workers=1)
+    b = run_host(LogFile(other), sc.nav, keep_records=False, workers=1)
+    assert b.report()["frames_rejected_total"] == 0 and b.report()["frames_seen"] == len(frames)
+    for x, y in zip(a.track.arrays(), b.track.arrays()):
+        assert np.array_equal(x, y)
+
+
+def test_the_simulators_mf4_reads_back_with_asammdf(tmp_path):
+    """``rotmod simulate --log-format mf4``: asammdf itself reads the module's frames back, every
+    identifier and data byte in order."""
+    import asammdf
+
+    from module_fw import simulation
+    from rotmod.sim import scenario
+
+    sc = scenario.build("static", "vertical", seed=0, duration=20.0)
+    frames = list(simulation.ecu_frames(sc))
+    paths = simulation.write(sc, tmp_path, log_format="mf4")
+    assert paths["log"].name == "module.mf4"
+    with asammdf.MDF(paths["log"]) as mdf:
+        ids = mdf.get("CAN_DataFrame.ID").samples.astype(int)
+        data = mdf.get("CAN_DataFrame.DataBytes").samples
+    assert list(ids) == [m.arbitration_id for m in frames]
+    assert all(bytes(d[:m.dlc]) == bytes(m.data) for d, m in zip(data, frames))
+
+
+def test_a_log_format_the_host_cannot_read_is_named(tmp_path):
+    from host_stack.front_end import LogFile
+
+    path = tmp_path / "drive.pcap"
+    path.write_bytes(b"\xd4\xc3\xb2\xa1")
+    with pytest.raises(ValueError, match=r"drive\.pcap: not a log format this host reads \(\.log, \.asc"):
+        LogFile(path)

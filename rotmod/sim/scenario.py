@@ -54,7 +54,7 @@ from rotmod.sim.rotation import (
 from rotmod.sim.servo import Servo
 from rotmod.sim.trajectory import GroundTrajectory, field_route, simulate_gnss, static
 from rotmod.types import ImuSamples, IndexPulses, PositionFix
-from rotmod.vocabulary import FIELD_MOUNTS, MOUNTS
+from rotmod.vocabulary import FIELD_MOUNTS, MOUNTS, UsageError
 from rotmod.vocabulary import STATIC_MOUNTS as STATIC_MOUNT_NAMES
 
 #: the reoriented platform: the longitudinal one with the two-position mechanism and the auxiliary IMU
@@ -119,7 +119,7 @@ def turntable(mount: str, duration: float, seed: int, rotation_hz: float = STATI
     jitter by default.
     """
     if mount not in STATIC_MOUNTS:
-        raise ValueError(f"static mounts: {sorted(STATIC_MOUNTS)}, not {mount!r}")
+        raise UsageError(f"static mounts: {sorted(STATIC_MOUNTS)}, not {mount!r}")
     if mount == "none":
         return fixed_mount(), FixedProfile()
     return platform_mount(STATIC_MOUNTS[mount]), constant_rate(
@@ -168,30 +168,31 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
     an IMU model in place of the preset's (an error budget's one source alone), ``aux_spec`` in place
     of the auxiliary one's.
 
-    Raises ``ValueError`` for an unknown kind, mount or preset, or a length out of range.
+    Raises :class:`~rotmod.vocabulary.UsageError` (a ``ValueError``) for an unknown kind, mount or
+    preset, or a length out of range.
     """
     if spec is None:
         try:
             spec = preset(preset_name)
         except KeyError as e:
-            raise ValueError(e.args[0]) from None
+            raise UsageError(e.args[0]) from None
     if kind == "static":
         mount = "horizontal" if mount == "longitudinal" else mount  # the turntable's name for it
         if not 20.0 <= duration <= MAX_DURATION_S:
-            raise ValueError(f"--duration must be 20 to {MAX_DURATION_S:.0f} s, not {duration:g}")
+            raise UsageError(f"--duration must be 20 to {MAX_DURATION_S:.0f} s, not {duration:g}")
         traj = static(duration + 12.0)
         t = sample_times(duration + 10.0, spec.rate_hz)
     elif kind == "field":
         if mount not in FIELD_MOUNTS:
-            raise ValueError(f"field mounts: {list(FIELD_MOUNTS)}, not {mount!r}")
+            raise UsageError(f"field mounts: {list(FIELD_MOUNTS)}, not {mount!r}")
         if not 1 <= laps <= 50:
-            raise ValueError(f"--laps must be 1 to 50, not {laps}")
+            raise UsageError(f"--laps must be 1 to 50, not {laps}")
         traj = field_route(laps)
         if mount in ("wheel", *ENCODERLESS) and wheel_range:
             spec = dataclasses.replace(spec, gyro=dataclasses.replace(spec.gyro, range=WHEEL_GYRO_RANGE))
         t = sample_times(traj.duration - 0.5, spec.rate_hz)
     else:
-        raise ValueError(f"scenario must be 'static' or 'field', not {kind!r}")
+        raise UsageError(f"scenario must be 'static' or 'field', not {kind!r}")
     m, prof = _mount_and_profile(kind, mount, traj, seed, traj.duration)
     exact = simulate_imu(traj, m, prof, t)
     schedule, aux = (reorientation, exact) if mount == "reoriented" else (None, None)
@@ -270,17 +271,21 @@ def write_track_csv(path: str | Path, t: NDArray, lat: NDArray, lon: NDArray, al
 def read_track_csv(path: str | Path) -> tuple[NDArray, NDArray, NDArray, NDArray]:
     """``(t, lat, lon, alt)`` (s, rad, rad, m) from a track CSV; ``ValueError`` names file and line."""
     path = Path(path)
-    with open(path, newline="") as f:
-        reader = csv.DictReader(f)
-        missing = [c for c in TRACK_COLUMNS if c not in (reader.fieldnames or [])]
-        if missing:
-            raise ValueError(f"{path}:1: missing column(s) {', '.join(missing)}")
-        rows = []
-        for lineno, r in enumerate(reader, start=2):
-            try:
-                rows.append([float(r[c]) for c in TRACK_COLUMNS])
-            except (TypeError, ValueError):
-                raise ValueError(f"{path}:{lineno}: unreadable row") from None
+    try:
+        with open(path, newline="") as f:
+            reader = csv.DictReader(f)
+            missing = [c for c in TRACK_COLUMNS if c not in (reader.fieldnames or [])]
+            if missing:
+                raise ValueError(f"{path}:1: missing column(s) {', '.join(missing)} (a track CSV has "
+                                 f"{','.join(TRACK_COLUMNS)})")
+            rows = []
+            for lineno, r in enumerate(reader, start=2):
+                try:
+                    rows.append([float(r[c]) for c in TRACK_COLUMNS])
+                except (TypeError, ValueError):
+                    raise ValueError(f"{path}:{lineno}: unreadable row") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not a text file (a track CSV has {','.join(TRACK_COLUMNS)})") from None
     if not rows:
         raise ValueError(f"{path}: no rows")
     a = np.array(rows)
