@@ -52,7 +52,7 @@ def host_config(log: Path | None = None, scenario_file: str | Path | None = None
     if aiding is not None:
         changes["updates"] = AIDING_MODES[aiding]
     elif not cfg.updates:
-        changes["updates"] = best_aiding(cfg.mount, has_gnss)
+        changes["updates"] = best_aiding(has_gnss)
     if gnss_until is not None:
         changes["gnss_until"] = gnss_until
     if wheel_radius is not None:

@@ -61,7 +61,8 @@ def mount_help(names: tuple[str, ...] | None = None) -> str:
     return "; ".join(f"{n}: {MOUNTS[n].help}" for n in (names or tuple(MOUNTS)))
 
 
-def best_aiding(kind: str, has_gnss: bool) -> tuple[str, ...]:
-    """The updates a host uses by default: every one the mount can take from its own data
-    (stops, non-holonomic constraint, odometry on a wheel), and GNSS when fixes are given."""
+def best_aiding(has_gnss: bool) -> tuple[str, ...]:
+    """The updates a host uses by default: every one from the module's own data (stops, the
+    non-holonomic constraint, odometry), and GNSS when fixes are given; the mount's policy
+    (:class:`rotmod.nav.policy.MountPolicy`) drops those it cannot take."""
     return AIDING_MODES["aided"] if has_gnss else AIDING_MODES["constrained"]

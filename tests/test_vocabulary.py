@@ -66,8 +66,8 @@ def test_a_mount_the_scenario_has_not_is_a_usage_error(tmp_path, capsys):
 
 
 def test_the_default_aiding_is_the_best_the_inputs_allow():
-    assert best_aiding("wheel-right", has_gnss=False) == AIDING_MODES["constrained"]
-    assert best_aiding("wheel-right", has_gnss=True) == AIDING_MODES["aided"]
+    assert best_aiding(has_gnss=False) == AIDING_MODES["constrained"]
+    assert best_aiding(has_gnss=True) == AIDING_MODES["aided"]
     cfg = NavConfig(mount="wheel-right", updates=AIDING_MODES["constrained"])
     assert cfg.policy.updates == {"zupt", "nhc", "odometry"}  # a wheel takes all three
     assert NavConfig(mount="vertical", updates=AIDING_MODES["constrained"]).policy.updates == {"nhc"}
