@@ -41,7 +41,7 @@ def _attitude_errors(run, track):
 
 
 @pytest.mark.parametrize("kind,mount", [("field", "wheel"), ("static", "vertical"), ("field", "chassis"),
-                                        ("field", "reoriented")])
+                                        pytest.param("field", "reoriented", marks=pytest.mark.slow)])
 def test_can_path_equals_core_pipeline_to_quantisation(kind, mount, wheel):
     sc, frames = wheel if (kind, mount) == ("field", "wheel") else \
         (lambda s: (s, list(simulation.ecu_frames(s))))(scenario.build(kind, mount, seed=1))

@@ -272,6 +272,7 @@ def test_watching_starts_clean_and_refuses_a_disabled_heartbeat(link):
         master.watch_heartbeat(0.5)
 
 
+@pytest.mark.slow
 def test_reorientation_is_configured_over_canopen_and_the_frames_say_where_the_imu_is(link):
     """0x2004/0x2007/0x2008 set before start: the module restarts (a new boot count) and turns
     its main IMU through the four positions; the frames carry the position and the turn flags.
