@@ -2,10 +2,11 @@
 
 Holds :data:`MOUNTS` (the one vocabulary of mount names: what each is, the mount geometry it
 means and whether the module has an index sensor), :data:`AIDING_MODES` (the aiding filter's
-named sets of updates), :data:`IMU_PRESETS` and :data:`REORIENTATION_SEQUENCES` (the names of
+named sets of updates) and :func:`best_aiding` (the default: every update the inputs allow),
+:data:`IMU_PRESETS` and :data:`REORIENTATION_SEQUENCES` (the names of
 :data:`rotmod.sim.imu_errors.PRESETS` and :data:`rotmod.reorientation.SEQUENCES`, which a test
-holds equal). The command line builds its choices from here, so that ``rotmod --help`` needs
-neither numpy nor scipy.
+holds equal), :data:`LOG_FORMATS` (the CAN logs read and written) and :class:`UsageError`. The
+command line builds its choices from here, so that ``rotmod --help`` needs neither numpy nor scipy.
 """
 
 from __future__ import annotations

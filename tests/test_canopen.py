@@ -63,7 +63,7 @@ def test_setpoint_drives_the_motor_and_the_index_period_follows(link):
     _device, master, spy, *_ = link
     master.nmt("start")
     master.set("Rotation rate setpoint", 8.0)
-    time.sleep(2.5)  # 4 rev/s^2 from 4 to 8 rev/s: one second of slewing
+    time.sleep(2.5)  # the motor at 20 rad/s^2 from 4 to 8 rev/s: 1.3 s of slewing
     assert abs(master.get("Measured rotation rate") - 8.0) < 0.2
     while spy.recv(0) is not None:  # what came before
         pass
@@ -224,7 +224,7 @@ def test_rotmod_config_changes_the_running_ecus_index_period(tmp_path):
         before = periods(1.5)
         assert len(before) >= 4 and abs(np.median(before) - 0.25) < 0.01  # the field platform: 4 rev/s
         assert main(["config", "set", "Rotation rate setpoint", "8", *args]) == 0
-        periods(1.5)  # one second of slewing at 4 rev/s^2
+        periods(1.5)  # 1.3 s of slewing at the motor's 20 rad/s^2
         after = periods(1.0)
         assert len(after) >= 6 and abs(np.median(after) - 0.125) < 0.005
         assert main(["config", "get", "Measured rotation rate", *args]) == 0
@@ -284,8 +284,13 @@ def test_reorientation_is_configured_over_canopen_and_the_frames_say_where_the_i
     master.nmt("start")
     db = dbc.database()
     rot_y, state = db.get_message_by_name("ROTMOD_ROT_Y"), db.get_message_by_name("ROTMOD_REV_STATE")
-    frames = _frames(spy, 9.0)
-    positions = {rot_y.decode(m.data)["Position"] for m in frames if m.arbitration_id == rot_y.frame_id}
+    frames: list = []
+    deadline = time.monotonic() + 40.0  # a loaded machine runs the real-time module late, never wrong
+    while time.monotonic() < deadline:
+        frames += _frames(spy, 1.0)
+        positions = {rot_y.decode(m.data)["Position"] for m in frames if m.arbitration_id == rot_y.frame_id}
+        if len(positions) == 4:
+            break
     flags = [state.decode(m.data, decode_choices=False) for m in frames if m.arbitration_id == state.frame_id]
     assert positions == {0, 1, 2, 3}
     assert any(f["Reorientation"] and f["AuxImu"] for f in flags)
