@@ -52,16 +52,7 @@ def run_demo(sc: Scenario, out: str | Path, interface: str = "virtual", channel:
         sc = dataclasses.replace(sc, nav=dataclasses.replace(sc.nav, updates=AIDING_MODES[aiding],
                                                              gnss_until=GNSS_S))
     fixes = gnss_fixes(sc) if "gnss" in sc.nav.updates else []
-    host_bus = open_bus(interface, channel)  # first: a bus that cannot open fails at once
-    ecu_bus = open_bus(interface, channel)
-    if progress:
-        progress(f"demo: {sc.name} on {interface}:{channel} "
-                 f"({'real time' if realtime else 'as fast as the bus takes it'})")
-    frames = list(simulation.ecu_frames(sc))
     out = Path(out)
-    simulation.write(sc, out / "simulated")  # the same traffic as a log, with truth and GNSS
-    ref = Reference.from_csv(out / "simulated" / "truth.csv")
-    sender = threading.Thread(target=send_on_bus, args=(frames, ecu_bus, realtime), daemon=True)
     count = [0]
 
     def tick(rec: NavRecord) -> None:
@@ -69,15 +60,23 @@ def run_demo(sc: Scenario, out: str | Path, interface: str = "virtual", channel:
         if progress and count[0] % 200 == 0:
             progress(f"demo: module time {rec.t:7.1f} s, {count[0]} navigation records")
 
-    sender.start()
-    try:
-        frames_in = from_bus(host_bus, module_frame_ids(), timeout=0.2, idle_stop=2.0, wait_first=30.0)
-        run = run_host(frames_in, sc.nav, out / "host", ref, NavPublisher(host_bus), on_record=tick,
-                       fixes=fixes, keep_records=False)
-    finally:
-        sender.join()
-        host_bus.shutdown()
-        ecu_bus.shutdown()
+    # the buses first: one that cannot open fails at once; both shut down whatever happens
+    with open_bus(interface, channel) as host_bus, open_bus(interface, channel) as ecu_bus:
+        if progress:
+            progress(f"demo: {sc.name} on {interface}:{channel} "
+                     f"({'real time' if realtime else 'as fast as the bus takes it'})")
+        frames = list(simulation.ecu_frames(sc))
+        # the same traffic as a log, with truth and GNSS
+        simulation.write(sc, out / "simulated", frames=frames)
+        ref = Reference.from_csv(out / "simulated" / "truth.csv")
+        sender = threading.Thread(target=send_on_bus, args=(frames, ecu_bus, realtime), daemon=True)
+        sender.start()
+        try:
+            frames_in = from_bus(host_bus, module_frame_ids(), timeout=0.2, idle_stop=2.0, wait_first=30.0)
+            run = run_host(frames_in, sc.nav, out / "host", ref, NavPublisher(host_bus), on_record=tick,
+                           fixes=fixes, keep_records=False)
+        finally:
+            sender.join()
     say(f"demo: {sc.name}, {len(frames)} frames sent by the module ECU, host on {interface}")
     for line in report_lines(run.report(ref)):
         say(line)

@@ -14,8 +14,9 @@ navigation is levelled from that period with the heading given (a MEMS gyro cann
 find north), the velocity is zero. Then, by mode (:data:`MODES`): the paper's
 unaided SINS; ``unaided``, the module's own data only (the filter estimates the
 biases where modulation does not cancel them, with zero-velocity and zero-rate
-updates when a wheel stops); ``aided``, every update the mount can take (NHC on any
-vehicle mount; odometry and stops on the wheel) with GNSS for the first 30 s.
+updates when a wheel stops); ``constrained``, every update the mount can take without
+GNSS (NHC on any vehicle mount; odometry and stops on the wheel); ``aided``, those with
+GNSS for the first 30 s.
 Closure and the standstill hold follow the mount's policy
 (:class:`rotmod.nav.policy.MountPolicy`), exactly as in the host: on the vertical
 platform closure learns only when the module reports the rotation stopped, which a
@@ -28,7 +29,6 @@ distance travelled, and the autonomy times to 10, 50 and 100 m.
 from __future__ import annotations
 
 import dataclasses
-import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 
 from evaluation.metrics import navigation_errors, path_length
 from evaluation.scoring import horizontal_figures
+from host_stack.outputs import write_json
 from rotmod import earth
 from rotmod.nav.navigator import LevelledNavigator
 from rotmod.nav.policy import AIDING_MODES
@@ -231,10 +232,7 @@ def write_outputs(result: dict, out_dir: Path) -> list[Path]:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     js = out_dir / "field_test.json"
-    tmp = js.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps({k: v for k, v in result.items() if not k.startswith("_")}, indent=1,
-                              allow_nan=False))
-    tmp.replace(js)
+    write_json(js, {k: v for k, v in result.items() if not k.startswith("_")})
     truth = result["_truth"]
     lat0, lon0 = truth.lat[0], truth.lon[0]
 

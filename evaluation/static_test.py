@@ -42,7 +42,6 @@ brings them down to a floor about ten times lower.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -52,6 +51,7 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from evaluation.metrics import asymptotic
+from host_stack.outputs import write_json
 from rotmod.mount import Mount
 from rotmod.nav.navigator import RevolutionNavigator
 from rotmod.nav.policy import MountPolicy
@@ -272,9 +272,7 @@ def write_outputs(result: dict, out_dir: Path) -> list[Path]:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     js = out_dir / "static_test.json"
-    tmp = js.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(result, indent=1))
-    tmp.replace(js)  # atomic: a crash never leaves a half-written file
+    write_json(js, result)  # atomic: a crash never leaves a half-written file
     png = out_dir / "static_test.png"
     plot_growth(result, png)
     return [js, png]

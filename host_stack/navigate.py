@@ -27,7 +27,7 @@ AIDING = {"none": 0, "constraints": 1, "odometry": 2, "gnss": 3}  #: the DBC's H
 
 def aiding_level(cfg: NavConfig, ups: frozenset[str], t: float, fixes_used: bool) -> str:
     """What aids the solution at module time ``t``: the strongest of the updates ``ups`` still in use."""
-    if "gnss" in ups and fixes_used and t <= cfg.gnss_until:
+    if "gnss" in ups and fixes_used and cfg.in_gnss_window(t):
         return "gnss"
     if "odometry" in ups:
         return "odometry"

@@ -36,14 +36,15 @@ def write_frames(frames: Iterable[can.Message], path: Path, channel: str = "can0
     return n
 
 
-def write(sc: Scenario, out_dir: str | Path, channel: str = "can0", log_format: str = "log"
-          ) -> dict[str, Path]:
+def write(sc: Scenario, out_dir: str | Path, channel: str = "can0", log_format: str = "log",
+          frames: Iterable[can.Message] | None = None) -> dict[str, Path]:
     """Write ``module.LOG_FORMAT`` (a candump ``-L`` log by default), ``truth.csv``, ``gnss.csv`` and
-    ``scenario.json`` into ``out_dir``."""
+    ``scenario.json`` into ``out_dir``; ``frames`` the scenario's :func:`ecu_frames` where the
+    caller has them already."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     log = out / f"module.{log_format}"
-    n = write_frames(ecu_frames(sc), log, channel)
+    n = write_frames(ecu_frames(sc) if frames is None else frames, log, channel)
     paths = {"log": log, **write_reference_files(sc, out)}
     paths["scenario"] = write_scenario_file(sc, out / "scenario.json", n)
     return paths

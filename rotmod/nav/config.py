@@ -91,6 +91,10 @@ class NavConfig:
             raise ValueError(f"wheel radius sigma must be above 0 and at most 0.2, "
                              f"not {self.wheel_radius_sigma}")
 
+    def in_gnss_window(self, t: float) -> bool:
+        """True when GNSS is used at module time ``t`` (s): up to :attr:`gnss_until`."""
+        return t <= self.gnss_until
+
     @property
     def c_bm(self) -> Rotation:
         return Mount(kind=self.mount).c_bm

@@ -51,6 +51,7 @@ SCALE, RADIUS = 15, 16
 SPIN = slice(17, 19)  #: the spin axis's tilt in the sensor frame (x, y), rad
 PINNED = [2, 5]  #: height and vertical velocity, held on a level road
 DEG = np.pi / 180.0
+G_TILT = 9.81  #: m/s^2, the g that turns an accelerometer bias into a tilt (rad)
 #: LAPACK's symmetric positive definite solver, called directly: ``np.linalg.solve``'s overhead
 #: is twice its arithmetic on the filter's few-row systems, at every increment
 _POSV = get_lapack_funcs("posv", (np.zeros((1, 1)),))
@@ -90,9 +91,6 @@ class FilterSettings:
     odometry_share: float = 0.003
     zupt: float = 0.01  #: m/s
     zaru: float = 0.05 * DEG  #: rad/s, cross-axis rotation at a stop
-    #: rad: the first index pulse replaces a wheel's start angle from gravity, off by the
-    #: accelerometer bias (``accel_bias``) over g: a step about the axle the filter must allow for
-    start_angle: float = 0.1 / 9.81
     #: rad/sqrt(s): the tilt noise a merged increment (across lost frames) adds over its span: it is
     #: composed to first order only, without its sensor-frame sums
     merged_tilt_noise: float = 1.0 * DEG
@@ -112,6 +110,12 @@ class FilterSettings:
     #: across a restart's gap the vehicle may have moved at its speed, at least this (m/s) ...
     coast_speed: float = 1.0
     coast_heading_rate: float = 0.3  #: ... and turned at this (rad/s), at most half a turn in all
+
+    @property
+    def start_angle(self) -> float:
+        """rad: the first index pulse replaces a wheel's start angle from gravity, off by the
+        accelerometer bias over g: a step about the axle the filter must allow for."""
+        return self.accel_bias / G_TILT
 
 
 def bias_map(angle0: float, turn: float) -> NDArray:

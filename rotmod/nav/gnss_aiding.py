@@ -47,13 +47,9 @@ class GnssAiding:
         self.stale = 0  #: fixes older than ``fix_max_age`` when their increment ended
         self._fix_heading: float | None = None  #: rad, the vehicle's heading at the first fix taken
 
-    def in_window(self, fix: PositionFix) -> bool:
-        """True when ``fix`` falls in the GNSS window (up to ``NavConfig.gnss_until``)."""
-        return fix.t <= self.cfg.gnss_until
-
     def add(self, fix: PositionFix) -> bool:
         """Queue a fix (module time); False when it falls after the GNSS window (and is dropped)."""
-        if not self.in_window(fix):
+        if not self.cfg.in_gnss_window(fix.t):
             return False
         self.fixes.append(fix)
         return True

@@ -451,7 +451,7 @@ class LevelledNavigator:
         after the GNSS window."""
         if self.nav is not None:
             return self.nav.add_fix(fix)
-        if fix.t > self.cfg.gnss_until:  # after the GNSS window
+        if not self.cfg.in_gnss_window(fix.t):
             return False
         self._fixes.append(fix)
         return True
@@ -459,8 +459,8 @@ class LevelledNavigator:
     def _levelling_count(self) -> int:
         """How many of the buffered increments to level on: ``align_s`` of them (the one reaching
         it included), on a wheel up to a merged one in which it turned by ``NavConfig.levelling_turn``;
-        at least the first. A merged increment across lost frames may run on into the drive: 8 s
-        of pulling away in one tilted the levelling by 2.4-3 deg."""
+        at least the first. A merged increment across lost frames may run on into the drive, and
+        levelling on the pulling away would tilt the solution by degrees."""
         wheel = Mount(kind=self.cfg.mount).is_wheel
         total, n = 0.0, 0
         for inc in self.buffer:

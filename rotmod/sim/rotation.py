@@ -77,14 +77,14 @@ class MotorProfile(RotationProfile):
     KEEP_S = 120.0  #: s of grid an open-ended motor keeps behind the latest time asked for
 
     def __post_init__(self) -> None:
-        self._sp = np.atleast_2d(np.asarray(self.setpoints, dtype=float))
+        self.setpoints = np.atleast_2d(np.asarray(self.setpoints, dtype=float))  # (n, 2) from here on
         self._rng = np.random.default_rng(self.seed)
         self._jit_state: float | None = None  #: the jitter filter's state at the grid's end
         h = self.grid_dt
         if np.isfinite(self.duration):
             self._t = np.arange(0.0, self.duration + 2 * h, h)
             self._jit = self._jitter(len(self._t))
-            self._phi = self._integrate(self._sp, self._t, self._jit, self.phi0)
+            self._phi = self._integrate(self._t, self._jit, self.phi0)
         else:
             self._t = np.zeros(0)
             self._jit = self._phi = np.zeros(0)
@@ -102,10 +102,10 @@ class MotorProfile(RotationProfile):
         self._jit_state = float(jit[-1])
         return jit
 
-    def _integrate(self, sp: NDArray, t: NDArray, jit: NDArray, phi0: float) -> NDArray:
+    def _integrate(self, t: NDArray, jit: NDArray, phi0: float) -> NDArray:
         """The angle on the grid ``t`` from ``phi0`` at ``t[0]``."""
         h = self.grid_dt
-        base = self._slewed_rate(sp, t) * (1.0 + jit)
+        base = self._slewed_rate(self.setpoints, t) * (1.0 + jit)
         # d(phi)/dt = base (1 + ripple cos(phi + c)): fixed-point iteration, each pass a
         # trapezoidal cumulative integral; it converges like ripple^n.
         phi = phi0 + cumulative_trapezoid(base, dx=h, initial=0.0)
@@ -135,12 +135,12 @@ class MotorProfile(RotationProfile):
             if len(self._t):  # integrated on from the last point, which the chunk repeats
                 t = self._t[-1] + np.arange(n + 1) * h
                 jit = np.concatenate([self._jit[-1:], self._jitter(n)])
-                phi = self._integrate(self._sp, t, jit, float(self._phi[-1]))[1:]
+                phi = self._integrate(t, jit, float(self._phi[-1]))[1:]
                 t, jit = t[1:], jit[1:]
             else:
                 t = np.arange(n) * h
                 jit = self._jitter(n)
-                phi = self._integrate(self._sp, t, jit, self.phi0)
+                phi = self._integrate(t, jit, self.phi0)
             keep = np.concatenate([self._t, t]) >= t_end - self.KEEP_S
             self._t = np.concatenate([self._t, t])[keep]
             self._jit = np.concatenate([self._jit, jit])[keep]
@@ -151,10 +151,9 @@ class MotorProfile(RotationProfile):
         """A new setpoint ``rate`` (rad/s) from ``t`` (s) on: the motor slews to it from where it
         is; what it did before ``t`` stays as it was (a later command replaces what follows it)."""
         self._grid_for(np.array([t]))
-        self._sp = np.vstack([self._sp[self._sp[:, 0] < t], [[t, rate]]])
-        self.setpoints = self._sp
+        self.setpoints = np.vstack([self.setpoints[self.setpoints[:, 0] < t], [[t, rate]]])
         k = max(int(np.searchsorted(self._t, t, side="right")) - 1, 0)
-        tail = self._integrate(self._sp, self._t[k:], self._jit[k:], float(self._phi[k]))
+        tail = self._integrate(self._t[k:], self._jit[k:], float(self._phi[k]))
         self._phi = np.concatenate([self._phi[:k], tail])
         self._fit()
 
