@@ -126,6 +126,7 @@ class PlatformSource:
         self.start = float(platform.t)  #: module time of the first sample, s
         self._recorded = ReplaySource(recorded, end) if recorded is not None else None
         self._served_to = self.start  #: the end of the last sample served from the record, s
+        self._pulse_served = -np.inf  #: the last pulse served from the record, s
         self.rate, self.preset = rate, preset  #: rev/s and the preset's name as running now
         self._schedule = schedule_key(schedule)
 
@@ -142,12 +143,16 @@ class PlatformSource:
     def advance(self, t: float) -> list[Event]:
         if self._recorded is not None:
             events = self._recorded.advance(t)
-            samples = [e for e in events if isinstance(e, Sample)]
-            if samples:
-                self._served_to = samples[-1].t1
+            for e in events:
+                if isinstance(e, Sample):
+                    self._served_to = e.t1
+                else:
+                    self._pulse_served = e.t
             return events
         samples, pulses = self.platform.advance(min(t, self.end))
-        return list(simulated(samples, pulses, self.platform.aux)) if len(samples) else []
+        # a pulse served ahead of its sample comes again when that sample is simulated: once is enough
+        return [e for e in simulated(samples, pulses, self.platform.aux)
+                if not (isinstance(e, Pulse) and e.t <= self._pulse_served)] if len(samples) else []
 
     def set_rate(self, t: float, rev_s: float) -> bool:
         """A new setpoint (rev/s) from module time ``t`` (s) on; the same one changes nothing."""

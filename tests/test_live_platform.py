@@ -10,7 +10,7 @@ from host_stack.front_end import MODULE_FRAMES
 from module_fw import simulation
 from module_fw.canopen.device import ModuleDevice
 from module_fw.ecu import EcuConfig
-from module_fw.sources import Sample, platform_source
+from module_fw.sources import Pulse, Sample, platform_source
 from rotmod.sim import scenario
 
 MODULE_IDS = {m.frame_id for m in dbc.database().messages if m.name in MODULE_FRAMES}
@@ -59,3 +59,19 @@ def test_a_new_setpoint_goes_on_from_the_motor_where_it_was():
     assert src.live and np.isclose(after[0].t0, first[-1].t1)
     rate = np.array([e.dtheta[2] / (e.t1 - e.t0) for e in after[-100:]])
     assert np.isclose(np.median(rate), 2 * np.pi * 2.0 * sc.rotation_hz, rtol=1e-3)
+
+
+def test_a_pulse_served_ahead_of_its_sample_is_not_served_again_when_the_platform_goes_live():
+    """A pulse is available at its instant, its sample only at the sample's end: a setpoint that comes
+    between the two must not make the live platform send that pulse a second time (two cuts inside one
+    sample, which no increment can be made from)."""
+    sc = scenario.build("static", "vertical", seed=0, duration=30.0)
+    p = float(sc.pulses.t[np.searchsorted(sc.pulses.t, 10.0)])
+    k = int(np.searchsorted(sc.samples.t, p, side="right"))  # the sample [t[k-1], t[k]] holds the pulse
+    between = 0.5 * (p + sc.samples.t[k])
+    src = platform_source(sc)
+    served = [e for e in src.advance(between) if isinstance(e, Pulse)]
+    assert served[-1].t == p
+    src.set_rate(between, 2.0 * sc.rotation_hz)
+    later = [e.t for e in src.advance(20.0) if isinstance(e, Pulse)]
+    assert len(later) >= 5 and later[0] > p and np.all(np.diff(later) > 0)
