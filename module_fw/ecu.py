@@ -160,6 +160,26 @@ class ModuleEcu:
             if self.cfg.sensor_sums or msg.arbitration_id not in self._sum_ids:
                 yield msg
 
+    def _emit(self, new: list[Increment], t: float) -> Iterator[can.Message]:
+        """The frames of increments completed by module time ``t`` (s)."""
+        for inc in new:
+            if self.indexer is not None and inc.stopped:
+                # the wheel stood still: what the axis gyro integrated meanwhile is its bias,
+                # not rotation, and must not bring the next index event forward
+                self.indexer.take_back(float(inc.dtheta_m[2]))
+            if not inc.end_pulse:
+                self.stalls += 1
+            if self._tags:
+                self._flag(inc)
+            self.last = inc
+            yield from self._increment_frames(inc, t)
+
+    def finish(self) -> Iterator[can.Message]:
+        """The samples stop (the record ends, or a gap in it begins): the increments still due and
+        a partial one up to the last sample, sent at its end."""
+        if self.stream is not None and self.stream.schedule.t:
+            yield from self._emit(self.stream.close(), self.stream.schedule.t[-1])
+
     def run(self, events: Iterable[Event]) -> Iterator[can.Message]:
         """Frames in module time order for a stream of events."""
         for ev in events:
@@ -193,17 +213,7 @@ class ModuleEcu:
                     dv_m=np.zeros(3), sum_dtheta_s=np.zeros(3), sum_dv_s=np.zeros(3),
                     end_pulse=first.is_pulse), ev.t1)
                 self._opened = True
-            for inc in new:
-                if self.indexer is not None and inc.stopped:
-                    # the wheel stood still: what the axis gyro integrated meanwhile is its bias,
-                    # not rotation, and must not bring the next index event forward
-                    self.indexer.take_back(float(inc.dtheta_m[2]))
-                if not inc.end_pulse:
-                    self.stalls += 1
-                if self._tags:
-                    self._flag(inc)
-                self.last = inc
-                yield from self._increment_frames(inc, ev.t1)
+            yield from self._emit(new, ev.t1)
             while self._next_status is not None and ev.t1 >= self._next_status:
                 yield self.encoder.status(self._next_status, self.state, self.rotation_rate, self.saturations,
                                           self.stalls)

@@ -19,20 +19,23 @@ pytestmark = pytest.mark.skipif(not (WID / "trial06").exists(),
 
 
 def test_corrupt_rows_are_detected_never_passed_on():
+    """trial10 IMU3 holds two rows of NaN (PacketCounter 2903 and 11226): counted, with the first's
+    line, and dropped; every sample the module gets is finite and the time steps forward."""
     rec = read_wid(WID / "trial10" / "IMU3.csv")
-    assert rec.corrupt.sum() >= 2  # PacketCounter 2903 and 11226 as recorded
-    samples = list(recorded_samples(rec))
+    assert rec.defects.counts["non_finite"] == 2 and rec.defects.first["non_finite"].endswith("IMU3.csv:2906")
+    assert sum(rec.defects.counts.values()) == 2 and rec.pieces == [(0, len(rec.t))]
+    samples = recorded_samples(rec)
     assert all(np.all(np.isfinite(s.dtheta)) and np.all(np.isfinite(s.dv)) for s in samples)
-    assert sum(s.corrupt for s in samples) >= 2
+    assert all(s.t1 > s.t0 for s in samples)
 
 
-def test_unreadable_line_names_file_and_line(tmp_path):
+def test_an_unreadable_cell_is_a_defect_named_by_file_and_line(tmp_path):
     bad = tmp_path / "IMU9.csv"
     lines = (WID / "trial06" / "IMU1.csv").read_text().splitlines()[:50]
     lines[20] = "1, 2, three, 4"
     bad.write_text("\n".join(lines) + "\n")
-    with pytest.raises(ValueError, match=r"IMU9.csv:21"):
-        read_wid(bad)
+    rec = read_wid(bad)
+    assert rec.defects.counts["non_finite"] == 1 and rec.defects.first["non_finite"] == f"{bad}:21"
 
 
 def test_wheel_recording_through_the_encoder_less_module_and_the_host():
@@ -63,7 +66,7 @@ def test_the_wheel_at_rest_is_seen_stopped_despite_its_gyro_bias():
     from rotmod.mount import Mount
 
     rec = read_wid(WID / "trial06" / "IMU2.csv")
-    frames, _ = recorded_traffic(rec, Mount(kind=wheel_side(rec)), np.deg2rad(32.77), 40.0)
+    frames, _ = recorded_traffic(rec, Mount(kind=wheel_side(rec)))
     dec, asm = FrameDecoder(), IncrementAssembler()
     incs = [i for m in frames if (x := dec.decode(m)) for i in asm.add(x)]
     rest = rest_period(rec)

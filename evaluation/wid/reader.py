@@ -1,8 +1,9 @@
 """The WID dataset's files: the wheel and chassis IMUs (``IMUk.csv``, ``CAR.csv``) and the GNSS-RTK.
 
-Holds :func:`read_wid` (an Xsens DOT file as a :class:`module_fw.recording.Recording`:
-the leading all-zero rows skipped, the 32-bit microsecond clock unwrapped, corrupt rows
-flagged) and :func:`read_wid_gnss` (``GNSS.csv``: the fixes where the position changes, and
+Holds :data:`WID_LAYOUT` and :func:`read_wid` (an Xsens DOT file as a
+:class:`module_fw.recording.Recording` through the product's importer: the leading all-zero rows
+skipped, the 32-bit microsecond clock unwrapped, the defects screened by reason) and
+:func:`read_wid_gnss` (``GNSS.csv``: the fixes where the position changes, and
 every row's distance from the first, for aligning the clocks). The layout is the dataset's
 README's (``shared/data/wid/README.md`` beside the repository, summarised in ``docs/design.md``).
 
@@ -11,13 +12,14 @@ Units: s, rad, m/s^2, m.
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
 
 from module_fw.recording import Recording
+from module_fw.recording_layout import CsvLayout, read_layout
 from rotmod import earth
+from rotmod.earth import G0
 from rotmod.types import PositionFix
 
 RATE_HZ = 120.0  #: the DOTs' sample rate
@@ -51,52 +53,26 @@ def read_wid_gnss(path: str | Path, sigma_h: float = 0.05
     return fixes, t, np.nan_to_num(np.hypot(d[:, 0], d[:, 1]))
 
 
-def read_wid(path: str | Path) -> Recording:
-    """Read a WID ``IMU*.csv``: skip the leading all-zero rows, flag corrupt ones.
+#: an Xsens DOT file as WID records it (its README): a ``sep=,`` line, then the header; the
+#: 32-bit microsecond clock; deg/s and m/s^2; the axle along z; all-zero rows before the sensor
+#: starts; the DOT's ranges (+-2000 deg/s, +-16 g)
+WID_LAYOUT = CsvLayout(time="SampleTimeFine", gyro=("Gyr_X", "Gyr_Y", "Gyr_Z"),
+                       accel=("Acc_X", "Acc_Y", "Acc_Z"),
+                       time_unit="us", gyro_unit="deg/s", accel_unit="m/s2", rate_hz=RATE_HZ, skip_lines=1,
+                       time_wrap_bits=32, skip_leading_zeros=True, gyro_range=2000.0, accel_range=16 * G0)
 
-    Raises ``ValueError`` naming the file and line for a line that cannot be parsed.
+
+def read_wid(path: str | Path) -> Recording:
+    """Read a WID ``IMU*.csv`` or ``CAR.csv`` through :data:`WID_LAYOUT`, its defects screened.
+
+    ``ValueError`` names the file (and line) when it is not a WID IMU file or nothing is usable.
     """
     path = Path(path)
-    t, gyro, accel, bad = [], [], [], []
-    wrap = 0
-    last_raw = None
-    with path.open(newline="") as f:
-        first = f.readline()
-        if not first.startswith("sep="):
-            raise ValueError(f"{path}:1: expected 'sep=,' (a WID IMU file)")
-        reader = csv.reader(f)
-        header = [h.strip() for h in next(reader)]
-        try:
-            col = {name: header.index(name) for name in
-                   ("SampleTimeFine", "Acc_X", "Acc_Y", "Acc_Z", "Gyr_X", "Gyr_Y", "Gyr_Z")}
-        except ValueError as e:
-            raise ValueError(f"{path}:2: missing column ({e})") from None
-        status_col = header.index("Status") if "Status" in header else None
-        for lineno, row in enumerate(reader, start=3):
-            if not row or not any(c.strip() for c in row):
-                continue
-            try:
-                raw = int(row[col["SampleTimeFine"]])
-                a = [float(row[col[k]]) for k in ("Acc_X", "Acc_Y", "Acc_Z")]
-                w = [float(row[col[k]]) for k in ("Gyr_X", "Gyr_Y", "Gyr_Z")]
-                cell = row[status_col].strip() if status_col is not None else ""
-                status = int(float(cell)) if cell else 0
-            except (ValueError, IndexError) as e:
-                raise ValueError(f"{path}:{lineno}: unreadable sample ({e})") from None
-            if not t and not any(a) and not any(w):
-                continue  # leading all-zero rows
-            if last_raw is not None and raw < last_raw:
-                wrap += 1 << 32  # SampleTimeFine is a 32-bit microsecond counter
-            last_raw = raw
-            vals = np.array(a + w)
-            tiny = (np.abs(vals) < 1e-30) & (vals != 0.0)
-            bad.append(bool(status != 0 or not np.all(np.isfinite(vals)) or tiny.any()
-                            or np.abs(vals).max() > 1e5))
-            t.append((raw + wrap) * 1e-6)
-            accel.append(a)
-            gyro.append(w)
-    if not t:
-        raise ValueError(f"{path}: no samples")
-    t_arr = np.array(t)
-    return Recording(path, t_arr - t_arr[0], np.deg2rad(np.array(gyro)), np.array(accel), np.array(bad),
-                     RATE_HZ)
+    try:
+        with path.open(encoding="utf-8") as f:
+            first = f.readline()
+    except UnicodeDecodeError:
+        first = ""
+    if not first.startswith("sep="):
+        raise ValueError(f"{path}:1: expected 'sep=,' (a WID IMU file)")
+    return read_layout(path, WID_LAYOUT)

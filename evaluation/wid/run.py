@@ -51,7 +51,7 @@ def trial_chassis_yaw(trial: Path) -> tuple | None:
     if not (trial / "CAR.csv").exists():
         return None
     car = read_wid(trial / "CAR.csv")
-    return car.t, chassis_yaw(car.t, car.gyro, car.accel, car.corrupt)
+    return car.t, chassis_yaw(car.t, car.gyro, car.accel, car.saturated)
 
 
 def run_wheel(trial: str | Path, wheel: str, out: str | Path, opts: WidOptions = WidOptions(),
@@ -69,7 +69,7 @@ def run_wheel(trial: str | Path, wheel: str, out: str | Path, opts: WidOptions =
     ref = WidReference.load(trial / "GNSS.csv", rec.t, rolled, opts.gnss_sigma, opts.clock_align,
                             opts.clock_offset)
     side = wheel_side(rec)
-    frames, _ = recorded_traffic(rec, Mount(kind=side), ref.lat, ref.alt)
+    frames, _ = recorded_traffic(rec, Mount(kind=side))
     out.mkdir(parents=True, exist_ok=True)
     n = candump.write_log(frames, out / "module.log")
     cfg = ref.nav_config(side, rest_period(rec), opts.wheel_radius, opts.aiding, opts.gnss_sigma)

@@ -107,9 +107,14 @@ class FilterSettings:
     fix_max_age: float = 2.0
     course_distance: float = 5.0  #: m of GNSS track the heading is found over (``heading_from_gnss``)
     course_sigma: float = 5.0 * DEG  #: rad, the heading's uncertainty once found from the course
-    #: across a restart's gap the vehicle may have moved at its speed, at least this (m/s) ...
+    #: across a restart's gap the vehicle may have moved at its speed, its velocity changed by at
+    #: least this (m/s) ...
     coast_speed: float = 1.0
+    coast_accel: float = 2.0  #: ... at up to this acceleration (m/s^2) ...
     coast_heading_rate: float = 0.3  #: ... and turned at this (rad/s), at most half a turn in all
+    #: rad: an encoder-less wheel module's angle from gravity again after a restart, while the vehicle
+    #: drives: off by the vehicle's tilt and its acceleration over g
+    reacquired_angle: float = 0.1
 
     @property
     def start_angle(self) -> float:
@@ -189,16 +194,20 @@ class ErrorStateFilter:
         self.P = P
         self.pin()
 
-    def coast(self, gap: float, speed: float) -> None:
+    def coast(self, gap: float, speed: float, heading: bool = True) -> None:
         """Grow the uncertainty across ``gap`` s with no measurement of the motion (a module
-        restart) by what a vehicle at ``speed`` (m/s) could have done meanwhile: the whole
-        displacement in position, its speed (at least ``coast_speed``) in velocity,
-        ``coast_heading_rate`` of turning in heading (at most half a turn)."""
+        restart, a gap in its samples) by what a vehicle at ``speed`` (m/s) could have done
+        meanwhile, accelerating at up to ``coast_accel``: in position, the distance at that speed
+        plus what the acceleration adds; in velocity, the change it allows (at most the speed,
+        at least ``coast_speed``); with ``heading``, ``coast_heading_rate`` of turning (at most
+        half a turn). Without a heading to come (no GNSS), leave ``heading`` off: loosened, the
+        heading only wanders with the other updates."""
         s, P = self.settings, self.P
-        P[POS, POS] += np.eye(3) * (speed * gap) ** 2
-        P[VEL, VEL] += np.eye(3) * max(speed, s.coast_speed) ** 2
-        heading = ATT.start + 2  # the attitude error about down
-        P[heading, heading] += min(np.pi, s.coast_heading_rate * gap) ** 2
+        P[POS, POS] += np.eye(3) * (speed * gap + 0.5 * s.coast_accel * gap**2) ** 2
+        P[VEL, VEL] += np.eye(3) * min(max(speed, s.coast_speed), s.coast_accel * gap) ** 2
+        if heading:
+            along = ATT.start + 2  # the attitude error about down
+            P[along, along] += min(np.pi, s.coast_heading_rate * gap) ** 2
         self.pin()
 
     def update(self, residual: NDArray, H: NDArray, R: NDArray) -> NDArray:

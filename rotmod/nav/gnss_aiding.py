@@ -54,6 +54,10 @@ class GnssAiding:
         self.fixes.append(fix)
         return True
 
+    def expected(self, t: float) -> bool:
+        """True when fixes are coming at module time ``t`` (s): GNSS used, fixes seen, the window open."""
+        return "gnss" in self.cfg.updates and bool(self.used or self.fixes) and self.cfg.in_gnss_window(t)
+
     def updates(self, sd: Strapdown, P: NDArray) -> Iterator[Update]:
         """The measurements of the fixes due by the solution's time ``sd.t``, against the prior
         covariance ``P`` (the gate's); the course, once found, turns the solution and ``P``."""

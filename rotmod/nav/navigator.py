@@ -100,6 +100,7 @@ class RevolutionNavigator:
         self.spin_tilt = np.zeros(2)  #: rad, the spin axis in the sensor frame is (x, y, 1)
         self.odometry = OdometryChain()  #: since the last index pulse
         self._pulse_seen = False
+        self._yaw_rate = 0.0  #: rad/s, the vehicle's turn rate about down over the last increment
         self._queued: list[tuple[NDArray, NDArray, NDArray]] = []
         #: the vehicle-frame velocity and its H at this increment's end, while its updates are made
         self._vehicle: tuple[NDArray, NDArray] | None = None
@@ -196,6 +197,10 @@ class RevolutionNavigator:
         v0 = self.sins.v.copy()
         lat0, lon0, c0 = self.sins.lat, self.sins.lon, self.sins.C
         self.sins.step(duration, self._c_bm @ dtheta, self._c_bm @ dv)
+        if duration > 0.0:
+            heading = aiding.vehicle_heading
+            turned = heading(self.sins.C, self._axle_b) - heading(c0, self._axle_b)
+            self._yaw_rate = ((turned + math.pi) % (2.0 * math.pi) - math.pi) / duration
         if inc.merged > 1 and self.policy.rolled(inc):
             self._span_rolled(lat0, lon0, c0, turn)
         if kf is not None:
@@ -300,20 +305,41 @@ class RevolutionNavigator:
         return [self.closure.of(q) for q in range(self.closure.slots)]
 
     def coast(self, gap: float) -> None:
-        """Cross ``gap`` s with no increments (a module restart: the motion is unknown).
+        """Cross ``gap`` s with no increments (a module restart, a gap in its samples: the motion
+        is unknown).
 
-        Dead reckoning at the last velocity; with the filter, the uncertainty grows by
-        what the vehicle could have done meanwhile: the whole displacement in position,
-        its speed (at least ``coast_speed``) in velocity, ``coast_heading_rate`` of heading.
-        The chains in progress (odometry, closure) end unused.
+        Dead reckoning at the last speed and turn rate (along an arc); with the filter, the
+        uncertainty grows by what the vehicle could have done meanwhile
+        (:meth:`ErrorStateFilter.coast`), its heading only when GNSS is to come. The chains in
+        progress (odometry, closure) end unused.
         """
         sd = self.sins
-        sd.correct(-sd.v * gap, np.zeros(3), np.zeros(3))
+        dpsi = self._yaw_rate * gap
+        half = Rotation.from_rotvec([0.0, 0.0, 0.5 * dpsi]).as_matrix()
+        sd.correct(-(half @ sd.v) * gap * float(np.sinc(dpsi / (2.0 * math.pi))), np.zeros(3), np.zeros(3))
+        turn = half @ half
+        sd.C, sd.v = turn @ sd.C, turn @ sd.v
         sd.t += gap
         self.odometry.ok = False
         self.chain.ok = False
         if self.filter is not None:
-            self.filter.coast(gap, float(np.linalg.norm(sd.v)))
+            self.filter.coast(gap, float(np.linalg.norm(sd.v)), heading=self.gnss.expected(sd.t))
+        if self.policy.vehicle_from_axle:
+            self._level_about_axle()
+
+    def _level_about_axle(self) -> None:
+        """An encoder-less wheel module that restarts takes its angle from gravity again, as if the
+        vehicle were level: its mount frame turns about the axle by what its angle had drifted.
+        The attitude is turned about the axle to level, and the filter allows for the vehicle's
+        tilt and acceleration over g (``FilterSettings.reacquired_angle``)."""
+        sd = self.sins
+        axle = sd.C @ self._axis_b
+        down = sd.C @ np.array([0.0, 0.0, 1.0])
+        alpha = math.atan2(float(np.cross(axle, down)[2]), float(down[2]))
+        sd.C = Rotation.from_rotvec(axle * alpha).as_matrix() @ sd.C
+        if self.filter is not None:
+            self.filter.P[ATT, ATT] += np.outer(axle, axle) * self.settings.reacquired_angle**2
+            self.filter.pin()
 
     def add_fix(self, fix: PositionFix) -> bool:
         """A GNSS position, used at the end of the increment that holds its time; False when

@@ -146,6 +146,17 @@ class CutSchedule:
         """The cuts still due at the end of the record (pulses up to its last boundary)."""
         return self._process(self.t[-1]) if self.t else []
 
+    def close(self) -> list[Cut]:
+        """:meth:`finish`, then a last cut at the record's last boundary (the module stops, or its
+        samples do: a partial increment), unless the last cut lies within its last sample."""
+        out = self.finish()
+        last = self.last
+        if last is not None and len(self.t) >= 3 and last.t < self.t[-2]:
+            turned = self._norm * (self._gyro_at(self.t[-1]) - self._gyro_at(last.t))
+            self.last = Cut(self.t[-1], self._quantise(last.angle + turned), False)
+            out.append(self.last)
+        return out
+
     def trim(self) -> int:
         """Drop boundaries before the sample holding the last cut, keeping one before it.
 
@@ -218,6 +229,8 @@ class CutSchedule:
                     break
                 tp, d = self._pulses.popleft()
                 ang = self._pulse_angle(d)
+                if last is self.first and not last.is_pulse and tp - last.t < self.min_gap:
+                    continue  # a mark just after a start angle (taking up while turning): counted, not cut
                 if last.is_pulse and ang != last.angle:
                     turned = self._gyro_at(tp) - self._gyro_at(last.t)
                     if turned != 0.0:

@@ -195,7 +195,7 @@ def single_increment(samples: ImuSamples, t0: float, t1: float, phi0: float, phi
     """
     t = samples.t
     k0 = int(np.searchsorted(t, t0, side="right") - 1)
-    k1 = int(np.searchsorted(t, t1, side="right") - 1)
+    k1 = min(int(np.searchsorted(t, t1, side="right") - 1), len(t) - 2)  # t1 may be the last boundary
     g0 = (t0 - t[k0]) / (t[k0 + 1] - t[k0])
     g1 = (t1 - t[k1]) / (t[k1 + 1] - t[k1])
     _, _, th_first, dv_first = split_sample(samples.dtheta[k0], samples.dv[k0], g0,
@@ -237,3 +237,17 @@ def start_angle_from_gravity(samples: ImuSamples, c_bm: Rotation, gravity: float
     f_s = samples.dv[:n0].sum(axis=0) / (t[n0] - t[0])
     f_m = c_bm.inv().apply(np.array([0.0, 0.0, -gravity]))
     return angle_from_gravity(f_s, f_m)
+
+
+def angle_while_turning(samples: ImuSamples, c_bm: Rotation, period: float) -> float:
+    """The modulation angle (rad) at the first sample of a wheel that may be turning (a module
+    taking up its samples again after a gap): each sample's specific force over the first
+    ``period`` s turned back into the first sample's axes by the axis gyro integrated since, then
+    as :func:`start_angle_from_gravity`; off as it is, and by the vehicle's acceleration along
+    its path over g (rad) on average over ``period``."""
+    t = samples.t
+    n0 = min(max(int(np.searchsorted(t, t[0] + period)), 1), len(samples))
+    dz = samples.dtheta[:n0, 2]
+    phi = np.cumsum(dz) - 0.5 * dz  # each sample's middle, from the first boundary
+    f_s = Rotation.from_rotvec(np.outer(phi, [0.0, 0.0, 1.0])).apply(samples.dv[:n0]).sum(axis=0)
+    return angle_from_gravity(f_s, c_bm.inv().apply(np.array([0.0, 0.0, -1.0])))

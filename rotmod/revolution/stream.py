@@ -69,6 +69,15 @@ class RevolutionStream:
             del self._th[:k], self._dv[:k], self._sat[:k]
         return out
 
+    def close(self) -> list[Increment]:
+        """The samples end: the increments still due, and a partial one up to the last sample."""
+        out, last = [], self.schedule.last
+        for cut in self.schedule.close():
+            assert last is not None
+            out.append(self._increment(last, cut))
+            last = cut
+        return out
+
     def _increment(self, a: Cut, b: Cut) -> Increment:
         window = ImuSamples(np.array(self.schedule.t), np.array(self._th), np.array(self._dv),
                             np.array(self._sat))
