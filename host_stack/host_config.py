@@ -26,14 +26,16 @@ COURSE_HEADING_SIGMA = math.radians(10.0)
 
 
 def host_config(log: Path | None = None, scenario_file: str | Path | None = None, mount: str | None = None,
-                lat_deg: float | None = None, lon_deg: float | None = None, alt_m: float = 0.0,
-                heading_deg: float = 0.0, aiding: str | None = None, has_gnss: bool = False,
+                lat_deg: float | None = None, lon_deg: float | None = None, alt_m: float | None = None,
+                heading_deg: float | None = None, aiding: str | None = None, has_gnss: bool = False,
                 gnss_until: float | None = None, wheel_radius: float | None = None,
-                heading_from_gnss: bool = False) -> tuple[NavConfig, Path | None]:
+                heading_from_gnss: bool = False, imu: str | None = None) -> tuple[NavConfig, Path | None]:
     """The navigation's configuration and the scenario's truth file (None without one).
 
-    ``aiding`` names a :data:`AIDING_MODES` set; without it a scenario file's own updates apply,
-    or else every update the mount can take, GNSS among them when ``has_gnss``.
+    The start (``lat_deg``, ``lon_deg``, ``alt_m``, ``heading_deg``), where given, overrides a
+    scenario file's (a recorded drive's holds none). ``aiding`` names a :data:`AIDING_MODES` set;
+    without it a scenario file's own updates apply, or else every update the mount can take,
+    GNSS among them when ``has_gnss``. ``imu`` names the filter's preset.
     """
     beside = log.parent / "scenario.json" if log is not None else None
     if scenario_file:
@@ -46,9 +48,10 @@ def host_config(log: Path | None = None, scenario_file: str | Path | None = None
     else:
         name = MOUNTS[mount or "wheel"]
         cfg, truth = NavConfig(mount=name.kind, index_sensor=name.index_sensor, closure=name.index_sensor,
-                               lat=math.radians(lat_deg), lon=math.radians(lon_deg), alt=alt_m,
-                               heading=math.radians(heading_deg)), None
-    changes: dict = {}
+                               lat=math.radians(lat_deg), lon=math.radians(lon_deg)), None
+    start = (("lat", lat_deg), ("lon", lon_deg), ("heading", heading_deg))
+    changes: dict = {k: math.radians(v) for k, v in start if v is not None}
+    changes.update({k: v for k, v in (("alt", alt_m), ("imu", imu)) if v is not None})
     if aiding is not None:
         changes["updates"] = AIDING_MODES[aiding]
     elif not cfg.updates:

@@ -56,13 +56,17 @@ class HostNavigator:
         self._fixes_used = False
         self._fixes_given = len(self._fixes)
         self._t_end: float | None = None  #: end of the last increment navigated, s
+        self.coasted = {"gaps": 0, "seconds": 0.0}  #: stretches of unknown motion coasted across
         self._updates = cfg.policy.updates
 
     def _records(self, states: list[NavState]) -> Iterator[NavRecord]:
         for st in states:
             inc = self._pending.popleft()
             # degraded: across lost increments, or after a stretch of unknown motion (a module restart)
-            after_gap = self._t_end is not None and inc.t0 > self._t_end + 1e-3
+            after_gap = self._t_end is not None and inc.t0 > self._t_end + self.cfg.restart_tolerance
+            if after_gap:
+                self.coasted["gaps"] += 1
+                self.coasted["seconds"] += inc.t0 - self._t_end
             self._t_end = inc.t1
             quality = "degraded" if inc.merged > 1 or after_gap else "navigating"
             yield NavRecord(inc.t1, st, quality, inc.merged, inc.seq,

@@ -118,6 +118,8 @@ class HostRun:
             "navigation_records": self.track.count,
         }
         out.update(self.live)
+        if self.navigator is not None and self.navigator.coasted["gaps"]:
+            out["coasted"] = dict(self.navigator.coasted)
         fixes = self.navigator.gnss_fixes if self.navigator is not None else None
         if fixes and fixes["given"]:
             out["gnss_fixes"] = fixes

@@ -86,6 +86,12 @@ def rest_period(rec: Recording, rate: float = np.deg2rad(20.0)) -> float:
     return float(rec.t[moving[0]] - rec.t[0]) if len(moving) else float(rec.t[-1] - rec.t[0])
 
 
+def levelling_period(rec: Recording) -> float:
+    """Seconds the module and the host level over: the rest before the drive, less
+    :data:`LEVEL_MARGIN_S`, from 0.5 to 9 s."""
+    return max(min(rest_period(rec) - LEVEL_MARGIN_S, 9.0), 0.5)
+
+
 def wheel_side(rec: Recording) -> str:
     """The mount kind of a wheel record, from the data: over a drive forward the right wheel
     turns negatively about its outward axle (sensor z), the left one positively."""
@@ -100,7 +106,7 @@ def recorded_traffic(rec: Recording, mount: Mount) -> tuple[Iterator[can.Message
     would send: its increments up to the last sample, then a restart (the next boot count) with
     the angle from gravity again, while the wheel turns. The host coasts across.
     """
-    rest = max(min(rest_period(rec) - LEVEL_MARGIN_S, 9.0), 0.5)
+    rest = levelling_period(rec)
     pieces = []
     for boot, (a, b) in enumerate(rec.pieces):
         samples = recorded_samples(rec, a, b)

@@ -62,7 +62,7 @@ def _host_setup(args: argparse.Namespace, log: Path | None):
         args.gnss, args.gnss_time_offset, _progress, log=log, scenario_file=args.scenario_file,
         mount=args.mount, lat_deg=args.lat, lon_deg=args.lon, alt_m=args.alt, heading_deg=args.heading,
         aiding=args.aiding, gnss_until=args.gnss_until, wheel_radius=args.wheel_radius,
-        heading_from_gnss=args.heading_from_gnss)
+        heading_from_gnss=args.heading_from_gnss, imu=args.imu)
     reference = args.reference or truth
     return cfg, Reference.from_csv(reference) if reference else None, fixes
 
@@ -76,6 +76,28 @@ def _finish(args: argparse.Namespace, run, ref, source: str) -> int:
     if line:
         print(f"rotmod {args.command}: {line}", file=sys.stderr)
     return status
+
+
+def _cmd_record(args: argparse.Namespace) -> int:
+    from module_fw.recorded_drive import write_recorded_drive
+    from module_fw.recording_layout import CsvLayout, read_layout
+
+    if args.format == "csv" and not args.layout:
+        raise UsageError("--format csv needs --layout FILE (its columns, units and spin axis: docs/robustness.md)")
+    if args.format == "wid":
+        from evaluation.wid.reader import read_wid as read
+    else:
+        read = partial(read_layout, layout=CsvLayout.from_toml(args.layout))
+    drive = write_recorded_drive(read(args.file), args.out, args.wheel_radius, args.imu)
+    print("\n".join(drive.lines()))
+    return _defects(args, drive.defects.total, f"{args.file}: recording defects: {drive.defects.summary()}")
+
+
+def _defects(args: argparse.Namespace, count: int, line: str) -> int:
+    """0, or 3 with ``--strict``, after warning of ``count`` defects (none: silent)."""
+    if count:
+        print(f"rotmod {args.command}: {line}", file=sys.stderr)
+    return 3 if count and args.strict else 0
 
 
 def _cmd_navigate(args: argparse.Namespace) -> int:
@@ -140,11 +162,15 @@ def _cmd_wid(args: argparse.Namespace) -> int:
     from evaluation.wid.run import WidOptions, run_trial, run_wheel
 
     opts = WidOptions(args.aiding, args.wheel_radius, args.gnss_sigma, args.gnss_whole_drive,
-                      args.clock_align, args.clock_offset)
+                      args.clock_align, args.clock_offset, args.imu)
     if args.wheel == "all":
-        return 1 if run_trial(args.trial, args.out, opts)[1] else 0
-    run_wheel(args.trial, args.wheel, args.out, opts)  # a WidError is one line and status 1
-    return 0
+        summary, failed = run_trial(args.trial, args.out, opts)
+        if not summary["figures"]:
+            return 1
+        count = len(failed) + sum(summary["defects"].values())
+        return _defects(args, count, f"{len(failed)} wheel(s) not run, {count - len(failed)} recording defects")
+    rep = run_wheel(args.trial, args.wheel, args.out, opts)  # a WidError is one line and status 1
+    return _defects(args, sum(rep["recording_defects"].values()), "recording defects (see report.json)")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -47,6 +47,7 @@ POSITIVE, FINITE = number(float, 0.0, 1e6, lo_open=True), number(float, -1e9, 1e
 SEEDS, NODE_ID = number(int, 1, 10000), number(int, 1, 127)
 RADIUS, DURATION = number(float, 0.05, 2.0), number(float, 20.0, 4 * 3600.0)  #: wheel radius, m; record, s
 AIDING = list(vocab.AIDING_MODES)
+STRICT = "exit status 3 when any input was rejected or unreadable"
 AIDING_HELP = ("the aiding filter: none (the paper's SINS), unaided (stops only), constrained (+ NHC and "
                "odometry), aided (+ GNSS)")
 
@@ -82,15 +83,16 @@ def _host(p: argparse.ArgumentParser) -> None:
          ("--reference", str, None, "reference track CSV (t_s,lat_deg,lon_deg,h_m) for error figures"),
          ("--lat", number(float, -90.0, 90.0), None, "start latitude, deg"),
          ("--lon", number(float, -180.0, 180.0), None, "start longitude, deg"),
-         ("--alt", number(float, -1000.0, 20000.0), 0.0, "start height, m"),
-         ("--heading", number(float, -360.0, 360.0), 0.0, "start heading, deg"),
+         ("--alt", number(float, -1000.0, 20000.0), None, "start height, m (default 0)"),
+         ("--heading", number(float, -360.0, 360.0), None, "start heading, deg (default 0)"),
+         ("--imu", vocab.IMU_PRESETS, None, "the IMU's filter preset (docs/robustness.md)"),
          ("--aiding", AIDING, None, AIDING_HELP + "; default: all the inputs allow (aided with --gnss)"),
          ("--gnss", str, None, "GNSS positions: a CSV (t_s,lat_deg,lon_deg,h_m) or an NMEA 0183 file"),
          ("--gnss-until", number(float, 0.0, 1e7), None, "use GNSS up to this module time, s"),
          ("--gnss-time-offset", FINITE, 0.0, "module time minus GNSS time, s (NMEA: from its first fix)"),
          ("--wheel-radius", RADIUS, None, "nominal rolling radius, m"),
          ("--heading-from-gnss", bool, False, "the heading from the GNSS course once moving"),
-         ("--strict", bool, False, "exit status 3 when any input was rejected or unreadable"))
+         ("--strict", bool, False, STRICT))
 
 
 def _bus(p: argparse.ArgumentParser) -> None:
@@ -112,7 +114,14 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario(p)
     _add(p, ("--out", folder, "out/simulate", "output folder"),
          ("--log-format", vocab.LOG_FORMATS, "log", "the module log's format: candump, asc, blf, mf4, ..."))
-    p = sub.add_parser("navigate", help="the host offline on a log (candump .log, .asc, .blf)")
+    p = sub.add_parser("record", help="a wheel IMU file (any CSV through a layout, or WID's) as the module's log")
+    p.add_argument("file")
+    _add(p, ("--format", ("csv", "wid"), "csv", "csv: through --layout; wid: a WID IMUk.csv"),
+         ("--layout", str, None, "csv: a TOML file naming the columns, units, spin axis and rate"),
+         ("--wheel-radius", RADIUS, 0.3, "rolling radius, m"),
+         ("--imu", vocab.IMU_PRESETS, None, "filter preset"),
+         ("--out", folder, "out/record", "output folder"), ("--strict", bool, False, STRICT))
+    p = sub.add_parser("navigate", help="the host offline on a log (candump .log, .asc, .blf, ...)")
     p.add_argument("log")
     _add(p, ("--out", folder, "out/navigate", "output folder"))
     _host(p)
@@ -159,6 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
          ("--gnss-whole-drive", bool, False, "GNSS throughout (a calibration run)"),
          ("--clock-align", ("fit", "threshold"), "fit", "IMU/GNSS clocks: fitted, or the first 0.3 m"),
          ("--clock-offset", number(float, -1e6, 1e6), None, "the IMU/GNSS clock offset when known, s"),
+         ("--imu", vocab.IMU_PRESETS, "xsens-dot", "filter preset"), ("--strict", bool, False, STRICT),
          ("--out", folder, "out/wid", "output folder"))
     return parser
 

@@ -53,10 +53,6 @@ RADIUS_SIGMA = 0.01
 #: m: the antenna's lever arm to the wheel hub is not in the dataset; a roof antenna amid a car
 #: of this size (wheelbase 2.6 m, track 1.45 m: the Roomster's) is about 1.5 m from every hub
 LEVER_SIGMA = 1.5
-#: rad/sqrt(s): the filter's attitude noise density on these drives, half its default (which also
-#: covers the platform mounts' vibration and uneven turns); chosen on the two trials there are, so
-#: a third drive would be its first test (the sensitivity: CHANGELOG.md, 0.1.0)
-GYRO_NOISE = np.deg2rad(0.1)
 CLOCK_ALIGNMENTS = ("fit", "threshold")  #: how :meth:`WidReference.load` may align the clocks
 GNSS_UNTIL_SPEED = 2.0  #: m/s: GNSS is used until one second after the car first exceeds this
 SPEED_WINDOW = 50  #: GNSS rows (0.5 s) the speed is smoothed over
@@ -158,16 +154,14 @@ class WidReference:
         t_fast = float(grid[fast[0]]) if len(fast) else float(t[-1])
         return cls(fixes, track, path, offset, t_move, t_fast + 1.0, lat0, lon0, alt0, heading)
 
-    def nav_config(self, mount: str, rest_s: float, wheel_radius: float, aiding: str, sigma_h: float
-                   ) -> NavConfig:
-        """The host's configuration: encoder-less wheel, levelled on the rest before the drive."""
-        return NavConfig(mount=mount, lat=self.lat, lon=self.lon, alt=self.alt, heading=self.heading,
-                         heading_sigma=HEADING_SIGMA,
-                         align_s=max(min(rest_s - 0.5, 9.0), 0.5), updates=AIDING_MODES[aiding],
-                         gnss_until=self.gnss_until_s, index_sensor=False, wheel_radius=wheel_radius,
-                         wheel_radius_sigma=RADIUS_SIGMA,
-                         gnss_sigma_h=sigma_h, gnss_time_sigma=GNSS_TIME_SIGMA, gnss_lever_sigma=LEVER_SIGMA,
-                         gyro_noise=GYRO_NOISE)
+    def nav_config(self, recorded: NavConfig, aiding: str, sigma_h: float) -> NavConfig:
+        """The host's configuration: the recorded drive's (``recorded``: the encoder-less wheel,
+        levelled on the rest before the drive), started where the GNSS says, with its window."""
+        return dataclasses.replace(recorded, lat=self.lat, lon=self.lon, alt=self.alt, heading=self.heading,
+                                   heading_sigma=HEADING_SIGMA, updates=AIDING_MODES[aiding],
+                                   gnss_until=self.gnss_until_s, wheel_radius_sigma=RADIUS_SIGMA,
+                                   gnss_sigma_h=sigma_h, gnss_time_sigma=GNSS_TIME_SIGMA,
+                                   gnss_lever_sigma=LEVER_SIGMA)
 
     def score(self, records: list[NavRecord] | Track) -> tuple[dict, NDArray]:
         """The scorer's figures against the GNSS track (interpolated at the records' times), the

@@ -16,14 +16,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from dbc import candump
 from evaluation.wid.reader import read_wid
 from evaluation.wid.reference import WidReference, chassis_yaw, rear_pair, steering_departure
 from host_stack.front_end import LogFile
 from host_stack.outputs import write_json
 from host_stack.pipeline import run_host
-from module_fw.recording import recorded_traffic, rest_period, wheel_distance, wheel_side
-from rotmod.mount import Mount
+from module_fw.recorded_drive import write_recorded_drive
+from module_fw.recording import wheel_distance
 
 WHEELS = ("IMU1", "IMU2", "IMU3", "IMU4")  #: a trial's wheel IMU files
 #: m: the WID car's effective rolling radius as its dataset states it (1.81 m a revolution)
@@ -40,6 +39,7 @@ class WidOptions:
     gnss_whole_drive: bool = False  #: GNSS throughout (a calibration run), not only at the start
     clock_align: str = "fit"  #: :data:`evaluation.wid.reference.CLOCK_ALIGNMENTS`
     clock_offset: float | None = None  #: s, the IMU-to-GNSS clock offset when known
+    imu: str = "xsens-dot"  #: the host's filter preset (:data:`rotmod.nav.imu_presets.HOST_PRESETS`)
 
 
 class WidError(ValueError):
@@ -68,11 +68,11 @@ def run_wheel(trial: str | Path, wheel: str, out: str | Path, opts: WidOptions =
     rolled = wheel_distance(rec, opts.wheel_radius)
     ref = WidReference.load(trial / "GNSS.csv", rec.t, rolled, opts.gnss_sigma, opts.clock_align,
                             opts.clock_offset)
-    side = wheel_side(rec)
-    frames, _ = recorded_traffic(rec, Mount(kind=side))
-    out.mkdir(parents=True, exist_ok=True)
-    n = candump.write_log(frames, out / "module.log")
-    cfg = ref.nav_config(side, rest_period(rec), opts.wheel_radius, opts.aiding, opts.gnss_sigma)
+    drive = write_recorded_drive(rec, out, opts.wheel_radius, opts.imu)  # the path of 'rotmod record'
+    side, n = drive.cfg.mount, drive.frames
+    if rec.defects.total:
+        say(f"{trial.name} {wheel}: recording defects: {rec.defects.summary()}")
+    cfg = ref.nav_config(drive.cfg, opts.aiding, opts.gnss_sigma)
     if opts.gnss_whole_drive:
         cfg = dataclasses.replace(cfg, gnss_until=math.inf)
     run = run_host(LogFile(out / "module.log"), cfg, out / "host", fixes=ref.fixes, keep_records=False)
@@ -80,7 +80,7 @@ def run_wheel(trial: str | Path, wheel: str, out: str | Path, opts: WidOptions =
         raise WidError(f"{path}: nothing navigated")
     figures, hz = ref.score(run.track)
     report = {"trial": trial.name, "wheel": wheel, "mount": side, "frames": n, "aiding": opts.aiding,
-              **figures, **run.navigator.wheel_estimates}
+              "imu": opts.imu, **figures, **run.navigator.wheel_estimates, **drive.report()}
     chassis = chassis if chassis is not None else trial_chassis_yaw(trial)
     if chassis is not None:  # the chassis IMU, on the wheels' clock: does this wheel steer?
         departure = steering_departure(run.track, *chassis, cfg.gnss_until)
@@ -101,7 +101,7 @@ def run_trial(trial: str | Path, out: str | Path, opts: WidOptions = WidOptions(
     (non-steering) wheels, each wheel's departure from the chassis yaw, its side and figures.
     Returns that summary and the wheels that failed, with why (the others go on)."""
     trial, out = Path(trial), Path(out)
-    departure, side, figures, failed = {}, {}, {}, {}
+    departure, side, figures, failed, defects = {}, {}, {}, {}, {}
     chassis = trial_chassis_yaw(trial)
     for wheel in WHEELS:
         try:
@@ -113,6 +113,7 @@ def run_trial(trial: str | Path, out: str | Path, opts: WidOptions = WidOptions(
         departure[wheel] = report.get("steering_departure_deg", float("nan"))
         side[wheel] = report["mount"]
         figures[wheel] = {k: report[k] for k in ("final_pct", "max_pct", "final_m", "max_m", "rms_m")}
+        defects[wheel] = sum(report["recording_defects"].values())
     rear = rear_pair(departure, side)
     if rear:
         front = sorted(set(departure) - set(rear))
@@ -120,6 +121,6 @@ def run_trial(trial: str | Path, out: str | Path, opts: WidOptions = WidOptions(
             f"{', '.join(f'{departure[w]:.1f}' for w in rear)} deg RMS from the chassis IMU's yaw, the "
             f"steered {', '.join(front)} {', '.join(f'{departure[w]:.1f}' for w in front)} deg")
     summary = {"rear": rear, "steering_departure_deg": departure, "mount": side, "figures": figures,
-               "failed": failed}
+               "failed": failed, "defects": defects}
     write_json(out / "wheels.json", summary)
     return summary, failed

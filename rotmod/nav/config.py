@@ -15,6 +15,7 @@ from scipy.spatial.transform import Rotation
 
 from rotmod.mount import Mount
 from rotmod.nav.policy import UPDATES, MountPolicy
+from rotmod.vocabulary import IMU_PRESETS
 
 
 @dataclass(frozen=True)
@@ -67,9 +68,13 @@ class NavConfig:
     #: (``FilterSettings.gyro_noise``, which carries what the model leaves out: vibration, uneven
     #: turns, a real road)
     gyro_noise: float | None = None
+    #: the IMU's filter preset (:data:`rotmod.nav.imu_presets.HOST_PRESETS`; None: the defaults)
+    imu: str | None = None
 
     def __post_init__(self) -> None:
         Mount(kind=self.mount)  # an unknown mount kind raises here
+        if self.imu is not None and self.imu not in IMU_PRESETS:
+            raise ValueError(f"unknown IMU {self.imu!r}; choose one of {', '.join(IMU_PRESETS)}")
         unknown = set(self.updates) - set(UPDATES)
         if unknown:
             raise ValueError(f"unknown update(s) {sorted(unknown)}; choose from {list(UPDATES)}")

@@ -54,6 +54,7 @@ from rotmod.nav.ekf import (
     bias_map,
 )
 from rotmod.nav.gnss_aiding import GnssAiding
+from rotmod.nav.imu_presets import preset_settings
 from rotmod.nav.policy import MountPolicy
 from rotmod.nav.strapdown import Strapdown
 from rotmod.reorientation import SEQUENCES
@@ -66,9 +67,10 @@ CLOSURE_SLOTS = max(len(positions) for positions in SEQUENCES.values())
 
 
 def filter_settings(cfg: NavConfig, settings: FilterSettings = DEFAULT_SETTINGS) -> FilterSettings:
-    """The filter's settings for ``cfg``: its heading, radius and noise, and without an index sensor
-    the axis gyro's scale and bias left to the filter (no closure finds them)."""
-    settings = dataclasses.replace(settings, heading=cfg.heading_sigma, radius_scale=cfg.wheel_radius_sigma)
+    """The filter's settings for ``cfg``: its IMU's preset, heading, radius and noise, and without an
+    index sensor the axis gyro's scale and bias left to the filter (no closure finds them)."""
+    settings = dataclasses.replace(preset_settings(cfg.imu, settings), heading=cfg.heading_sigma,
+                                   radius_scale=cfg.wheel_radius_sigma)
     if cfg.odometry_sigma is not None:
         settings = dataclasses.replace(settings, odometry=cfg.odometry_sigma)
     if cfg.gyro_noise is not None:

@@ -302,7 +302,8 @@ def write_reference_files(sc: Scenario, out_dir: str | Path) -> dict[str, Path]:
             "gnss": write_track_csv(out / "gnss.csv", g["t"], g["lat"], g["lon"], g["alt"])}
 
 
-SCENARIO_KEYS = ("name", "seed", "frames", "host", "truth")
+#: a scenario.json's keys (``recording``: a recorded drive's defects, :mod:`module_fw.recorded_drive`)
+SCENARIO_KEYS = ("name", "seed", "frames", "host", "truth", "recording")
 
 
 def write_scenario_file(sc: Scenario, path: str | Path, frames: int, truth_file: str = "truth.csv") -> Path:
