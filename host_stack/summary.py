@@ -32,8 +32,8 @@ def report_lines(rep: dict, shown_unreadable: int = 5) -> list[str]:
         lines.append(f"frames the kernel dropped for the host's socket (receive buffer full): "
                      f"{rep['kernel_drops']}")
     if "coasted" in rep:
-        lines.append(f"coasted across {rep['coasted']['gaps']} stretch(es) of unknown motion (a restart, a gap "
-                     f"in the samples), {rep['coasted']['seconds']:.2f} s in all")
+        lines.append(f"coasted across {rep['coasted']['gaps']} stretch(es) of unknown motion (a restart, "
+                     f"a gap in the samples), {rep['coasted']['seconds']:.2f} s in all")
     if rep.get("increments_dropped"):
         lines.append(f"increments kept out: {rep['increments_dropped']}")
     lines += [f"  {line}" for line in rep["unreadable_lines"][:shown_unreadable]]

@@ -83,7 +83,7 @@ def _cmd_record(args: argparse.Namespace) -> int:
     from module_fw.recording_layout import CsvLayout, read_layout
 
     if args.format == "csv" and not args.layout:
-        raise UsageError("--format csv needs --layout FILE (its columns, units and spin axis: docs/robustness.md)")
+        raise UsageError("--format csv needs --layout FILE (columns, units, spin axis: docs/robustness.md)")
     if args.format == "wid":
         from evaluation.wid.reader import read_wid as read
     else:
@@ -168,7 +168,8 @@ def _cmd_wid(args: argparse.Namespace) -> int:
         if not summary["figures"]:
             return 1
         count = len(failed) + sum(summary["defects"].values())
-        return _defects(args, count, f"{len(failed)} wheel(s) not run, {count - len(failed)} recording defects")
+        line = f"{len(failed)} wheel(s) not run, {count - len(failed)} recording defect(s)"
+        return _defects(args, count, line)
     rep = run_wheel(args.trial, args.wheel, args.out, opts)  # a WidError is one line and status 1
     return _defects(args, sum(rep["recording_defects"].values()), "recording defects (see report.json)")
 

@@ -46,7 +46,8 @@ def test_a_repeated_and_a_backward_time_stamp_drop_their_rows():
     sc = _screen(t, v, lines)
     c = sc.defects.counts
     assert c["repeated_time"] == 1 and c["time_backwards"] == 2 and c["gap"] == 0
-    assert sc.defects.first["repeated_time"] == "f.csv:53" and sc.defects.first["time_backwards"] == "f.csv:202"
+    assert sc.defects.first["repeated_time"] == "f.csv:53"
+    assert sc.defects.first["time_backwards"] == "f.csv:202"
     assert not {51, 200, 300} & set(sc.keep) and np.all(np.diff(t[sc.keep]) > 0)
 
 
@@ -102,7 +103,8 @@ def test_a_layout_reads_any_columns_units_and_spin_axis(tmp_path):
     path.write_text("\n".join(rows) + "\n")
     rec = read_layout(path, CsvLayout(**{**lay.__dict__, "delimiter": ";"}))
     assert rec.defects.counts["non_finite"] == 1 and rec.defects.first["non_finite"] == f"{path}:11"
-    assert np.allclose(rec.gyro, [0.0, 0.0, math.pi / 2]) and np.allclose(np.linalg.norm(rec.accel, axis=1), 9.80665)
+    assert np.allclose(rec.gyro, [0.0, 0.0, math.pi / 2])
+    assert np.allclose(np.linalg.norm(rec.accel, axis=1), 9.80665)
     assert np.isclose(rec.t[-1], 0.49)
 
 
