@@ -14,6 +14,8 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from evaluation.field_test import MODES as FIELD_MODES
 from evaluation.static_test import AXES, CONFIGS, FIGURES, PAPER
 
@@ -115,6 +117,50 @@ def wid_section(out: Path) -> list[str]:
     return lines + [""]
 
 
+def damaged_section(out: Path) -> list[str]:
+    """The WID trials damaged in every way (:mod:`evaluation.wid.damage`), and the gap alone moved
+    along the drive, against the clean runs."""
+    lines = ["## Damaged recordings (`make results`: `python -m evaluation.wid.damage`, then `rotmod wid`)", ""]
+    trials = sorted(p.parent for p in (out / "wid-damaged").glob("*/wheels.json"))
+    if not trials:
+        return lines + ["Not measured: run `make results`.", ""]
+    lines += ["Every wheel file of the trial with a row of NaN and -Inf, a repeated row, a time stamp going "
+              "back, a saturated gyro sample, a 1.58 s gap at 55 % of its rows and half the sample rate over "
+              "its last fifth; each defect counted once per file (trial10's IMU3 and IMU4 hold two rows of "
+              "NaN as recorded). The rear wheels, end and maximum error in % of distance:", "",
+              "| trial | wheel | clean end % | damaged end % | clean max % | damaged max % | defects |",
+              "|---|---|---|---|---|---|---|"]
+    for trial in trials:
+        hurt = json.loads((trial / "wheels.json").read_text())
+        clean = _load(out / "wid" / trial.name / "wheels.json")
+        for wheel in (clean or hurt)["rear"]:
+            c = clean["figures"].get(wheel) if clean else None
+            d = hurt["figures"].get(wheel)
+            if d is None:
+                lines.append(f"| {trial.name} | {wheel} | | not run: {hurt['failed'].get(wheel, '')} | | | |")
+                continue
+            rep = json.loads((trial / wheel / "report.json").read_text())
+            found = ", ".join(f"{k} {v}" for k, v in rep["recording_defects"].items() if v)
+            ce, cm = (f"{c['final_pct']:.2f}", f"{c['max_pct']:.2f}") if c else ("-", "-")
+            lines.append(f"| {trial.name} | {wheel} | {ce} | {d['final_pct']:.2f} | {cm} | {d['max_pct']:.2f} | "
+                         f"{found} |")
+    sweeps = sorted((out / "wid-damaged").glob("*/gap_sweep.json"))
+    if sweeps:
+        first = json.loads(sweeps[0].read_text())
+        lines += ["", f"The {first['gap_s']} s gap alone, at each share of the rows: the end error, % of distance "
+                  "(across a gap the motion is unknown; the host coasts at the last speed and turn rate, "
+                  "so what a gap costs depends on what the car did in it):", "",
+                  "| trial | wheel | " + " | ".join(f"gap at {s:.0%}" for s in first["shares"]) + " | median |",
+                  "|---|---|" + "---|" * (len(first["shares"]) + 1)]
+        for path in sweeps:
+            sw = json.loads(path.read_text())
+            for wheel, figs in sw["wheels"].items():
+                ends = [f[0] for f in figs]
+                lines.append(f"| {sw['trial']} | {wheel} | " + " | ".join(f"{e:.2f}" for e in ends)
+                             + f" | {float(np.median(ends)):.2f} |")
+    return lines + [""]
+
+
 def bench_section(out: Path) -> list[str]:
     """What ``make bench`` printed, as it printed it."""
     lines = ["## Benchmarks (`make bench`)", ""]
@@ -164,7 +210,7 @@ def render(out: Path) -> str:
              "below wrote under `out/`; do not edit by hand. Simulated figures are medians over seeds. What "
              "the figures mean: [design.md](design.md), \"Evaluation\"; their history: "
              "[CHANGELOG.md](../CHANGELOG.md).", ""]
-    for section in (field_section, wid_section, static_section, bench_section):
+    for section in (field_section, wid_section, damaged_section, static_section, bench_section):
         lines += section(out)
     return "\n".join(lines)
 

@@ -114,7 +114,7 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario(p)
     _add(p, ("--out", folder, "out/simulate", "output folder"),
          ("--log-format", vocab.LOG_FORMATS, "log", "the module log's format: candump, asc, blf, mf4, ..."))
-    p = sub.add_parser("record", help="a wheel IMU file (a CSV through a layout, or WID's) as the module's log")
+    p = sub.add_parser("record", help="a wheel IMU file (a CSV through a layout, or WID's) as a module log")
     p.add_argument("file")
     _add(p, ("--format", ("csv", "wid"), "csv", "csv: through --layout; wid: a WID IMUk.csv"),
          ("--layout", str, None, "csv: a TOML file naming the columns, units, spin axis and rate"),
