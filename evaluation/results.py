@@ -120,7 +120,7 @@ def wid_section(out: Path) -> list[str]:
 def damaged_section(out: Path) -> list[str]:
     """The WID trials damaged in every way (:mod:`evaluation.wid.damage`), and the gap alone moved
     along the drive, against the clean runs."""
-    lines = ["## Damaged recordings (`make results`: `python -m evaluation.wid.damage`, then `rotmod wid`)", ""]
+    lines = ["## Damaged recordings (`python -m evaluation.wid.damage`, then `rotmod wid`)", ""]
     trials = sorted(p.parent for p in (out / "wid-damaged").glob("*/wheels.json"))
     if not trials:
         return lines + ["Not measured: run `make results`.", ""]
@@ -142,15 +142,17 @@ def damaged_section(out: Path) -> list[str]:
             rep = json.loads((trial / wheel / "report.json").read_text())
             found = ", ".join(f"{k} {v}" for k, v in rep["recording_defects"].items() if v)
             ce, cm = (f"{c['final_pct']:.2f}", f"{c['max_pct']:.2f}") if c else ("-", "-")
-            lines.append(f"| {trial.name} | {wheel} | {ce} | {d['final_pct']:.2f} | {cm} | {d['max_pct']:.2f} | "
-                         f"{found} |")
+            lines.append(f"| {trial.name} | {wheel} | {ce} | {d['final_pct']:.2f} | {cm} | "
+                         f"{d['max_pct']:.2f} | {found} |")
     sweeps = sorted((out / "wid-damaged").glob("*/gap_sweep.json"))
     if sweeps:
         first = json.loads(sweeps[0].read_text())
-        lines += ["", f"The {first['gap_s']} s gap alone, at each share of the rows: the end error, % of distance "
+        lines += ["", f"The {first['gap_s']} s gap alone, at each share of the rows: the end error, % of "
+                  "distance "
                   "(across a gap the motion is unknown; the host coasts at the last speed and turn rate, "
                   "so what a gap costs depends on what the car did in it):", "",
-                  "| trial | wheel | " + " | ".join(f"gap at {s:.0%}" for s in first["shares"]) + " | median |",
+                  "| trial | wheel | " + " | ".join(f"gap at {s:.0%}" for s in first["shares"])
+                  + " | median |",
                   "|---|---|" + "---|" * (len(first["shares"]) + 1)]
         for path in sweeps:
             sw = json.loads(path.read_text())

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from evaluation.wid.reader import WID_LAYOUT
-from module_fw.recording_layout import GYRO_UNITS, CsvLayout
 from module_fw.recording_defects import DEFECT_REASONS
+from module_fw.recording_layout import GYRO_UNITS, CsvLayout
 from rotmod.earth import G0
 from rotmod_cli.main import main
 
@@ -67,8 +67,10 @@ def test_another_loggers_file_navigates_exactly_as_the_wid_path(tmp_path):
     assert same >= len(frames_a) - 2, len(frames_a) - same  # g to m/s^2 may move a last bit
     start = ["--lat", "32.77", "--lon", "35.02", "--aiding", "constrained"]
     for d in ("wid", "csv"):
-        assert main(["navigate", str(tmp_path / d / "module.log"), *start, "--out", str(tmp_path / d / "nav")]) == 0
-    nav_a, nav_b = (np.genfromtxt(tmp_path / d / "nav" / "nav.csv", delimiter=",", names=True) for d in ("wid", "csv"))
+        assert main(["navigate", str(tmp_path / d / "module.log"), *start, "--out", str(tmp_path / d / "nav")
+                     ]) == 0
+    nav_a, nav_b = (np.genfromtxt(tmp_path / d / "nav" / "nav.csv", delimiter=",", names=True)
+                    for d in ("wid", "csv"))
     assert len(nav_a) > 250
     assert np.allclose(nav_a["lat_deg"], nav_b["lat_deg"], rtol=0, atol=1e-9)  # 0.1 mm
     assert np.allclose(nav_a["lon_deg"], nav_b["lon_deg"], rtol=0, atol=1e-9)
