@@ -86,3 +86,23 @@ def test_scenario_json_is_strict_in_degrees_and_round_trips():
     assert back.gnss_until == math.inf and back.updates == ("zupt",)
     with pytest.raises(ValueError, match="lat"):
         config_from_json({"lat": 0.5})  # radians under the old name: refused, not misread
+
+
+def test_the_hosts_imu_presets_name_the_simulators_and_set_the_filter():
+    from rotmod.nav.ekf import FilterSettings
+    from rotmod.nav.imu_presets import HOST_PRESETS
+    from rotmod.nav.navigator import filter_settings
+
+    assert set(HOST_PRESETS) == set(IMU_PRESETS)
+    fields = {f.name for f in dataclasses.fields(FilterSettings)}
+    assert all(set(p) <= fields for p in HOST_PRESETS.values())
+    base = filter_settings(NavConfig())
+    lsm = filter_settings(NavConfig(imu="lsm9ds1"))
+    assert math.isclose(lsm.gyro_bias, math.radians(10.0)) and lsm.gyro_bias > base.gyro_bias
+    assert filter_settings(NavConfig(imu="mti1")) == base
+    dot = NavConfig(imu="xsens-dot")
+    assert math.isclose(filter_settings(dot).gyro_noise, math.radians(0.1))
+    own = dataclasses.replace(dot, gyro_noise=1e-3)  # a configuration's own noise wins
+    assert math.isclose(filter_settings(own).gyro_noise, 1e-3)
+    with pytest.raises(ValueError, match="unknown IMU 'bmi'"):
+        NavConfig(imu="bmi")
