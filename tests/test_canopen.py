@@ -51,10 +51,12 @@ def test_boot_up_heartbeat_and_application_frames_only_when_operational(link):
     frames = _frames(spy, 1.0)
     assert [m for m in frames if m.arbitration_id == 0x11F]  # status flows
     master.nmt("stop")
-    time.sleep(0.1)
-    frames = _frames(spy, 0.6)
-    assert not [m for m in frames if 0x110 <= m.arbitration_id <= 0x124]
-    assert all(m.data[0] == 4 for m in frames if m.arbitration_id == 0x721)  # stopped
+    frames = _frames(spy, 0.8)
+    # frames already on their way when the stop came may still arrive: none after its first heartbeat
+    stopped = next(i for i, m in enumerate(frames) if m.arbitration_id == 0x721 and m.data[0] == 4)
+    after = frames[stopped:]
+    assert not [m for m in after if 0x110 <= m.arbitration_id <= 0x124]
+    assert all(m.data[0] == 4 for m in after if m.arbitration_id == 0x721)  # stopped
     master.nmt("start")
     assert [m for m in _frames(spy, 0.6) if m.arbitration_id == 0x11F]
 
