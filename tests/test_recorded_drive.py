@@ -61,10 +61,8 @@ def test_another_loggers_file_navigates_exactly_as_the_wid_path(tmp_path):
     assert main(["record", str(other), "--layout", str(tmp_path / "layout.toml"),
                  "--out", str(tmp_path / "csv")]) == 0
     a, b = (tmp_path / d / "module.log" for d in ("wid", "csv"))
-    frames_a, frames_b = a.read_text().splitlines(), b.read_text().splitlines()
-    assert len(frames_a) > 4000
-    same = sum(x == y for x, y in zip(frames_a, frames_b, strict=True))
-    assert same >= len(frames_a) - 2, len(frames_a) - same  # g to m/s^2 may move a last bit
+    assert len(a.read_text().splitlines()) > 4000
+    assert a.read_bytes() == b.read_bytes()  # the same frames, bit for bit
     start = ["--lat", "32.77", "--lon", "35.02", "--aiding", "constrained"]
     for d in ("wid", "csv"):
         assert main(["navigate", str(tmp_path / d / "module.log"), *start, "--out", str(tmp_path / d / "nav")
@@ -72,8 +70,8 @@ def test_another_loggers_file_navigates_exactly_as_the_wid_path(tmp_path):
     nav_a, nav_b = (np.genfromtxt(tmp_path / d / "nav" / "nav.csv", delimiter=",", names=True)
                     for d in ("wid", "csv"))
     assert len(nav_a) > 250
-    assert np.allclose(nav_a["lat_deg"], nav_b["lat_deg"], rtol=0, atol=1e-9)  # 0.1 mm
-    assert np.allclose(nav_a["lon_deg"], nav_b["lon_deg"], rtol=0, atol=1e-9)
+    assert np.array_equal(nav_a["lat_deg"], nav_b["lat_deg"])
+    assert np.array_equal(nav_a["lon_deg"], nav_b["lon_deg"])
     meta = json.loads((tmp_path / "csv" / "scenario.json").read_text())
     assert meta["host"]["mount"] == "wheel-right" and meta["host"]["index_sensor"] is False
     assert meta["recording"]["recording_defects"] == dict.fromkeys(DEFECT_REASONS, 0)
