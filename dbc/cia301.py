@@ -14,6 +14,7 @@ from enum import IntEnum
 class SdoAbort(IntEnum):
     """SDO abort codes (CiA 301, 7.2.4.3.17) and their meaning for a user."""
 
+    INVALID_COMMAND = 0x05040001
     WRITE_ONLY = 0x06010001
     READ_ONLY = 0x06010002
     NO_OBJECT = 0x06020000
@@ -31,6 +32,7 @@ class SdoAbort(IntEnum):
 
 
 _MEANING = {
+    SdoAbort.INVALID_COMMAND: "command not valid now (no such transfer in progress)",
     SdoAbort.WRITE_ONLY: "write-only",
     SdoAbort.READ_ONLY: "read-only",
     SdoAbort.NO_OBJECT: "no such object",

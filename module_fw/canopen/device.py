@@ -50,6 +50,7 @@ from module_fw.canopen import limits, objects
 from module_fw.canopen.emcy import EmcyCode, ErrorHistory
 from module_fw.canopen.nmt import NmtSlaveService
 from module_fw.canopen.objects import OperatingMode
+from module_fw.canopen.sdo_server import Cia301SdoServer
 from module_fw.canopen.storage import ParameterStore
 from module_fw.ecu import EcuConfig, ModuleEcu
 from module_fw.encoder import STATE
@@ -99,11 +100,13 @@ class ModuleDevice:
         self.network = canopen.Network(bus)  # the bus is given: its one Notifier is ours
         self.network.notifier = can.Notifier(bus, self.network.listeners, 0.05)
         self.node = canopen.LocalNode(self.node_id, str(dbc.EDS_PATH))
+        self.node.sdo = Cia301SdoServer(self.node)  # before the network subscribes its requests
         self.network.add_node(self.node)
         self.limits = limits.eds_limits()
         self.storage = ParameterStore(store, self.node)
         self.errors = ErrorHistory(self.node)
-        self.nmt = NmtSlaveService(self.network, self.node, self._reset_application, self_start)
+        self.nmt = NmtSlaveService(self.network, self.node, self._reset_application,
+                                   lambda: self.storage.load(communication_only=True), self_start)
         self.source = source or default_source()
         self.base = base or EcuConfig()
         self.realtime, self.tick = realtime, tick

@@ -1,9 +1,12 @@
 """NMT: boot-up, reset node, reset communication and the state that gates the application.
 
 canopen's ``NmtSlave`` sets the state on a command but leaves a reset in
-INITIALISING; here a reset runs its boot sequence: reset node reloads the
-application's parameters (the stored set, or the defaults), both resets send the
-boot-up message and enter PRE-OPERATIONAL with the heartbeat of 0x1017.
+INITIALISING, and takes command specifiers CiA 301 does not define (0x50, 0x60) for
+states; here the commands are taken by this service alone: an unknown one is ignored, a
+reset runs its boot sequence: reset node reloads the application's parameters (the stored
+set, or the defaults), reset communication the communication parameters (0x1000-0x1FFF)
+to their power-on values; both send one boot-up message and enter PRE-OPERATIONAL with
+the heartbeat of 0x1017.
 """
 
 from __future__ import annotations
@@ -22,12 +25,15 @@ class NmtSlaveService:
     """The device's NMT state machine on top of canopen's ``NmtSlave``."""
 
     def __init__(self, network: canopen.Network, node: canopen.LocalNode,
-                 on_reset_node: Callable[[], None], self_start: bool = False) -> None:
+                 on_reset_node: Callable[[], None], on_reset_communication: Callable[[], None],
+                 self_start: bool = False) -> None:
         self.node = node
         self.on_reset_node = on_reset_node
+        self.on_reset_communication = on_reset_communication
         self.self_start = self_start  #: enter OPERATIONAL after every boot (CiA 302 NMT start-up)
         self.boots = 0
-        network.subscribe(NMT_ID, self._on_command)  # after the LocalNode's own handler
+        network.unsubscribe(NMT_ID, node.nmt.on_command)  # canopen's obeys what CiA 301 does not define
+        network.subscribe(NMT_ID, self._on_command)
 
     @property
     def operational(self) -> bool:
@@ -35,8 +41,11 @@ class NmtSlaveService:
 
     def boot(self, reset_application: bool = True) -> None:
         """Power-up or reset: parameters (on a node reset), boot-up, PRE-OPERATIONAL."""
+        self.node.nmt.stop_heartbeat()  # a heartbeat of INITIALISING would be a second boot-up frame
         if reset_application:
             self.on_reset_node()
+        else:
+            self.on_reset_communication()
         self.node.nmt.send_command(NmtCommand.RESET_NODE)  # INITIALISING: the boot-up message
         self.node.nmt.send_command(NmtCommand.ENTER_PREOPERATIONAL)  # the heartbeat starts
         self.boots += 1
@@ -47,9 +56,11 @@ class NmtSlaveService:
         if len(data) < 2:
             return
         cmd, node_id = struct.unpack_from("BB", data)
-        if node_id not in (self.node.id, 0):
+        if node_id not in (self.node.id, 0) or cmd not in NmtCommand.__members__.values():
             return
         if cmd == NmtCommand.RESET_NODE:
             self.boot(reset_application=True)
         elif cmd == NmtCommand.RESET_COMMUNICATION:
             self.boot(reset_application=False)
+        else:
+            self.node.nmt.send_command(cmd)

@@ -13,6 +13,8 @@ import canopen
 
 from module_fw.canopen.objects import STORED
 
+COMMUNICATION_END = 0x2000  #: the communication profile area is 0x1000 to 0x1FFF
+
 
 class ParameterStore:
     """The module's non-volatile parameter memory."""
@@ -58,13 +60,20 @@ class ParameterStore:
         """Restore defaults: from the next reset on."""
         self.path.unlink(missing_ok=True)
 
-    def load(self) -> None:
-        """At a reset: the defaults (the EDS's, then this build's), then the stored values over them."""
-        self.node.data_store.clear()
+    def load(self, communication_only: bool = False) -> None:
+        """At a reset: the defaults (the EDS's, then this build's), then the stored values over them;
+        ``communication_only`` (a reset communication): only the communication area's, 0x1000-0x1FFF."""
+        def ours(index: int) -> bool:
+            return not communication_only or index < COMMUNICATION_END
+
+        for index in [i for i in self.node.data_store if ours(i)]:
+            del self.node.data_store[index]
         for (index, sub), value in self.defaults.items():
-            self._set(index, sub, value)
+            if ours(index):
+                self._set(index, sub, value)
         if not self.path.exists():
             return
         for key, value in json.loads(self.path.read_text()).items():
             index, sub = (int(x, 16) if i == 0 else int(x) for i, x in enumerate(key.split(".")))
-            self._set(index, sub, value)
+            if ours(index):
+                self._set(index, sub, value)

@@ -1,0 +1,130 @@
+"""The node's SDO server and NMT slave as CiA 301 says, tried with raw frames (no CANopen library on
+the client's side) on the virtual bus: each case an independent master found answered otherwise."""
+
+import struct
+import time
+
+import can
+import pytest
+
+from dbc.cia301 import SdoAbort
+from module_fw.canopen.device import ModuleDevice
+
+NODE = 33
+RX, TX, HB = 0x600 + NODE, 0x580 + NODE, 0x700 + NODE
+
+
+@pytest.fixture
+def raw(tmp_path, request):
+    channel = f"cia301-{request.node.name}"
+    dev_bus = can.Bus(interface="virtual", channel=channel)
+    client = can.Bus(interface="virtual", channel=channel)
+    device = ModuleDevice(dev_bus, tmp_path / "store.json")
+    device.start()
+    time.sleep(0.3)
+    while client.recv(0.05) is not None:  # the boot-up and the first heartbeats
+        pass
+    yield device, client
+    device.stop()
+    for b in (dev_bus, client):
+        b.shutdown()
+
+
+def _ask(client, data: bytes, timeout: float = 1.0) -> bytes:
+    """Send an SDO request; the server's answer (8 bytes)."""
+    client.send(can.Message(arbitration_id=RX, data=data.ljust(8, b"\0"), is_extended_id=False))
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        m = client.recv(0.05)
+        if m is not None and m.arbitration_id == TX:
+            return bytes(m.data)
+    raise AssertionError(f"no answer to {data.hex()}")
+
+
+def _abort(answer: bytes) -> tuple[int, int, int] | None:
+    """(index, sub, code) of an abort frame, or None."""
+    return struct.unpack_from("<HBL", answer, 1) if answer[0] == 0x80 else None
+
+
+def _upload(client, index: int, sub: int) -> bytes:
+    return _ask(client, struct.pack("<BHB", 0x40, index, sub))
+
+
+def _download(client, index: int, sub: int, value: bytes) -> bytes:
+    return _ask(client, struct.pack("<BHB", 0x23 | ((4 - len(value)) << 2), index, sub) + value)
+
+
+def test_a_sub_index_an_object_does_not_have_is_refused(raw):
+    _, client = raw
+    assert _abort(_download(client, 0x1017, 3, struct.pack("<H", 20000))) == (0x1017, 3, SdoAbort.NO_SUBINDEX)
+    assert _abort(_upload(client, 0x1017, 0)) is None
+    assert struct.unpack_from("<H", _upload(client, 0x1017, 0), 4)[0] != 20000  # nothing was written
+    assert _abort(_upload(client, 0x1000, 5)) == (0x1000, 5, SdoAbort.NO_SUBINDEX)
+    inf = struct.pack("<f", float("inf"))
+    assert _abort(_download(client, 0x2000, 243, inf)) == (0x2000, 243, SdoAbort.NO_SUBINDEX)
+    for index, sub in ((0x1010, 2), (0x1010, 14), (0x1010, 41), (0x1011, 83), (0x1011, 205)):
+        assert _abort(_download(client, index, sub, b"save")) == (index, sub, SdoAbort.NO_SUBINDEX)
+    assert _abort(_upload(client, 0x5FFF, 0)) == (0x5FFF, 0, SdoAbort.NO_OBJECT)
+
+
+def test_one_transfer_at_a_time_and_a_stray_segment_is_refused(raw):
+    """An upload between a segmented download's initiate and its segment: the upload is answered
+    from its own object, the segment refused (it wrote into the uploaded object before)."""
+    _, client = raw
+    before = _upload(client, 0x2002, 2)
+    initiate = _ask(client, struct.pack("<BHBL", 0x21, 0x2003, 0, 2))
+    assert initiate[0] == 0x60
+    assert _upload(client, 0x2002, 2) == before  # the new request ends the download
+    segment = _ask(client, bytes([0x00 | ((7 - 2) << 1) | 0x01]) + struct.pack("<H", 500))
+    assert _abort(segment) == (0x2003, 0, SdoAbort.INVALID_COMMAND)
+    assert _upload(client, 0x2002, 2) == before
+    stray = _ask(client, bytes([0x60]))  # an upload segment with no upload in progress
+    assert _abort(stray) is not None and _abort(stray)[2] == SdoAbort.INVALID_COMMAND
+
+
+def test_an_abort_carries_the_requests_own_multiplexer(raw):
+    _, client = raw
+    assert _abort(_upload(client, 0x1017, 0)) is None  # a transfer of another object first
+    too_high = _download(client, 0x2000, 0, struct.pack("<f", 1e6))
+    assert _abort(too_high) == (0x2000, 0, SdoAbort.TOO_HIGH)
+    assert _abort(_download(client, 0x1001, 0, b"\x01"))[:2] == (0x1001, 0)  # read-only: its own index
+    block = _ask(client, struct.pack("<BHBB", 0xA0, 0x2002, 1, 127))  # a block upload: not served
+    assert _abort(block) == (0x2002, 1, SdoAbort.INVALID_COMMAND)
+    assert _abort(_ask(client, struct.pack("<BHB", 0xE0, 0x2003, 0))) == (0x2003, 0, SdoAbort.INVALID_COMMAND)
+
+
+def test_an_expedited_download_without_a_size_takes_the_objects_own(raw):
+    _, client = raw
+    answer = _ask(client, struct.pack("<BHB", 0x22, 0x1017, 0) + struct.pack("<H", 250) + b"\0\0")
+    assert answer[0] == 0x60, answer.hex()
+    assert struct.unpack_from("<H", _upload(client, 0x1017, 0), 4)[0] == 250
+
+
+def _nmt(client, command: int) -> None:
+    client.send(can.Message(arbitration_id=0, data=[command, NODE], is_extended_id=False))
+
+
+def _heartbeats(client, seconds: float) -> list[int]:
+    out, t0 = [], time.monotonic()
+    while time.monotonic() - t0 < seconds:
+        m = client.recv(0.05)
+        if m is not None and m.arbitration_id == HB:
+            out.append(m.data[0])
+    return out
+
+
+def test_unknown_nmt_commands_are_ignored_and_a_reset_sends_one_boot_up(raw):
+    _, client = raw
+    for command in (0x50, 0x60, 0x03, 0xFF):
+        _nmt(client, command)
+    beats = _heartbeats(client, 0.4)
+    assert beats and set(beats) == {127}  # still pre-operational
+    assert _abort(_download(client, 0x1017, 0, struct.pack("<H", 50))) is None  # 50 ms
+    for _ in range(4):
+        _nmt(client, 0x82)  # reset communication
+        beats = _heartbeats(client, 0.35)
+        assert beats.count(0) == 1, beats  # exactly one boot-up frame
+        assert set(beats[1:]) == {127}
+    # the communication parameters at their power-on values: the EDS's 100 ms heartbeat, not 50
+    assert struct.unpack_from("<H", _upload(client, 0x1017, 0), 4)[0] == 100
+    assert 2 <= len(_heartbeats(client, 0.45)) <= 6
