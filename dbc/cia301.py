@@ -19,6 +19,7 @@ class SdoAbort(IntEnum):
     READ_ONLY = 0x06010002
     NO_OBJECT = 0x06020000
     WRONG_LENGTH = 0x06070010
+    INCOMPATIBLE = 0x06040043
     NO_SUBINDEX = 0x06090011
     OUT_OF_RANGE = 0x06090030
     TOO_HIGH = 0x06090031
@@ -37,6 +38,7 @@ _MEANING = {
     SdoAbort.READ_ONLY: "read-only",
     SdoAbort.NO_OBJECT: "no such object",
     SdoAbort.WRONG_LENGTH: "wrong length",
+    SdoAbort.INCOMPATIBLE: "incompatible with another parameter",
     SdoAbort.NO_SUBINDEX: "no such sub-index",
     SdoAbort.OUT_OF_RANGE: "value out of range",
     SdoAbort.TOO_HIGH: "value too high",

@@ -64,15 +64,15 @@ def test_boot_up_heartbeat_and_application_frames_only_when_operational(link):
 def test_setpoint_drives_the_motor_and_the_index_period_follows(link):
     _device, master, spy, *_ = link
     master.nmt("start")
-    master.set("Rotation rate setpoint", 8.0)
-    time.sleep(2.5)  # the motor at 20 rad/s^2 from 4 to 8 rev/s: 1.3 s of slewing
-    assert abs(master.get("Measured rotation rate") - 8.0) < 0.2
+    master.set("Rotation rate setpoint", 4.8)
+    time.sleep(1.5)  # the motor at 20 rad/s^2 from 4 to 4.8 rev/s: 0.25 s of slewing
+    assert abs(master.get("Measured rotation rate") - 4.8) < 0.1
     while spy.recv(0) is not None:  # what came before
         pass
-    pulses = [m for m in _frames(spy, 0.8) if m.arbitration_id == 0x110]
+    pulses = [m for m in _frames(spy, 1.2) if m.arbitration_id == 0x110]
     db = dbc.database()
     periods = [db.decode_message(0x110, m.data)["Period"] for m in pulses]
-    assert len(periods) >= 4 and all(abs(p - 0.125) < 0.01 for p in periods[1:])
+    assert len(periods) >= 4 and all(abs(p - 1 / 4.8) < 0.01 for p in periods[1:])
 
 
 @pytest.mark.parametrize("name,value,code", [
@@ -170,7 +170,7 @@ def test_config_cli(link, capsys):
     assert "value too high" in capsys.readouterr().err
     assert main(["config", "set", "no such thing", "1", *args]) == 1
     assert "unknown parameter" in capsys.readouterr().err
-    assert main(["config", "set", "rotation rate setpoint", "5.5", *args]) == 0
+    assert main(["config", "set", "rotation rate setpoint", "4.5", *args]) == 0
     assert main(["config", "get", "rotation rate setpoint", "--node-id", "5", "--timeout", "0.2", *args]) == 1
     assert "no answer" in capsys.readouterr().err
 
@@ -225,10 +225,10 @@ def test_rotmod_config_changes_the_running_ecus_index_period(tmp_path):
         assert periods(0.5), "no index pulse from rotmod ecu"
         before = periods(1.5)
         assert len(before) >= 4 and abs(np.median(before) - 0.25) < 0.01  # the field platform: 4 rev/s
-        assert main(["config", "set", "Rotation rate setpoint", "8", *args]) == 0
-        periods(1.5)  # 1.3 s of slewing at the motor's 20 rad/s^2
-        after = periods(1.0)
-        assert len(after) >= 6 and abs(np.median(after) - 0.125) < 0.005
+        assert main(["config", "set", "Rotation rate setpoint", "4.8", *args]) == 0
+        periods(1.0)  # 0.25 s of slewing at the motor's 20 rad/s^2
+        after = periods(1.5)
+        assert len(after) >= 5 and abs(np.median(after) - 1 / 4.8) < 0.005
         assert main(["config", "get", "Measured rotation rate", *args]) == 0
     finally:
         main(["config", "nmt", "stop", *args])

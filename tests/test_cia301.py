@@ -128,3 +128,25 @@ def test_unknown_nmt_commands_are_ignored_and_a_reset_sends_one_boot_up(raw):
     # the communication parameters at their power-on values: the EDS's 100 ms heartbeat, not 50
     assert struct.unpack_from("<H", _upload(client, 0x1017, 0), 4)[0] == 100
     assert 2 <= len(_heartbeats(client, 0.45)) <= 6
+
+
+def test_the_highest_setpoint_is_what_the_imus_gyro_measures(raw):
+    """The EDS's highest setpoint follows from the gyro ranges (a 2000 deg/s gyro measures 5.6 rev/s;
+    0.9 of it is 5.0); the device holds the setpoint to the present IMU's and refuses an IMU that
+    could not measure the setpoint."""
+    from module_fw.canopen import limits, objects
+    from rotmod.sim.imu_errors import preset
+
+    eds_high = limits.eds_limits()[(objects.RATE_SETPOINT, 0)][1]
+    assert eds_high == pytest.approx(max(limits.max_rotation_rate(p) for p in objects.IMU_PRESETS))
+    assert limits.max_rotation_rate("mti1") * 360.0 < preset("mti1").gyro.range * 180.0 / 3.141592653589793
+    _, client = raw
+    rate = struct.Struct("<f")
+    assert _abort(_download(client, 0x2000, 0, rate.pack(5.2))) == (0x2000, 0, SdoAbort.TOO_HIGH)
+    lsm = objects.IMU_PRESETS.index("lsm9ds1")  # 500 deg/s: 1.25 rev/s
+    at_4 = _download(client, 0x2006, 0, bytes([lsm]))  # at 4 rev/s
+    assert _abort(at_4) == (0x2006, 0, SdoAbort.INCOMPATIBLE)
+    assert _abort(_download(client, 0x2000, 0, rate.pack(1.0))) is None
+    assert _abort(_download(client, 0x2006, 0, bytes([lsm]))) is None
+    assert _abort(_download(client, 0x2000, 0, rate.pack(2.0))) == (0x2000, 0, SdoAbort.TOO_HIGH)
+    assert rate.unpack_from(_upload(client, 0x2000, 0), 4)[0] == 1.0

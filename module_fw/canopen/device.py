@@ -207,6 +207,7 @@ class ModuleDevice:
         try:
             if bounds is not None:
                 limits.check(bounds, value)
+            self._check_rate(index, value)
             if index in objects.NOT_WHILE_OPERATIONAL and self.nmt.operational:
                 raise SdoAbortedError(SdoAbort.NOT_IN_THIS_STATE)
         except SdoAbortedError:
@@ -225,6 +226,17 @@ class ModuleDevice:
             self.storage.forget()
         # the value itself is stored by the LocalNode after this returns: the loop applies it
         self._dirty = True
+
+    def _check_rate(self, index: int, value: float) -> None:
+        """The setpoint within what the IMU's gyro measures (:func:`limits.max_rotation_rate`), and
+        an IMU preset whose gyro measures the setpoint; else the SDO abort."""
+        presets = objects.IMU_PRESETS
+        if index == objects.RATE_SETPOINT:
+            if value > limits.max_rotation_rate(presets[int(self._raw(objects.IMU_PRESET))]):
+                raise SdoAbortedError(SdoAbort.TOO_HIGH)
+        elif index == objects.IMU_PRESET and 0 <= value < len(presets) and \
+                float(self._raw(objects.RATE_SETPOINT)) > limits.max_rotation_rate(presets[int(value)]):
+            raise SdoAbortedError(SdoAbort.INCOMPATIBLE)
 
     def _on_sdo_request(self, can_id: int, data: bytearray, timestamp: float) -> None:
         if self.node.nmt.state != "STOPPED":

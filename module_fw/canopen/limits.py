@@ -1,4 +1,6 @@
-"""The EDS's LowLimit/HighLimit, enforced on every SDO download (canopen's LocalNode does not)."""
+"""The EDS's LowLimit/HighLimit, enforced on every SDO download (canopen's LocalNode does not), and
+the rotation rate the main IMU's gyro allows (:func:`max_rotation_rate`: the EDS's highest
+setpoint is the largest of them, which a test holds)."""
 
 from __future__ import annotations
 
@@ -10,6 +12,18 @@ from canopen.sdo.exceptions import SdoAbortedError
 
 import dbc
 from dbc.cia301 import SdoAbort
+from rotmod.sim.imu_errors import preset
+from rotmod.types import TWO_PI
+
+#: the setpoint leaves this share of the gyro's range: the vehicle's own turn and the motor's
+#: ripple ride on it (0.9 of 2000 deg/s is 5 rev/s, 200 deg/s to spare)
+GYRO_MARGIN = 0.9
+
+
+def max_rotation_rate(imu: str) -> float:
+    """rev/s: the highest setpoint whose rotation the IMU preset ``imu``'s gyro measures, with
+    :data:`GYRO_MARGIN` (a faster one saturates every sample about the axis)."""
+    return GYRO_MARGIN * preset(imu).gyro.range / TWO_PI
 
 
 def eds_limits(path: Path = dbc.EDS_PATH) -> dict[tuple[int, int], tuple[float, float]]:
