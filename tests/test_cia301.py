@@ -150,3 +150,26 @@ def test_the_highest_setpoint_is_what_the_imus_gyro_measures(raw):
     assert _abort(_download(client, 0x2006, 0, bytes([lsm]))) is None
     assert _abort(_download(client, 0x2000, 0, rate.pack(2.0))) == (0x2000, 0, SdoAbort.TOO_HIGH)
     assert rate.unpack_from(_upload(client, 0x2000, 0), 4)[0] == 1.0
+
+
+def test_a_slow_platform_revolution_is_never_a_stall(raw):
+    """At the lowest setpoint (0.5 rev/s, 2 s a revolution) the 500 ms stall timeout would cut every
+    revolution as a stall, with an EMCY each time: the module holds the timeout to 1.5 revolutions."""
+    device, client = raw
+    _nmt(client, 0x01)
+    assert _abort(_download(client, 0x2000, 0, struct.pack("<f", 0.5))) is None
+    time.sleep(2.0)  # slewing from 4 to 0.5 rev/s at 20 rad/s^2: 1.1 s
+    assert device.ecu.cfg.stall_timeout == pytest.approx(3.0)
+    stalls = device.ecu.stalls
+    emcy = [m for m in _frames_for(client, 5.0) if m.arbitration_id == 0x80 + NODE]
+    assert device.ecu.stalls == stalls and not emcy
+    assert device.ecu.state == "rotating"
+
+
+def _frames_for(client, seconds: float) -> list[can.Message]:
+    out, t0 = [], time.monotonic()
+    while time.monotonic() - t0 < seconds:
+        m = client.recv(0.05)
+        if m is not None:
+            out.append(m)
+    return out

@@ -15,7 +15,8 @@ chunks of samples):
 - 0x2001 operating mode (only outside OPERATIONAL, else 0x08000022): fixed, index
   sensor, or encoder-less (axis-gyro) index;
 - 0x2002 output options (sensor-sum frames on/off, status period) and 0x2003 stall
-  timeout: at once;
+  timeout: at once (on a platform at least ``STALL_REVOLUTIONS`` of the motor's revolution at
+  the setpoint, so that a normal revolution is never a stall);
 - 0x2005 wheel radius: the standstill threshold is a rolling speed
   (:data:`STANDSTILL_SPEED`), so the rate threshold is that speed over the radius;
 - 0x2006 IMU preset: the simulated IMU's model (a live platform only);
@@ -60,7 +61,7 @@ from rotmod.reorientation import Reorientation
 from rotmod.sim.imu_errors import ImuErrorState, preset
 from rotmod.sim.live import LivePlatform
 from rotmod.sim.rotation import MotorProfile
-from rotmod.sim.scenario import Scenario
+from rotmod.sim.scenario import STALL_REVOLUTIONS, Scenario
 from rotmod.sim.trajectory import static
 from rotmod.types import TWO_PI
 
@@ -170,8 +171,12 @@ class ModuleDevice:
         the reorientation schedule is the running ECU's (a new one takes a restart)."""
         mode = OperatingMode(self._raw(objects.OPERATING_MODE))
         radius = float(self._raw(objects.WHEEL_RADIUS_M))
+        stall = self._raw(objects.STALL_TIMEOUT_MS) / 1000.0
+        if isinstance(self.source, PlatformSource) and mode != OperatingMode.FIXED:
+            # the motor's revolution is never a stall: at least STALL_REVOLUTIONS of it
+            stall = max(stall, STALL_REVOLUTIONS / float(self._raw(objects.RATE_SETPOINT)))
         cfg = replace(self.base,
-                      stall_timeout=self._raw(objects.STALL_TIMEOUT_MS) / 1000.0,
+                      stall_timeout=stall,
                       status_period=self._raw(objects.OUTPUT_OPTIONS, objects.STATUS_PERIOD_MS) / 1000.0,
                       sensor_sums=bool(self._raw(objects.OUTPUT_OPTIONS, objects.SENSOR_SUMS_ON)),
                       rotating=mode != OperatingMode.FIXED,

@@ -79,7 +79,8 @@ ALIGN_S = 9.0  #: levelling period within the initial 10 s stop, s
 SIM_ODOMETRY_SIGMA = 0.01
 SIM_WHEEL_GYRO_NOISE_FACTOR = 1.5
 SIM_WHEEL_GYRO_NOISE_FLOOR = np.deg2rad(0.01)
-STALL_S = 0.5  #: stall timeout of a rotating module, s
+STALL_S = 0.5  #: stall timeout of a rotating module, s (at least; see :func:`stall_timeout`)
+STALL_REVOLUTIONS = 1.5  #: a platform's stall timeout is at least this many revolutions of its motor
 FIXED_STEP_S = 0.1  #: increment period of a fixed IMU, s
 MAX_DURATION_S = 24 * 3600.0  #: longest scenario simulated in one piece
 
@@ -223,7 +224,15 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
                     gyro_noise=_sim_wheel_gyro_noise(spec) if m.is_wheel else None)
     rate = None if not m.rotating or m.is_wheel else (STATIC_HZ if kind == "static" else PLATFORM_HZ)
     return Scenario(f"{kind}-{mount}", traj, m, prof, samples, pulses, seed, spec.rate_hz,
-                    STALL_S if m.rotating else FIXED_STEP_S, start_angle, nav, spec, rate, schedule, aux)
+                    stall_timeout(rate) if m.rotating else FIXED_STEP_S, start_angle, nav, spec, rate,
+                    schedule, aux)
+
+
+def stall_timeout(rev_s: float | None) -> float:
+    """The stall timeout (s) of a rotating module turned at ``rev_s`` by its motor (None: a wheel,
+    turned by the car): at least :data:`STALL_REVOLUTIONS` revolutions, so that a normal
+    revolution is never taken for a stall."""
+    return STALL_S if rev_s is None else max(STALL_S, STALL_REVOLUTIONS / rev_s)
 
 
 def truth(sc: Scenario, rate_hz: float = 10.0) -> PointTruth:
