@@ -181,11 +181,11 @@ def test_the_object_dictionary_configures_the_ecu(link):
     from rotmod.sim import scenario
 
     device, master, *_ = link
-    master.set("Stall timeout", 250)
+    master.set("Stall timeout", 400)
     master.set("Output options.Sensor sums on", 0)
     master.set("Output options.Status period", 200)
     cfg = device.ecu_config(sample_rate_hz=100.0)
-    assert (cfg.stall_timeout, cfg.status_period, cfg.sensor_sums) == (0.25, 0.2, False)
+    assert (cfg.stall_timeout, cfg.status_period, cfg.sensor_sums) == (0.4, 0.2, False)
     sc = scenario.build("static", "vertical", seed=0, duration=20.0)
     frames = list(ModuleEcu(cfg).run(simulated(sc.samples, sc.pulses)))
     ids = {m.arbitration_id for m in frames}

@@ -173,3 +173,34 @@ def _frames_for(client, seconds: float) -> list[can.Message]:
         if m is not None:
             out.append(m)
     return out
+
+
+def _emcy(client, seconds: float) -> list[tuple[float, int, int]]:
+    """(receive time, code, error register) of the EMCY frames over ``seconds``."""
+    return [(m.timestamp, *struct.unpack_from("<HB", m.data)) for m in _frames_for(client, seconds)
+            if m.arbitration_id == 0x80 + NODE]
+
+
+def test_an_emcy_per_condition_its_reset_and_the_inhibit_time(raw):
+    """Saturated samples for a while: one EMCY (0xFF01, error register 0x81) however many there are,
+    then, a second without one, the error reset (code 0, register 0); three rejected writes at once
+    go out 100 ms apart (0x1015 = 1000 x 100 us)."""
+    device, client = raw
+    _nmt(client, 0x01)
+    _frames_for(client, 3.0)  # the motor spins up (its first revolutions are stalls, and their resets)
+    assert struct.unpack_from("<H", _upload(client, 0x1015, 0), 4)[0] == 1000
+    for _ in range(5):
+        device.ecu.saturations += 3  # what the ECU counts as saturated samples come
+        time.sleep(0.1)
+    assert device.errors.register == 0x81  # 0x1001 (read over SDO below, once it is over)
+    frames = _emcy(client, 2.0)
+    assert [(c, r) for _, c, r in frames] == [(0xFF01, 0x81), (0x0000, 0x00)]
+    assert struct.unpack_from("<B", _upload(client, 0x1001, 0), 4)[0] == 0
+    for _ in range(3):  # each a rejected configuration: an event, sent every time
+        request = struct.pack("<BHB", 0x23, 0x2000, 0) + struct.pack("<f", 9.0)
+        client.send(can.Message(arbitration_id=RX, data=request, is_extended_id=False))
+        time.sleep(0.01)
+    frames = _emcy(client, 0.6)
+    assert [c for _, c, _ in frames] == [0x6320] * 3
+    gaps = [b[0] - a[0] for a, b in zip(frames, frames[1:], strict=False)]
+    assert min(gaps) > 0.08, gaps

@@ -75,3 +75,17 @@ def test_a_pulse_served_ahead_of_its_sample_is_not_served_again_when_the_platfor
     src.set_rate(between, 2.0 * sc.rotation_hz)
     later = [e.t for e in src.advance(20.0) if isinstance(e, Pulse)]
     assert len(later) >= 5 and later[0] > p and np.all(np.diff(later) > 0)
+
+
+def test_a_pulse_on_a_chunks_edge_is_sent_once():
+    """The bench platform at 4 rev/s advanced in 20 ms steps: its crossings fall on chunk edges
+    (every 0.25 s), which each search found a few ulp apart: every pulse comes, once (every other
+    one was lost, and the module saw a stall each time)."""
+    from module_fw.canopen.device import default_source
+
+    src, t, pulses = default_source(4.0), 0.0, []
+    for _ in range(500):
+        t += 0.02
+        pulses += [e.t for e in src.advance(t) if isinstance(e, Pulse)]
+    steady = np.array([p for p in pulses if p > 2.0])
+    assert len(steady) == 32 and np.allclose(np.diff(steady), 0.25, atol=1e-6)

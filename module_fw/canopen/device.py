@@ -27,10 +27,11 @@ chunks of samples):
   replayed record keeps its own);
 - 0x1017 heartbeat period (canopen's own handler); 0x1010/0x1011 store and restore.
 
-Limits come from the EDS (:mod:`module_fw.canopen.limits`); EMCY is sent on
-entering a stall, on the first saturated and the first corrupt sample after clean
-ones, and on a rejected configuration; a reset node reloads the stored parameters
-(:mod:`module_fw.canopen.nmt`).
+Limits come from the EDS (:mod:`module_fw.canopen.limits`), the highest setpoint from the
+IMU's gyro range; EMCY (:mod:`module_fw.canopen.emcy`) is sent when a stall, saturated or
+corrupt samples begin and an error reset when they are over (0x1001 follows them), on a
+rejected configuration, never two within the inhibit time (0x1015); a reset node reloads the
+stored parameters (:mod:`module_fw.canopen.nmt`).
 """
 
 from __future__ import annotations
@@ -48,7 +49,7 @@ from canopen.sdo.exceptions import SdoAbortedError
 import dbc
 from dbc.cia301 import SdoAbort, Signature
 from module_fw.canopen import limits, objects
-from module_fw.canopen.emcy import EmcyCode, ErrorHistory
+from module_fw.canopen.emcy import CLEAR_AFTER_S, EmcyCode, ErrorHistory
 from module_fw.canopen.nmt import NmtSlaveService
 from module_fw.canopen.objects import OperatingMode
 from module_fw.canopen.sdo_server import Cia301SdoServer
@@ -129,7 +130,7 @@ class ModuleDevice:
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self._flags = {"stall": False, "saturation": 0, "corrupt": 0}
+        self._flags: dict[str, float] = {"saturation": 0, "corrupt": 0}
 
     # -- the dictionary ------------------------------------------------------------
     def _raw(self, index: int, sub: int = 0):
@@ -288,17 +289,24 @@ class ModuleDevice:
         self.ecu.apply(cfg)
 
     def _supervise(self) -> None:
-        """EMCY on entering a stall and on the first saturated / corrupt sample after clean ones."""
-        ecu, f = self.ecu, self._flags
-        stalled = ecu.state == "stalled"
-        if stalled and not f["stall"]:
-            self.emergency(EmcyCode.STALL)
-        f["stall"] = stalled
+        """The conditions and their EMCY: a stall while the module is stalled, saturated or corrupt
+        samples from the first one until :data:`CLEAR_AFTER_S` of module time passes without a
+        new one; each raised once, and reset (the error-reset EMCY) when it is over."""
+        ecu, f, t = self.ecu, self._flags, self.module_time
+        if ecu.state == "stalled":
+            self.errors.raise_error(EmcyCode.STALL)
+        else:
+            self.errors.clear_error(EmcyCode.STALL)
         for key, count, code in (("saturation", ecu.saturations, EmcyCode.SATURATION),
                                  ("corrupt", ecu.corrupt_samples, EmcyCode.SENSOR)):
             if count > f[key]:
-                self.emergency(code)
+                self.errors.raise_error(code)
+                f[key + "_t"] = t
+            elif t - f.get(key + "_t", float("inf")) > CLEAR_AFTER_S:
+                self.errors.clear_error(code)
+                del f[key + "_t"]
             f[key] = count
+        self.errors.flush()
 
     def step(self, t: float) -> int:
         """Advance the module clock to ``t`` (s): events through the ECU, frames out; returns frames sent."""
@@ -306,6 +314,7 @@ class ModuleDevice:
             self._reboot = False
             with self._lock:
                 self.ecu = ModuleEcu(self.ecu_config(reorientation=self._schedule), self.storage.count_boot())
+                self._flags.update(saturation=0, corrupt=0)  # the new ECU counts from zero
         if self._dirty:
             self._apply()
         self.module_time = t

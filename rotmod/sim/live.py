@@ -20,6 +20,8 @@ from rotmod.sim.servo import Servo
 from rotmod.sim.trajectory import GroundTrajectory
 from rotmod.types import ImuSamples, IndexPulses
 
+EDGE_S = 1e-7  #: s, how far before a chunk's edge a pulse counts as the next chunk's (beyond capture)
+
 
 class LivePlatform:
     """The IMU on a platform turned by ``motor`` (a :class:`~rotmod.sim.rotation.MotorProfile`),
@@ -62,7 +64,12 @@ class LivePlatform:
         # searched with a sample's overlap on both sides, so that no crossing near a chunk edge is missed
         all_pulses = index_pulses(self.motor, t[-1] + self.dt, self.mount.index_angle, search_dt=self.dt / 4,
                                   start=max(t[0] - self.dt, 0.0))
-        keep = (all_pulses.t >= t[0]) & (all_pulses.t < t[-1])
+        # a crossing on a chunk's edge is found a few ulp apart by the two searches, and the timer's
+        # capture may move it across: with the edge moved by far more than that, exactly one chunk
+        # keeps it, held within its samples (with the edge itself, a motor turning whole
+        # revolutions in whole chunks lost every other pulse)
+        caught = captured(all_pulses)
+        keep = (caught.t >= t[0] - EDGE_S) & (caught.t < t[-1] - EDGE_S)
         self.t = float(t[-1])
-        pulses = IndexPulses(all_pulses.t[keep], all_pulses.direction[keep], all_pulses.turn[keep])
-        return ImuSamples(t, dth, dv, sat), captured(pulses)
+        pulses = IndexPulses(np.maximum(caught.t[keep], t[0]), caught.direction[keep], caught.turn[keep])
+        return ImuSamples(t, dth, dv, sat), pulses
