@@ -5,6 +5,7 @@ import time
 import can
 import numpy as np
 import pytest
+from can_helpers import frames_for
 
 import dbc
 from host_stack.canopen_master import ConfigError, ModuleMaster
@@ -29,13 +30,7 @@ def link(tmp_path, request):
         b.shutdown()
 
 
-def _frames(spy, seconds):
-    out, t0 = [], time.monotonic()
-    while time.monotonic() - t0 < seconds:
-        m = spy.recv(0.05)
-        if m is not None:
-            out.append(m)
-    return out
+_frames = frames_for
 
 
 def test_boot_up_heartbeat_and_application_frames_only_when_operational(link):

@@ -6,6 +6,7 @@ import time
 
 import can
 import pytest
+from can_helpers import frames_for
 
 from dbc.cia301 import SdoAbort
 from module_fw.canopen.device import ModuleDevice
@@ -161,23 +162,14 @@ def test_a_slow_platform_revolution_is_never_a_stall(raw):
     time.sleep(2.0)  # slewing from 4 to 0.5 rev/s at 20 rad/s^2: 1.1 s
     assert device.ecu.cfg.stall_timeout == pytest.approx(3.0)
     stalls = device.ecu.stalls
-    emcy = [m for m in _frames_for(client, 5.0) if m.arbitration_id == 0x80 + NODE]
+    emcy = [m for m in frames_for(client, 5.0) if m.arbitration_id == 0x80 + NODE]
     assert device.ecu.stalls == stalls and not emcy
     assert device.ecu.state == "rotating"
 
 
-def _frames_for(client, seconds: float) -> list[can.Message]:
-    out, t0 = [], time.monotonic()
-    while time.monotonic() - t0 < seconds:
-        m = client.recv(0.05)
-        if m is not None:
-            out.append(m)
-    return out
-
-
 def _emcy(client, seconds: float) -> list[tuple[float, int, int]]:
     """(receive time, code, error register) of the EMCY frames over ``seconds``."""
-    return [(m.timestamp, *struct.unpack_from("<HB", m.data)) for m in _frames_for(client, seconds)
+    return [(m.timestamp, *struct.unpack_from("<HB", m.data)) for m in frames_for(client, seconds)
             if m.arbitration_id == 0x80 + NODE]
 
 
@@ -187,7 +179,7 @@ def test_an_emcy_per_condition_its_reset_and_the_inhibit_time(raw):
     go out 100 ms apart (0x1015 = 1000 x 100 us)."""
     device, client = raw
     _nmt(client, 0x01)
-    _frames_for(client, 3.0)  # the motor spins up (its first revolutions are stalls, and their resets)
+    frames_for(client, 3.0)  # the motor spins up (its first revolutions are stalls, and their resets)
     assert struct.unpack_from("<H", _upload(client, 0x1015, 0), 4)[0] == 1000
     for _ in range(5):
         device.ecu.saturations += 3  # what the ECU counts as saturated samples come
