@@ -1,6 +1,7 @@
 """The node's SDO server and NMT slave as CiA 301 says, tried with raw frames (no CANopen library on
 the client's side) on the virtual bus: each case an independent master found answered otherwise."""
 
+import os
 import struct
 import time
 
@@ -196,3 +197,40 @@ def test_an_emcy_per_condition_its_reset_and_the_inhibit_time(raw):
     assert [c for _, c, _ in frames] == [0x6320] * 3
     gaps = [b[0] - a[0] for a, b in zip(frames, frames[1:], strict=False)]
     assert min(gaps) > 0.08, gaps
+
+
+def test_the_node_survives_a_fuzz_of_sdo_frames_and_answers_normally(raw, capsys):
+    """3,000 random SDO requests (any command byte, any multiplexer, any data, any length): the node
+    answers each one it takes, floods no EMCY (the inhibit time holds them), and afterwards answers
+    a plain upload and download as before."""
+    import numpy as np
+
+    _, client = raw
+    seed = int.from_bytes(os.urandom(4), "little")
+    with capsys.disabled():
+        print(f"\nSDO fuzz seed {seed}")
+    rng = np.random.default_rng(seed)
+    mux = [(0x1000, 0), (0x1001, 0), (0x1003, 1), (0x1010, 1), (0x1011, 1), (0x1015, 0), (0x1017, 0),
+           (0x2000, 0), (0x2002, 2), (0x2003, 0), (0x2006, 0), (0x2103, 3)]
+    t0, answers, emcy = time.monotonic(), 0, 0
+    for k in range(3000):
+        data = bytearray(rng.integers(0, 256, int(rng.integers(1, 9)), dtype=np.uint8).tobytes())
+        if k % 2 and len(data) >= 4:  # half of them aimed at real objects
+            index, sub = mux[int(rng.integers(len(mux)))]
+            data[1:4] = struct.pack("<HB", index, sub)
+        client.send(can.Message(arbitration_id=RX, data=data, is_extended_id=False))
+        while (m := client.recv(0.0 if k % 50 else 0.02)) is not None:
+            answers += m.arbitration_id == TX
+            emcy += m.arbitration_id == 0x80 + NODE
+    for m in frames_for(client, 1.0):
+        answers += m.arbitration_id == TX
+        emcy += m.arbitration_id == 0x80 + NODE
+    elapsed = time.monotonic() - t0
+    assert answers > 1000, answers
+    assert emcy <= elapsed / 0.1 + 10, (emcy, elapsed)  # never above the inhibit time's rate
+    _nmt(client, 0x82)  # reset communication: the fuzz's heartbeat and inhibit writes back to power-on
+    time.sleep(0.3)
+    frames_for(client, 0.2)
+    assert _abort(_download(client, 0x2003, 0, struct.pack("<H", 700))) is None
+    assert struct.unpack_from("<H", _upload(client, 0x2003, 0), 4)[0] == 700
+    assert struct.unpack_from("<H", _upload(client, 0x1017, 0), 4)[0] == 100
