@@ -50,7 +50,7 @@ def write_recorded_drive(rec: Recording, out: str | Path, wheel_radius: float = 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     side = wheel_side(rec)
-    frames, _ = recorded_traffic(rec, Mount(kind=side))
+    frames = recorded_traffic(rec, Mount(kind=side))
     n = candump.write_log(frames, out / "module.log")
     cfg = NavConfig(mount=side, index_sensor=False, align_s=levelling_period(rec), wheel_radius=wheel_radius,
                     imu=imu)

@@ -6,8 +6,7 @@ the module's events: rates to increments, saturated ones flagged), :func:`rest_p
 :func:`wheel_distance`, :func:`wheel_side`, and :func:`recorded_traffic`: a recording (no index
 sensor) through the encoder-less module (index events from the integrated axle gyro, the start
 angle from gravity over the rest before the drive, as the firmware finds it at power-up; after
-a gap, again from gravity while the wheel turns), as frames stamped in module time, with the
-module's settings.
+a gap, again from gravity while the wheel turns), as frames stamped in module time.
 """
 
 from __future__ import annotations
@@ -99,8 +98,8 @@ def wheel_side(rec: Recording) -> str:
     return "wheel-right" if turned < 0 else "wheel-left"
 
 
-def recorded_traffic(rec: Recording, mount: Mount) -> tuple[Iterator[can.Message], EcuConfig]:
-    """The module's frames for a wheel recording and the ECU configuration of its first piece.
+def recorded_traffic(rec: Recording, mount: Mount) -> Iterator[can.Message]:
+    """The module's frames for a wheel recording, stamped in module time.
 
     Each piece (the record cut at a gap or a changed rate) is what a module whose samples stopped
     would send: its increments up to the last sample, then a restart (the next boot count) with
@@ -120,7 +119,7 @@ def recorded_traffic(rec: Recording, mount: Mount) -> tuple[Iterator[can.Message
         cfg = EcuConfig(sample_rate_hz=rec.piece_rate(a, b), index="axis_gyro", stall_timeout=STALL_S,
                         start_angle=angle)
         pieces.append((samples, cfg, boot))
-    return _pieces_frames(pieces), pieces[0][1]
+    return _pieces_frames(pieces)
 
 
 def _pieces_frames(pieces: list[tuple[list[Sample], EcuConfig, int]]) -> Iterator[can.Message]:

@@ -104,7 +104,8 @@ def test_a_coast_goes_along_the_last_turn_and_levels_an_encoderless_wheel_about_
 
     for index_sensor in (False, True):
         nav = _wheel_navigator(index_sensor)
-        nav._yaw_rate = 0.2
+        c0 = nav.sins.C
+        nav._last_step = (Rotation.from_euler("z", -0.2).as_matrix() @ c0, c0, 1.0)  # 0.2 rad/s
         axle0 = nav.sins.C @ nav._axis_b
         lat0, lon0 = nav.sins.lat, nav.sins.lon
         heading_var = nav.filter.P[ATT.start + 2, ATT.start + 2]

@@ -66,7 +66,7 @@ def test_the_wheel_at_rest_is_seen_stopped_despite_its_gyro_bias():
     from rotmod.mount import Mount
 
     rec = read_wid(WID / "trial06" / "IMU2.csv")
-    frames, _ = recorded_traffic(rec, Mount(kind=wheel_side(rec)))
+    frames = recorded_traffic(rec, Mount(kind=wheel_side(rec)))
     dec, asm = FrameDecoder(), IncrementAssembler()
     incs = [i for m in frames if (x := dec.decode(m)) for i in asm.add(x)]
     rest = rest_period(rec)

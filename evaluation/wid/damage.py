@@ -13,7 +13,8 @@ import shutil
 import sys
 from pathlib import Path
 
-from evaluation.wid.run import WHEELS
+from evaluation.wid.run import WHEELS, run_wheel
+from host_stack.outputs import write_json
 from module_fw.recording_defects import DEFECT_REASONS
 
 GAP_S = 1.58  #: s, the gap (a trial outside the two shipped has one this long)
@@ -74,9 +75,6 @@ GAP_SHARES = (0.35, 0.45, 0.55, 0.65, 0.75)  #: where :func:`gap_sweep` puts the
 def gap_sweep(trial: str | Path, out: str | Path, wheels: tuple[str, ...]) -> dict:
     """``wheels`` of ``trial`` with the gap alone at each of :data:`GAP_SHARES`: their end and maximum
     error (% of distance), by wheel and share; written to ``out/gap_sweep.json``."""
-    from evaluation.wid.run import run_wheel
-    from host_stack.outputs import write_json
-
     trial, out = Path(trial), Path(out)
     result: dict = {"trial": trial.name, "gap_s": GAP_S, "shares": list(GAP_SHARES), "wheels": {}}
     for share in GAP_SHARES:

@@ -55,13 +55,7 @@ class ErrorHistory:
             return 0
         return GENERIC | (MANUFACTURER if any(c >= 0xFF00 for c in self.active) else 0)
 
-    def _inhibit_s(self) -> float:
-        try:
-            return float(self.node.sdo[INHIBIT_TIME].raw) * INHIBIT_UNIT_S
-        except KeyError:
-            return 0.0
-
-    def raise_error(self, code: int, now: float | None = None) -> None:
+    def raise_error(self, code: int) -> None:
         """``code`` occurred: recorded in 0x1003, active if a condition, its EMCY frame sent (or
         queued behind the inhibit time). A condition already active is not raised again."""
         code = int(code)
@@ -72,19 +66,20 @@ class ErrorHistory:
         self.codes.append(code)
         if len(self._queue) < HISTORY_DEPTH:  # a flood waits no longer than the history holds
             self._queue.append((code, self.register))
-        self.flush(now)
+        self.flush()
 
-    def clear_error(self, code: int, now: float | None = None) -> None:
+    def clear_error(self, code: int) -> None:
         """The condition ``code`` is over: 0x1001 follows, and the error-reset EMCY goes out."""
         if int(code) in self.active:
             self.active.discard(int(code))
             self._queue.append((ERROR_RESET, self.register))
-            self.flush(now)
+            self.flush()
 
-    def flush(self, now: float | None = None) -> None:
-        """Send what the inhibit time allows by monotonic time ``now`` (s)."""
-        now = time.monotonic() if now is None else now
-        while self._queue and now - self._last_sent >= self._inhibit_s():
+    def flush(self) -> None:
+        """Send what the inhibit time allows now (the frames waiting, in order)."""
+        now = time.monotonic()
+        inhibit = float(self.node.sdo[INHIBIT_TIME].raw) * INHIBIT_UNIT_S if self._queue else 0.0
+        while self._queue and now - self._last_sent >= inhibit:
             code, register = self._queue.pop(0)
             self.node.emcy.send(code, register)
             self._last_sent = now

@@ -102,7 +102,9 @@ class RevolutionNavigator:
         self.spin_tilt = np.zeros(2)  #: rad, the spin axis in the sensor frame is (x, y, 1)
         self.odometry = OdometryChain()  #: since the last index pulse
         self._pulse_seen = False
-        self._yaw_rate = 0.0  #: rad/s, the vehicle's turn rate about down over the last increment
+        #: the attitude before and after the last increment's step, and its duration: its turn rate, should
+        #: a coast need it (found there, not on every increment)
+        self._last_step: tuple[NDArray, NDArray, float] | None = None
         self._queued: list[tuple[NDArray, NDArray, NDArray]] = []
         #: the vehicle-frame velocity and its H at this increment's end, while its updates are made
         self._vehicle: tuple[NDArray, NDArray] | None = None
@@ -200,9 +202,7 @@ class RevolutionNavigator:
         lat0, lon0, c0 = self.sins.lat, self.sins.lon, self.sins.C
         self.sins.step(duration, self._c_bm @ dtheta, self._c_bm @ dv)
         if duration > 0.0:
-            heading = aiding.vehicle_heading
-            turned = heading(self.sins.C, self._axle_b) - heading(c0, self._axle_b)
-            self._yaw_rate = ((turned + math.pi) % (2.0 * math.pi) - math.pi) / duration
+            self._last_step = (c0, self.sins.C, duration)  # references: the strapdown replaces its C
         if inc.merged > 1 and self.policy.rolled(inc):
             self._span_rolled(lat0, lon0, c0, turn)
         if kf is not None:
@@ -306,6 +306,14 @@ class RevolutionNavigator:
         assert self.closure is not None
         return [self.closure.of(q) for q in range(self.closure.slots)]
 
+    def _yaw_rate(self) -> float:
+        """The vehicle's turn rate about down over the last increment's step, rad/s (0 before one)."""
+        if self._last_step is None:
+            return 0.0
+        c0, c1, duration = self._last_step
+        turned = aiding.vehicle_heading(c1, self._axle_b) - aiding.vehicle_heading(c0, self._axle_b)
+        return ((turned + math.pi) % (2.0 * math.pi) - math.pi) / duration
+
     def coast(self, gap: float) -> None:
         """Cross ``gap`` s with no increments (a module restart, a gap in its samples: the motion
         is unknown).
@@ -316,7 +324,7 @@ class RevolutionNavigator:
         progress (odometry, closure) end unused.
         """
         sd = self.sins
-        dpsi = self._yaw_rate * gap
+        dpsi = self._yaw_rate() * gap
         half = Rotation.from_rotvec([0.0, 0.0, 0.5 * dpsi]).as_matrix()
         sd.correct(-(half @ sd.v) * gap * float(np.sinc(dpsi / (2.0 * math.pi))), np.zeros(3), np.zeros(3))
         turn = half @ half

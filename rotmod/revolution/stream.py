@@ -59,11 +59,8 @@ class RevolutionStream:
         self._dv.append(np.asarray(dv, dtype=float))
         self._sat.append(bool(saturated))
         last = self.schedule.last
-        out = []
-        for cut in self.schedule.add_sample(t0, t1, float(dtheta[2]), (float(dv[0]), float(dv[1]))):
-            assert last is not None
-            out.append(self._increment(last, cut))
-            last = cut
+        out = self._increments(last, self.schedule.add_sample(t0, t1, float(dtheta[2]),
+                                                              (float(dv[0]), float(dv[1]))))
         k = self.schedule.trim()
         if k:
             del self._th[:k], self._dv[:k], self._sat[:k]
@@ -71,8 +68,13 @@ class RevolutionStream:
 
     def close(self) -> list[Increment]:
         """The samples end: the increments still due, and a partial one up to the last sample."""
-        out, last = [], self.schedule.last
-        for cut in self.schedule.close():
+        last = self.schedule.last
+        return self._increments(last, self.schedule.close())
+
+    def _increments(self, last: Cut | None, cuts: list[Cut]) -> list[Increment]:
+        """The increments from ``last`` (the cut before them) to each of ``cuts`` in turn."""
+        out = []
+        for cut in cuts:
             assert last is not None
             out.append(self._increment(last, cut))
             last = cut
