@@ -12,7 +12,6 @@ slower under emulation.
 from __future__ import annotations
 
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -34,28 +33,6 @@ from rotmod.sim import scenario
 CHANNEL = "vcan0"
 SPAN_S = 40.0
 REPO = Path(__file__).resolve().parents[1]
-
-
-def _vcan_ready() -> str | None:
-    """None when vcan0 can be opened, else why not."""
-    try:
-        bus = can.Bus(interface="socketcan", channel=CHANNEL)
-    except Exception as e:
-        return f"{type(e).__name__}: {e}"
-    bus.shutdown()
-    return None
-
-
-@pytest.fixture(scope="session", autouse=True)
-def vcan():
-    why = _vcan_ready()
-    if why is not None:
-        if os.environ.get("ROTMOD_SKIP_VCAN") == "1":
-            pytest.skip(f"no SocketCAN {CHANNEL} ({why}); ROTMOD_SKIP_VCAN=1 asks to skip")
-        pytest.fail(f"no SocketCAN {CHANNEL} ({why}): run through vcan_tests/guest.py (make test does), "
-                    f"or set ROTMOD_SKIP_VCAN=1 to skip these tests", pytrace=False)
-    for tool in ("candump", "cansend", "canplayer", "cangen"):
-        assert shutil.which(tool), f"{tool} missing: apt-get install can-utils"
 
 
 @pytest.fixture(scope="session")
