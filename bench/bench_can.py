@@ -27,6 +27,7 @@ import numpy as np
 
 import dbc
 from dbc import candump
+from dbc.bus import bus_load
 from host_stack.front_end import LogFile
 from host_stack.pipeline import module_frame_ids, run_host
 from host_stack.receive import from_bus, read_log
@@ -34,9 +35,6 @@ from module_fw import simulation
 from module_fw.ecu import send_on_bus
 from rotmod.nav.policy import AIDING_MODES
 from rotmod.sim import rotation, scenario
-
-FRAME_BITS = 135  # 8 data bytes, 11-bit identifier, worst-case stuffing (docs/network.md)
-BITRATE = 500_000
 
 
 def best_of(fn, n: int = 3) -> float:
@@ -46,11 +44,6 @@ def best_of(fn, n: int = 3) -> float:
         fn()
         best = min(best, time.perf_counter() - t0)
     return best
-
-
-def bus_load(frames: list[can.Message], t0: float, t1: float) -> float:
-    n = sum(1 for m in frames if t0 <= m.timestamp < t1)
-    return n * FRAME_BITS / (t1 - t0) / BITRATE
 
 
 def main() -> None:

@@ -7,8 +7,9 @@ and applies the AUTOSAR E2E protection the DBC declares (profile 1, Data ID per
 message in the ``E2EDataId`` attribute, CRC in
 byte 0, alive counter in the low nibble of byte 1).
 
-- :func:`database` the cantools database (``strict=True``), loaded once
-- :func:`data_id` a message's E2E Data ID
+- :func:`database` the cantools database (``strict=True``), loaded once: the one-module layout
+- :mod:`dbc.layout` several modules on one bus: each module's frames from its node-id, a DBC per layout
+- :func:`data_id` a frame's E2E Data ID (any module's)
 - :func:`protect`, :func:`check` E2E profile 1 through the ``autosar-e2e`` package
 - :data:`DBC_PATH`, :data:`EDS_PATH`
 - :mod:`dbc.increment_codec` the increment frames both ends use (totals, wraps, differences)
@@ -37,7 +38,13 @@ def database() -> cantools.database.can.Database:
 
 @cache
 def data_id(frame_id: int) -> int:
-    """E2E Data ID of the message with ``frame_id`` (the DBC's ``E2EDataId``)."""
+    """E2E Data ID of the frame ``frame_id`` (the DBC's ``E2EDataId``; any module's, per its node)."""
+    from dbc import layout
+
+    sent = layout.frame_function(frame_id)
+    if sent is not None:
+        node, name = sent
+        return layout.module_data_id(node, database().get_message_by_name(name).frame_id)
     msg = database().get_message_by_frame_id(frame_id)
     return int(msg.dbc.attributes["E2EDataId"].value)
 
@@ -63,23 +70,30 @@ def check(frame_id: int, data: bytes | bytearray) -> bool:
 class E2EEncoder:
     """Encodes messages of the DBC with their E2E protection; keeps an alive counter per message.
 
+    A module's messages go out under module ``node``'s identifiers (:mod:`dbc.layout`).
     Scaled values are clamped into the DBC's signal ranges (a value beyond a field's
     range saturates rather than wrapping).
     """
 
-    def __init__(self) -> None:
+    def __init__(self, node: int | None = None) -> None:
+        from dbc import layout
+
         self._msg = {m.name: m for m in database().messages}
+        self._id = {m.name: m.frame_id for m in database().messages}
+        if node is not None:
+            self._id.update({m.name: layout.module_frame_id(node, m.frame_id)
+                             for m in layout.template_messages()})
         self._counter: dict[int, int] = {}
 
     def encode(self, name: str, values: dict, scaling: bool = True) -> tuple[int, bytearray]:
         """``(frame_id, data)`` of message ``name`` with the next alive counter and its CRC."""
-        msg = self._msg[name]
+        msg, frame_id = self._msg[name], self._id[name]
         if scaling:
             for sig in msg.signals:
                 if sig.name in values and sig.minimum is not None and sig.maximum is not None:
                     values[sig.name] = min(max(values[sig.name], sig.minimum), sig.maximum)
         data = bytearray(msg.encode({"CRC": 0, "Counter": 0, **values}, scaling=scaling))
-        c = (self._counter.get(msg.frame_id, -1) + 1) % COUNTER_MODULO
-        self._counter[msg.frame_id] = c
-        protect(msg.frame_id, data, c)
-        return msg.frame_id, data
+        c = (self._counter.get(frame_id, -1) + 1) % COUNTER_MODULO
+        self._counter[frame_id] = c
+        protect(frame_id, data, c)
+        return frame_id, data

@@ -22,17 +22,19 @@ from dataclasses import dataclass
 import can
 
 import dbc
+from dbc import layout
 
 
 @dataclass
 class Decoded:
     """A frame that passed every check."""
 
-    name: str
+    name: str  #: the message's name in the one-module DBC (a module's frames: the template's)
     frame_id: int
     t: float  #: receive time stamp of the frame, s (log or bus time; not module time)
     raw: dict[str, int]
     where: str
+    node: int | None = None  #: the module's node-id (None: not a module's frame)
 
     def value(self, signal: str) -> float:
         """The scaled value of ``signal`` per the DBC."""
@@ -43,25 +45,32 @@ class Decoded:
 _SCALES: dict[int, dict[str, tuple[float, float]]] = {}
 
 
-def _unpacker(msg) -> list[tuple[str, int, int, bool]]:
+def _unpacker(msg, frame_id: int) -> list[tuple[str, int, int, bool]]:
     fields = []
     for sig in msg.signals:
         if sig.byte_order != "little_endian":
             raise ValueError(f"{msg.name}.{sig.name}: only little-endian signals are unpacked here")
         fields.append((sig.name, sig.start, (1 << sig.length) - 1, sig.is_signed))
-    _SCALES[msg.frame_id] = {s.name: (float(s.scale), float(s.offset)) for s in msg.signals}
+    _SCALES[frame_id] = {s.name: (float(s.scale), float(s.offset)) for s in msg.signals}
     return fields
 
 
 class FrameDecoder:
-    """Checks and decodes frames of the project's DBC; counts what it rejects."""
+    """Checks and decodes frames of the project's DBC, a module's from any node-id a module may take
+    (:mod:`dbc.layout`); counts what it rejects."""
 
     def __init__(self, names: list[str] | None = None) -> None:
-        db = dbc.database()
-        msgs = [m for m in db.messages if names is None or m.name in names]
-        self._fields = {m.frame_id: _unpacker(m) for m in msgs}
-        self._names = {m.frame_id: m.name for m in msgs}
-        self._dlc = {m.frame_id: m.length for m in msgs}
+        ids: dict[int, tuple[object, int | None]] = {}  # identifier: (its message in the DBC, node)
+        for m in dbc.database().messages:
+            if names is None or m.name in names:
+                ids[m.frame_id] = (m, None)
+        for m in layout.template_messages():
+            if m.frame_id in ids:
+                ids.update({layout.module_frame_id(n, m.frame_id): (m, n) for n in layout.MODULE_NODES})
+        self._fields = {fid: _unpacker(m, fid) for fid, (m, _) in ids.items()}
+        self._names = {fid: m.name for fid, (m, _) in ids.items()}
+        self._nodes = {fid: n for fid, (_, n) in ids.items()}
+        self._dlc = {fid: m.length for fid, (m, _) in ids.items()}
         self._last_counter: dict[int, tuple[int, bytes]] = {}  #: per id: the last counter and data
         self.seen = 0
         self.accepted = 0
@@ -115,4 +124,4 @@ class FrameDecoder:
                 x -= mask + 1
             raw[name] = x
         self.accepted += 1
-        return Decoded(self._names[fid], fid, float(msg.timestamp or 0.0), raw, where)
+        return Decoded(self._names[fid], fid, float(msg.timestamp or 0.0), raw, where, self._nodes[fid])

@@ -13,6 +13,7 @@ from __future__ import annotations
 import multiprocessing
 import signal
 import traceback
+from collections import Counter
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,6 +39,9 @@ class FrontEnd:
     unreadable_count: int = 0
     status_frames: int = 0
     pulses: int = 0
+    #: the module navigated (node-id; None: the first one heard); other modules' frames are counted
+    node: int | None = None
+    modules: Counter[int] = field(default_factory=Counter)  #: frames accepted, by module node-id
 
     def take(self, item: Received | Unreadable) -> list[Increment]:
         """One received item; the increments it completes (in order, often none)."""
@@ -48,6 +52,11 @@ class FrontEnd:
             return []
         frame = self.decoder.decode(item.msg, item.where)
         if frame is None:
+            return []
+        self.modules[frame.node] += 1
+        if self.node is None:
+            self.node = frame.node
+        if frame.node != self.node:
             return []
         if frame.name == "ROTMOD_STATUS":
             self.status_frames += 1
@@ -67,7 +76,7 @@ class FrontEnd:
         return {"seen": d.seen, "accepted": d.accepted, "rejected": d.rejected, "notes": d.notes,
                 "examples": d.examples, "counts": self.assembler.counts, "unreadable": self.unreadable,
                 "unreadable_count": self.unreadable_count, "status_frames": self.status_frames,
-                "pulses": self.pulses}
+                "pulses": self.pulses, "node": self.node, "modules": self.modules}
 
     def take_counters(self, c: dict) -> None:
         """Another front end's :meth:`counters` as this one's (the worker's, in the parent)."""
@@ -77,6 +86,7 @@ class FrontEnd:
         self.assembler.counts = c["counts"]
         self.unreadable, self.unreadable_count = c["unreadable"], c["unreadable_count"]
         self.status_frames, self.pulses = c["status_frames"], c["pulses"]
+        self.node, self.modules = c["node"], c["modules"]
 
     def batches(self, items: Iterable[Received | Unreadable]) -> Iterator[list[Increment]]:
         """``items`` through the front end, in this process: each item's increments, then the rest."""
@@ -107,11 +117,11 @@ class LogFile:
         return read_log(self.path)
 
 
-def _worker(path: Path, conn, batch: int) -> None:
+def _worker(path: Path, conn, batch: int, node: int | None) -> None:
     """The front end over the log at ``path``: ``(increments, counters)`` down ``conn`` per batch
     (:meth:`FrontEnd.counters`, for the report), then None; ``("error", text)`` on a failure."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to act on: it ends this
-    front = FrontEnd()
+    front = FrontEnd(node=node)
     try:
         buf: list[Increment] = []
         size = min(16, batch)  # the first batches small: the navigation starts at once
@@ -129,8 +139,10 @@ def _worker(path: Path, conn, batch: int) -> None:
         conn.close()
 
 
-def worker_batches(log: LogFile, batch: int = BATCH) -> Iterator[tuple[list[Increment], dict]]:
-    """The front end over ``log`` in a worker process: ``(increments, its counters so far)`` per batch.
+def worker_batches(log: LogFile, batch: int = BATCH,
+                   node: int | None = None) -> Iterator[tuple[list[Increment], dict]]:
+    """The front end over ``log`` (module ``node``'s frames, as :class:`FrontEnd` takes them) in a
+    worker process: ``(increments, its counters so far)`` per batch.
 
     The worker reads ahead while the caller navigates. A failure in it is raised here as
     ``RuntimeError`` with its traceback; closing the generator early (an interrupt) ends it.
@@ -138,7 +150,7 @@ def worker_batches(log: LogFile, batch: int = BATCH) -> Iterator[tuple[list[Incr
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
     parent, child = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_worker, args=(log.path, child, batch), daemon=True)
+    proc = ctx.Process(target=_worker, args=(log.path, child, batch, node), daemon=True)
     proc.start()
     child.close()
     try:

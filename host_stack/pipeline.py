@@ -22,6 +22,7 @@ from typing import Protocol
 import numpy as np
 
 import dbc
+from dbc import layout
 from host_stack.front_end import MODULE_FRAMES, FrontEnd, LogFile, worker_batches
 from host_stack.navigate import HostNavigator, NavRecord
 from host_stack.outputs import GpxWriter, NavCsvWriter, plot_track, write_json
@@ -34,8 +35,10 @@ from rotmod.types import PositionFix
 
 
 def module_frame_ids() -> list[int]:
-    """Identifiers of the module's frames (the DBC's messages sent by ROTMOD)."""
-    return [m.frame_id for m in dbc.database().messages if m.name in MODULE_FRAMES]
+    """Identifiers of the modules' frames: the DBC's messages sent by ROTMOD, under every node-id a
+    module may take (:mod:`dbc.layout`)."""
+    return sorted(layout.module_frame_id(n, m.frame_id) for m in dbc.database().messages
+                  if m.name in MODULE_FRAMES for n in layout.MODULE_NODES)
 
 
 class Reference(Protocol):
@@ -116,6 +119,9 @@ class HostRun:
             "lost_increments": int(counts.get("lost_increments", 0)),
             "module_restarts": int(counts.get("restarts", 0)),
             "navigation_records": self.track.count,
+            # frames accepted by module node-id, and the module navigated
+            "modules": {str(n): int(k) for n, k in sorted(f.modules.items())},
+            "module_navigated": f.node,
         }
         out.update(self.live)
         if self.navigator is not None and self.navigator.coasted["gaps"]:
@@ -135,7 +141,7 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
              reference: Reference | None = None, publisher: NavPublisher | None = None,
              report_every: int = 200, on_record: Callable[[NavRecord], None] | None = None,
              fixes: Iterable[PositionFix] = (), keep_records: bool = True, stop_on_interrupt: bool = False,
-             live: dict | None = None, workers: int | None = None) -> HostRun:
+             live: dict | None = None, workers: int | None = None, node: int | None = None) -> HostRun:
     """Decode, check, assemble and navigate ``items``; write the outputs as it goes.
 
     ``fixes`` are GNSS positions (module time), used while ``cfg`` says (``gnss`` among
@@ -146,14 +152,15 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
     ``live`` is the receiver's counters (:func:`host_stack.receive.from_bus` ``stats``), reported.
     ``items`` a :class:`~host_stack.front_end.LogFile`: with ``workers`` 2 (the default where
     the machine has two cores) its front end runs in a worker process; 1 keeps it in this one.
+    ``node`` the module navigated (its node-id; None: the first heard), the others' frames counted.
     """
     navigator = HostNavigator(cfg, fixes)
-    run = HostRun(FrontEnd(), navigator=navigator, live=live if live is not None else {})
+    run = HostRun(FrontEnd(node=node), navigator=navigator, live=live if live is not None else {})
     if workers is None:
         workers = 2 if (os.cpu_count() or 1) >= 2 else 1
     if isinstance(items, LogFile) and workers > 1:
         def batches() -> Iterator[list]:
-            for incs, counters in worker_batches(items):
+            for incs, counters in worker_batches(items, node=node):
                 run.front.take_counters(counters)
                 yield incs
         source: Iterator[list] = batches()

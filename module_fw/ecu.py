@@ -22,6 +22,7 @@ import can
 import numpy as np
 
 import dbc
+from dbc import layout
 from module_fw.encoder import FrameEncoder
 from module_fw.sources import Event, Pulse
 from rotmod.reorientation import Reorientation
@@ -50,6 +51,7 @@ class EcuConfig:
     sensor_sums: bool = True  #: send the sensor-frame sum frames (ROTMOD_SUM_ROT/VEL)
     #: the two-position mechanism's schedule (None: the main IMU stays in position 0)
     reorientation: Reorientation | None = None
+    node_id: int = layout.TEMPLATE_NODE  #: CANopen node-id; its frames' identifiers follow (dbc.layout)
 
     def __post_init__(self) -> None:
         if self.index not in INDEX_MODES:
@@ -70,7 +72,7 @@ class ModuleEcu:
 
     def __init__(self, config: EcuConfig = EcuConfig(), boot: int = 0) -> None:
         self.cfg = config
-        self.encoder = FrameEncoder(boot)
+        self.encoder = FrameEncoder(boot, config.node_id)
         self.stream: RevolutionStream | None = None
         #: the main IMU into the rotating frame across its turns (a reoriented module)
         self.front = None if config.reorientation is None else ReorientedStream(config.reorientation)
@@ -87,8 +89,8 @@ class ModuleEcu:
         self.stalls = 0
         self.corrupt_samples = 0
         self._opened = False
-        self._sum_ids = {dbc.database().get_message_by_name(n).frame_id
-                         for n in ("ROTMOD_SUM_ROT", "ROTMOD_SUM_VEL")}
+        sums = (dbc.database().get_message_by_name(n).frame_id for n in ("ROTMOD_SUM_ROT", "ROTMOD_SUM_VEL"))
+        self._sum_ids = {layout.module_frame_id(config.node_id, fid) for fid in sums}
 
     def _make_stream(self, t0: float) -> RevolutionStream:
         start = None
@@ -108,6 +110,8 @@ class ModuleEcu:
         ``ValueError`` here."""
         if config.reorientation != self.cfg.reorientation:
             raise ValueError("a new reorientation schedule needs a restart of the module, not apply()")
+        if config.node_id != self.cfg.node_id:
+            raise ValueError("a new node-id needs a restart of the module, not apply()")
         if config.index != self.cfg.index:
             start = self.stream.schedule.last.angle if self.stream and self.stream.schedule.last else 0.0
             self.indexer = AxisGyroIndex(start, config.index_angle) if config.index == "axis_gyro" else None

@@ -28,9 +28,9 @@ STATE = _state_codes()  #: module state name -> code, from the DBC
 class FrameEncoder:
     """Builds the module's frames; keeps the running totals and the alive counters."""
 
-    def __init__(self, boot: int = 0) -> None:
+    def __init__(self, boot: int = 0, node: int | None = None) -> None:
         self.boot = boot  #: the module's boot count: the increment frames carry it (modulo 8)
-        self._e2e = dbc.E2EEncoder()
+        self._e2e = dbc.E2EEncoder(node)  #: node-id: the identifiers its frames go under
         self.codec = IncrementCodec()
         self._theta = np.zeros(3)  # exact running totals, rad and m/s
         self._vel = np.zeros(3)

@@ -18,9 +18,11 @@ from module_fw.sources import simulated
 from rotmod.sim.scenario import Scenario, write_reference_files, write_scenario_file
 
 
-def ecu_frames(sc: Scenario) -> Iterator[can.Message]:
-    """The module's traffic for the scenario, stamped in module time."""
-    return ModuleEcu(EcuConfig.for_scenario(sc)).run(simulated(sc.samples, sc.pulses, sc.aux_samples))
+def ecu_frames(sc: Scenario, **changes: object) -> Iterator[can.Message]:
+    """The module's traffic for the scenario, stamped in module time (``changes`` to its
+    :class:`EcuConfig`, e.g. ``node_id``)."""
+    ecu = ModuleEcu(EcuConfig.for_scenario(sc, **changes))
+    return ecu.run(simulated(sc.samples, sc.pulses, sc.aux_samples))
 
 
 def write_frames(frames: Iterable[can.Message], path: Path, channel: str = "can0") -> int:

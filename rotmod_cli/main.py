@@ -106,7 +106,8 @@ def _cmd_navigate(args: argparse.Namespace) -> int:
 
     log = LogFile(Path(args.log))
     cfg, ref, fixes = _host_setup(args, log.path)
-    run = run_host(log, cfg, args.out, ref, fixes=fixes, keep_records=False, stop_on_interrupt=True)
+    run = run_host(log, cfg, args.out, ref, fixes=fixes, keep_records=False, stop_on_interrupt=True,
+                   node=args.node)
     status = _finish(args, run, ref, str(log.path))
     print("\n".join(f"wrote {Path(args.out) / n}" for n in OUTPUTS if (Path(args.out) / n).exists()))
     return status
@@ -138,7 +139,7 @@ def _cmd_host(args: argparse.Namespace) -> int:
         live: dict = {}
         run = run_host(from_bus(bus, module_frame_ids(), idle_stop=args.idle_stop, stats=live), cfg, args.out,
                        ref, NavPublisher(bus) if args.publish else None, fixes=fixes, keep_records=False,
-                       stop_on_interrupt=True, live=live)
+                       stop_on_interrupt=True, live=live, node=args.node)
     return _finish(args, run, ref, f"{args.interface}:{args.channel}")
 
 
@@ -147,6 +148,16 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     return 0 if run_demo(_scenario(args), args.out, args.interface, args.channel, args.realtime, args.aiding,
                          progress=_progress).navigated else 1
+
+
+def _cmd_dbc(args: argparse.Namespace) -> int:
+    from dbc.layout import dbc_text
+
+    text = dbc_text(args.nodes)
+    if args.out:
+        Path(args.out).write_text(text)
+    print(f"wrote {args.out}" if args.out else text, end="\n" if args.out else "")
+    return 0
 
 
 def _cmd_config(args: argparse.Namespace) -> int:

@@ -45,6 +45,7 @@ def folder(text: str) -> str:
 
 POSITIVE, FINITE = number(float, 0.0, 1e6, lo_open=True), number(float, -1e9, 1e9)
 SEEDS, NODE_ID = number(int, 1, 10000), number(int, 1, 127)
+MODULE_NODE = number(int, 33, 38)  #: dbc.layout.MODULE_NODES (not imported: cantools is slow to load)
 RADIUS, DURATION = number(float, 0.05, 2.0), number(float, 20.0, 4 * 3600.0)  #: wheel radius, m; record, s
 AIDING = list(vocab.AIDING_MODES)
 STRICT = "exit status 3 when any input was rejected or unreadable"
@@ -92,6 +93,7 @@ def _host(p: argparse.ArgumentParser) -> None:
          ("--gnss-time-offset", FINITE, 0.0, "module time minus GNSS time, s (NMEA: from its first fix)"),
          ("--wheel-radius", RADIUS, None, "nominal rolling radius, m"),
          ("--heading-from-gnss", bool, False, "the heading from the GNSS course once moving"),
+         ("--node", MODULE_NODE, None, "the module navigated, its node-id (default: the first heard)"),
          ("--strict", bool, False, STRICT))
 
 
@@ -137,6 +139,10 @@ def build_parser() -> argparse.ArgumentParser:
     _bus(p)
     _add(p, ("--out", folder, "out/host", "output folder"), ("--publish", bool, False, "send HOST_NAV_*"),
          ("--idle-stop", POSITIVE, None, "stop after this many idle seconds"))
+    p = sub.add_parser("dbc", help="the DBC of a bus with several modules, from their node-ids")
+    _add(p, ("--nodes", lambda text: [MODULE_NODE(n) for n in text.split(",")], [33],
+              "module node-ids, comma-separated (33 to 38)"),
+         ("--out", str, None, "DBC file to write (default: standard output)"))
     p = sub.add_parser("config", help="CANopen configuration of the module (scan, get, set, save, ...)")
     p.add_argument("action", choices=["scan", "get", "set", "save", "restore", "nmt", "watch"])
     p.add_argument("names", nargs="*", help="get: names; set: name value; nmt: start|stop|preop|reset")

@@ -183,7 +183,8 @@ class ModuleDevice:
                       rotating=mode != OperatingMode.FIXED,
                       index="axis_gyro" if mode == OperatingMode.AXIS_GYRO else "sensor",
                       standstill_rate=STANDSTILL_SPEED / radius,
-                      reorientation=self._running_reorientation())
+                      reorientation=self._running_reorientation(),
+                      node_id=self.node_id)
         return replace(cfg, **fixed)
 
     def _running_reorientation(self) -> Reorientation | None:
