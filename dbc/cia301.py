@@ -2,8 +2,9 @@
 
 Holds :class:`SdoAbort` (the abort codes the module uses, with what each means),
 :class:`NmtCommand` and :class:`NmtState` (the NMT services and the states as the
-heartbeat reports them) and :class:`Signature` (the "save"/"load" words written to
-0x1010/0x1011). No literal code appears in the device or the master: they name these.
+heartbeat reports them), :class:`Signature` (the "save"/"load" words written to
+0x1010/0x1011) and :class:`Lss` (CiA 305's layer setting services). No literal code appears
+in the device or the master: they name these.
 """
 
 from __future__ import annotations
@@ -72,3 +73,26 @@ class Signature(IntEnum):
 
     SAVE = 0x65766173  # "save"
     LOAD = 0x64616F6C  # "load"
+
+
+class Lss(IntEnum):
+    """CiA 305 layer setting services: the identifiers, the command specifiers the module serves and
+    the node-id an unconfigured device has."""
+
+    MASTER_ID = 0x7E5  #: master to slaves
+    SLAVE_ID = 0x7E4  #: slaves to master
+    UNCONFIGURED = 0xFF  #: the node-id of a device that has none
+    SWITCH_GLOBAL = 0x04
+    CONFIGURE_NODE_ID = 0x11
+    CONFIGURE_BIT_TIMING = 0x13
+    ACTIVATE_BIT_TIMING = 0x15
+    STORE = 0x17
+    SELECT_VENDOR, SELECT_PRODUCT, SELECT_REVISION, SELECT_SERIAL, SELECTED = 0x40, 0x41, 0x42, 0x43, 0x44
+    IDENTIFY_VENDOR, IDENTIFY_PRODUCT = 0x46, 0x47
+    IDENTIFY_REVISION_LOW, IDENTIFY_REVISION_HIGH = 0x48, 0x49
+    IDENTIFY_SERIAL_LOW, IDENTIFY_SERIAL_HIGH = 0x4A, 0x4B
+    IDENTIFY_NON_CONFIGURED = 0x4C
+    IDENTIFIED, NON_CONFIGURED = 0x4F, 0x50
+    FASTSCAN = 0x51
+    INQUIRE_VENDOR, INQUIRE_PRODUCT, INQUIRE_REVISION, INQUIRE_SERIAL = 0x5A, 0x5B, 0x5C, 0x5D
+    INQUIRE_NODE_ID = 0x5E

@@ -171,7 +171,7 @@ class ModuleMaster:
         return events
 
 
-ACTIONS = ("scan", "get", "set", "save", "restore", "nmt", "watch")  #: what ``rotmod config`` does
+ACTIONS = ("scan", "get", "set", "save", "restore", "nmt", "watch", "lss")  #: what ``rotmod config`` does
 #: what ``get`` shows when no parameter is named
 DEFAULT_GET = ("Rotation rate setpoint", "Operating mode", "Stall timeout", "Producer heartbeat time",
                "Measured rotation rate", "Revolution count", "Module state")
@@ -201,6 +201,13 @@ def run_action(master: ModuleMaster, action: str, names: list[str], duration: fl
         period = master.get("Producer heartbeat time") / 1000.0
         return [f"{t:7.2f} s heartbeat {ev}" + (f" (over {3 * period:.2f} s)" if ev == "missing" else "")
                 for t, ev in master.watch_heartbeat(duration, period)], True
+    if action == "lss":
+        from host_stack.lss_master import LssRequestError, lss_action
+
+        try:
+            return lss_action(master.network, names, master.node.sdo.RESPONSE_TIMEOUT)
+        except LssRequestError as e:
+            raise ConfigError(str(e)) from None
     raise ConfigError(f"unknown action {action!r}; choose one of {', '.join(ACTIONS)}")
 
 

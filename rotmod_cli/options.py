@@ -46,6 +46,7 @@ def folder(text: str) -> str:
 POSITIVE, FINITE = number(float, 0.0, 1e6, lo_open=True), number(float, -1e9, 1e9)
 SEEDS, NODE_ID = number(int, 1, 10000), number(int, 1, 127)
 MODULE_NODE = number(int, 33, 38)  #: dbc.layout.MODULE_NODES (not imported: cantools is slow to load)
+ECU_NODE = lambda text: 255 if text.strip() == "255" else MODULE_NODE(text)  # noqa: E731 - 255: none
 RADIUS, DURATION = number(float, 0.05, 2.0), number(float, 20.0, 4 * 3600.0)  #: wheel radius, m; record, s
 AIDING = list(vocab.AIDING_MODES)
 STRICT = "exit status 3 when any input was rejected or unreadable"
@@ -131,7 +132,7 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario(p)
     _bus(p)
     _add(p, ("--fast", bool, False, "as fast as possible instead of real time"),
-         ("--node-id", NODE_ID, None, "CANopen node-id (default: the DBC's, 33)"),
+         ("--node-id", ECU_NODE, None, "CANopen node-id, 33 to 38 (default 33; 255: none, LSS gives one)"),
          ("--store", str, "out/ecu/parameters.json", "file 'rotmod config save' stores to"),
          ("--wait-for-nmt", bool, False, "pre-operational until NMT start"))
     p = sub.add_parser("host", help="the host live on a bus")
@@ -144,11 +145,12 @@ def build_parser() -> argparse.ArgumentParser:
               "module node-ids, comma-separated (33 to 38)"),
          ("--out", str, None, "DBC file to write (default: standard output)"))
     p = sub.add_parser("config", help="CANopen configuration of the module (scan, get, set, save, ...)")
-    p.add_argument("action", choices=["scan", "get", "set", "save", "restore", "nmt", "watch"])
-    p.add_argument("names", nargs="*", help="get: names; set: name value; nmt: start|stop|preop|reset")
+    p.add_argument("action", choices=["scan", "get", "set", "save", "restore", "nmt", "watch", "lss"])
+    p.add_argument("names", nargs="*", help="get: names; set: name value; nmt: start|stop|preop|reset; "
+                   "lss: SERIAL NODE-ID (none: the modules without a node-id)")
     _bus(p)
     _add(p, ("--node-id", NODE_ID, None, "default: the DBC's CANopenNodeId"),
-         ("--timeout", number(float, 0.0, 60.0, lo_open=True), 0.5, "SDO answer timeout, s"),
+         ("--timeout", number(float, 0.0, 60.0, lo_open=True), 0.5, "SDO and LSS answer timeout, s"),
          ("--duration", POSITIVE, 5.0, "watch: seconds"))
     p = sub.add_parser("static-test", help="the paper's static turntable test")
     _add(p, ("--seeds", SEEDS, 20, "seeded runs; figures are medians over them"),

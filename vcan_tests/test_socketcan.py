@@ -241,3 +241,45 @@ def test_the_ecu_killed_and_restarted_mid_drive(drive):
     assert rep["module_restarts"] == 1
     t = np.array([r.t for r in run.records])
     assert np.all(np.diff(t) > 0) and t[-1] > 30.0  # one timeline, on to the second module's end
+
+
+def test_two_modules_out_of_the_box_get_node_ids_over_lss_on_vcan(tmp_path):
+    """Two modules with no node-id on vcan0, told apart by their serial numbers: canopen's
+    LssMaster finds both (fastscan), gives them 33 and 34; each boots and sends its frames under
+    its own node's identifiers, which the host's decoder tells apart."""
+    import canopen
+
+    from dbc import layout
+    from dbc.cia301 import Lss
+    from host_stack.decode import FrameDecoder
+    from host_stack.lss_master import assign, find_unconfigured
+    from module_fw.canopen.device import ModuleDevice
+
+    serials = (0x0000A001, 0x0000B002)
+    buses = [_bus() for _ in range(3)]
+    devices = [ModuleDevice(b, tmp_path / f"m{k}.json", node_id=Lss.UNCONFIGURED, serial=s, self_start=True)
+               for k, (b, s) in enumerate(zip(buses, serials, strict=False))]
+    for d in devices:
+        d.start()
+    network = canopen.Network(buses[2])
+    network.notifier = can.Notifier(buses[2], network.listeners, 0.05)
+    try:
+        found = find_unconfigured(network, timeout=0.3, settle=0.1)  # an emulated guest: generous times
+        assert sorted(a[3] for a in found) == sorted(serials)
+        for address in sorted(found, key=lambda a: a[3]):
+            assign(network, address, 33 + serials.index(address[3]), timeout=2.0)
+        with _bus() as watch:
+            time.sleep(1.0)
+            frames = [m for m in (watch.recv(0.1) for _ in range(400)) if m is not None]
+        assert [d.node_id for d in devices] == [33, 34]
+        dec = FrameDecoder()
+        nodes = {f.node for f in (dec.decode(m) for m in frames) if f is not None}
+        assert nodes == {33, 34}, (nodes, dec.rejected)
+        assert {layout.frame_function(m.arbitration_id)[0] for m in frames
+                if layout.frame_function(m.arbitration_id)} == {33, 34}
+    finally:
+        network.notifier.stop()
+        for d in devices:
+            d.stop()
+        for b in buses:
+            b.shutdown()

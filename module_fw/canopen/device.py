@@ -47,13 +47,15 @@ import canopen
 from canopen.sdo.exceptions import SdoAbortedError
 
 import dbc
-from dbc.cia301 import SdoAbort, Signature
+from dbc.cia301 import Lss, SdoAbort, Signature
+from dbc.layout import TEMPLATE_NODE
 from module_fw.canopen import limits, objects
 from module_fw.canopen.emcy import CLEAR_AFTER_S, EmcyCode, ErrorHistory
+from module_fw.canopen.lss import LssSlave
 from module_fw.canopen.nmt import NmtSlaveService
 from module_fw.canopen.objects import OperatingMode
 from module_fw.canopen.sdo_server import Cia301SdoServer
-from module_fw.canopen.storage import ParameterStore
+from module_fw.canopen.storage import DeviceMemory, ParameterStore
 from module_fw.ecu import EcuConfig, ModuleEcu
 from module_fw.encoder import STATE
 from module_fw.sources import LiveSource, PlatformSource, schedule_key
@@ -93,36 +95,25 @@ class ModuleDevice:
 
     def __init__(self, bus: can.BusABC, store: str | Path, node_id: int | None = None,
                  source: LiveSource | None = None, base: EcuConfig | None = None, realtime: bool = True,
-                 self_start: bool = False, tick: float = 0.02) -> None:
-        self.node_id = node_id or dbc.module_node_id()
-        # the node takes NMT and its own SDO requests only: the kernel (or python-can) filters the
-        # rest, so a flood of other traffic never queues up in the module's socket
-        bus.set_filters([{"can_id": 0x000, "can_mask": 0x7FF, "extended": False},
-                         {"can_id": 0x600 + self.node_id, "can_mask": 0x7FF, "extended": False}])
+                 self_start: bool = False, tick: float = 0.02, serial: int | None = None) -> None:
+        self.store = Path(store)
+        self.memory = DeviceMemory(self.store)
+        if serial is not None:
+            self.memory.set_serial(serial)
+        self.serial = self.memory.serial()  #: 0x1018:4, the device's own (its LSS address's last part)
+        stored = self.memory.node_id()
+        #: the active node-id: what LSS stored, else the one given (a build's default), else the DBC's;
+        #: :data:`Lss.UNCONFIGURED` for none (LSS only, until one is configured)
+        self.node_id = stored if stored is not None else (node_id or dbc.module_node_id())
+        self.bus = bus
         self.network = canopen.Network(bus)  # the bus is given: its one Notifier is ours
         self.network.notifier = can.Notifier(bus, self.network.listeners, 0.05)
-        self.node = canopen.LocalNode(self.node_id, str(dbc.EDS_PATH))
-        self.node.sdo = Cia301SdoServer(self.node)  # before the network subscribes its requests
-        self.network.add_node(self.node)
         self.limits = limits.eds_limits()
-        self.storage = ParameterStore(store, self.node)
-        self.errors = ErrorHistory(self.node)
-        self.nmt = NmtSlaveService(self.network, self.node, self._reset_application,
-                                   lambda: self.storage.load(communication_only=True), self_start)
+        self.self_start = self_start
         self.source = source or default_source()
         self.base = base or EcuConfig()
         self.realtime, self.tick = realtime, tick
         self._schedule = self.base.reorientation  #: the reorientation the next boot runs
-        self.ecu = ModuleEcu(self.ecu_config())
-        self._reboot = True  #: the next step boots the ECU (a new boot count)
-        self.node.add_write_callback(self._on_write)
-        # our checks before canopen's own 0x1017 handler, or a refused heartbeat period would
-        # still take effect (canopen offers no other way to order its callbacks)
-        self.node._write_callbacks.insert(0, self.node._write_callbacks.pop())
-        self.node.add_read_callback(self._on_read)
-        # no SDO in STOPPED (CiA 301: only NMT and the heartbeat there): requests are not answered
-        self.network.unsubscribe(self.node.sdo.rx_cobid, self.node.sdo.on_request)
-        self.network.subscribe(self.node.sdo.rx_cobid, self._on_sdo_request)
         self.rejected = 0
         self.frames_sent = 0
         self.module_time = float("nan")  #: s, the module clock
@@ -131,6 +122,92 @@ class ModuleDevice:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._flags: dict[str, float] = {"saturation": 0, "corrupt": 0}
+        self._renumber: int | None = None  #: a node-id LSS made pending, for the loop to take on
+        self._attach(self.node_id)
+        identity = self.node.object_dictionary[objects.IDENTITY]  # the EDS's: vendor, product, revision
+        address = (int(identity[1].default), int(identity[2].default), int(identity[3].default), self.serial)
+        self.lss = LssSlave(self.network, address, self.node_id, self.memory.store_node_id, self._activate)
+        self.ecu = ModuleEcu(self.ecu_config())
+        self._reboot = True  #: the next step boots the ECU (a new boot count)
+
+    @property
+    def configured(self) -> bool:
+        """True when the device has a node-id (else it serves LSS only)."""
+        return self.node_id != Lss.UNCONFIGURED
+
+    def _attach(self, node_id: int) -> None:
+        """The CANopen node ``node_id`` on the network: dictionary, SDO server, NMT, EMCY, storage;
+        the application's values carried over from a node before it (a new node-id keeps them).
+        Without a node-id the dictionary is there (the ECU runs on it) and only LSS is served."""
+        old = getattr(self, "node", None)
+        defaults = self.storage.defaults if old is not None else {}
+        # the node takes NMT, its own SDO requests and LSS only: the kernel (or python-can) filters
+        # the rest, so a flood of other traffic never queues up in the module's socket
+        self.bus.set_filters([{"can_id": i, "can_mask": 0x7FF, "extended": False}
+                              for i in (0x000, 0x600 + node_id, Lss.MASTER_ID)])
+        self.node = canopen.LocalNode(node_id if node_id != Lss.UNCONFIGURED else TEMPLATE_NODE,
+                                      str(dbc.EDS_PATH))
+        self.node.sdo = Cia301SdoServer(self.node)  # before the network subscribes its requests
+        if old is not None:
+            self.node.data_store.update({i: dict(v) for i, v in old.data_store.items() if i >= 0x2000})
+        self.storage = ParameterStore(self.store, self.node)
+        self.storage.defaults = defaults
+        self.storage.fixed = {(objects.IDENTITY, 4): self.serial}
+        self.errors = ErrorHistory(self.node)
+        self.node.add_write_callback(self._on_write)
+        # our checks before canopen's own 0x1017 handler, or a refused heartbeat period would
+        # still take effect (canopen offers no other way to order its callbacks)
+        self.node._write_callbacks.insert(0, self.node._write_callbacks.pop())
+        self.node.add_read_callback(self._on_read)
+        self.node_id = node_id
+        if self.configured:
+            self.network.add_node(self.node)
+        self.nmt = NmtSlaveService(self.network if self.configured else None, self.node,
+                                   self._reset_application, self._reset_communication, self.self_start)
+        if not self.configured:
+            return
+        # no SDO in STOPPED (CiA 301: only NMT and the heartbeat there): requests are not answered
+        self.network.unsubscribe(self.node.sdo.rx_cobid, self.node.sdo.on_request)
+        self.network.subscribe(self.node.sdo.rx_cobid, self._on_sdo_request)
+
+    def _detach(self) -> None:
+        """The node off the network (its heartbeat stopped, its requests no longer taken)."""
+        self.node.nmt.stop_heartbeat()
+        if self.configured:
+            self.network.unsubscribe(self.node.sdo.rx_cobid, self._on_sdo_request)
+            self.nmt.close()
+            self.network.nodes.pop(self.node.id, None)
+
+    def _activate(self, node_id: int) -> None:
+        """LSS: ``node_id`` becomes active (the loop renumbers the node and boots it)."""
+        self._renumber = node_id
+
+    def _take_pending(self) -> bool:
+        """At a reset: a node-id LSS made pending becomes active (True: the loop renumbers the node
+        and boots it, :meth:`_take_node_id`)."""
+        if self.lss.pending == self.node_id:
+            return False
+        self.lss.active = self._renumber = self.lss.pending
+        return True
+
+    def _reset_communication(self) -> bool:
+        """NMT reset communication: the communication parameters' power-on values, or a new node-id
+        (True, :meth:`_take_pending`)."""
+        if self._take_pending():
+            return True
+        self.storage.load(communication_only=True)
+        return False
+
+    def _take_node_id(self) -> None:
+        """The loop's half of a node-id change: the node renumbered, its boot-up sent, the ECU
+        restarted (its frames under the new node's identifiers, :mod:`dbc.layout`)."""
+        node_id, self._renumber = self._renumber, None
+        self._detach()
+        self._attach(node_id)
+        if self.configured:
+            self.nmt.boot(reset_application=False)
+        self._reboot = True
+        self._dirty = True
 
     # -- the dictionary ------------------------------------------------------------
     def _raw(self, index: int, sub: int = 0):
@@ -184,7 +261,7 @@ class ModuleDevice:
                       index="axis_gyro" if mode == OperatingMode.AXIS_GYRO else "sensor",
                       standstill_rate=STANDSTILL_SPEED / radius,
                       reorientation=self._running_reorientation(),
-                      node_id=self.node_id)
+                      node_id=self.node_id if self.configured else TEMPLATE_NODE)  # none: nothing sent
         return replace(cfg, **fixed)
 
     def _running_reorientation(self) -> Reorientation | None:
@@ -192,7 +269,9 @@ class ModuleDevice:
         return self.ecu.cfg.reorientation if hasattr(self, "ecu") else self.base.reorientation
 
     def _on_read(self, index: int, subindex: int, od, **kwargs):
-        ecu = self.ecu
+        ecu = getattr(self, "ecu", None)
+        if ecu is None:  # the dictionary read for the first ECU's configuration: its stored values
+            return None
         if index == objects.MEASURED_RATE:
             return 0.0 if not ecu.pulse_period else 1.0 / ecu.pulse_period
         if index == objects.REVOLUTION_COUNT:
@@ -259,17 +338,23 @@ class ModuleDevice:
         """Raise an emergency (EMCY frame, 0x1001, 0x1003)."""
         self.errors.raise_error(code)
 
-    def _reset_application(self) -> None:
+    def _reset_application(self) -> bool:
         """NMT reset node: the stored parameters reloaded and the module rebooted: a new boot
-        count, increment 0 with zero totals again (the host sees the restart in the frames)."""
+        count, increment 0 with zero totals again (the host sees the restart in the frames). A
+        node-id LSS made pending becomes active (True: the loop renumbers and boots the node)."""
         self.storage.load()
         self._reboot = True
         self._dirty = True
+        return self._take_pending()
 
     def boot(self) -> None:
         """Power-up or reset node: stored parameters (or defaults), boot-up, pre-operational
-        (operational at once for a self-starting device)."""
-        self.nmt.boot()
+        (operational at once for a self-starting device); without a node-id, the parameters only
+        (no NMT: LSS is served)."""
+        if self.configured:
+            self.nmt.boot()
+        else:
+            self._reset_application()
 
     # -- the loop ------------------------------------------------------------------------
     def _apply(self) -> None:
@@ -311,6 +396,8 @@ class ModuleDevice:
 
     def step(self, t: float) -> int:
         """Advance the module clock to ``t`` (s): events through the ECU, frames out; returns frames sent."""
+        if self._renumber is not None:
+            self._take_node_id()
         if self._reboot:
             self._reboot = False
             with self._lock:
@@ -378,7 +465,8 @@ def run_device(bus: can.BusABC, sc: Scenario, store: Path, node_id: int | None =
                        realtime=realtime, self_start=self_start)
     dev.set_scenario_defaults(sc)
     if progress:
-        progress(f"ecu: {sc.name}, CANopen node {dev.node_id} on {bus.channel_info}"
+        node = f"CANopen node {dev.node_id}" if dev.configured else "no node-id yet (LSS gives one)"
+        progress(f"ecu: {sc.name}, {node}, serial number {dev.serial:#010x}, on {bus.channel_info}"
                  + ("" if self_start else ", waiting for NMT start"))
     dev.start()
     try:

@@ -10,6 +10,7 @@ STORE_PARAMETERS = 0x1010
 RESTORE_DEFAULTS = 0x1011
 EMCY_INHIBIT = 0x1015  #: 100 us
 HEARTBEAT_TIME = 0x1017
+IDENTITY = 0x1018  #: vendor, product, revision, serial: the LSS address
 RATE_SETPOINT = 0x2000  #: rev/s
 OPERATING_MODE = 0x2001  #: :class:`OperatingMode`
 OUTPUT_OPTIONS = 0x2002  #: sub 1 sensor sums on, sub 2 status period (ms)

@@ -1,12 +1,15 @@
-"""Store and restore the parameters: 0x1010 ("save") and 0x1011 ("load").
+"""Store and restore the parameters: 0x1010 ("save") and 0x1011 ("load"); the device's own.
 
 The stored set is a JSON file that survives a restart; "load" forgets it, so the
 EDS defaults come back at the next reset (CiA 301: restore takes effect after reset).
+Beside it (never restored to a default): the boot counter, and the device's serial number
+and its node-id as LSS stored it (:class:`DeviceMemory`).
 """
 
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import canopen
@@ -14,6 +17,50 @@ import canopen
 from module_fw.canopen.objects import STORED
 
 COMMUNICATION_END = 0x2000  #: the communication profile area is 0x1000 to 0x1FFF
+
+
+def _write_atomically(path: Path, text: str) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+class DeviceMemory:
+    """What the device keeps of its own beside ``path`` (the parameters' file): its serial number
+    (made at the first power-up, a device's own from then on) and the node-id LSS stored."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path).with_suffix(".device")
+
+    def _read(self) -> dict:
+        try:
+            return json.loads(self.path.read_text())
+        except (OSError, ValueError):
+            return {}
+
+    def serial(self) -> int:
+        """The device's serial number (0x1018:4), drawn at the first call and kept."""
+        mem = self._read()
+        if "serial" not in mem:
+            mem["serial"] = int.from_bytes(os.urandom(4), "little") or 1
+            _write_atomically(self.path, json.dumps(mem))
+        return int(mem["serial"])
+
+    def set_serial(self, serial: int) -> None:
+        _write_atomically(self.path, json.dumps({**self._read(), "serial": int(serial)}))
+
+    def node_id(self) -> int | None:
+        """The node-id LSS stored, or None."""
+        value = self._read().get("node_id")
+        return None if value is None else int(value)
+
+    def store_node_id(self, node_id: int) -> bool:
+        """LSS store configuration; False when it could not be written."""
+        try:
+            _write_atomically(self.path, json.dumps({**self._read(), "node_id": int(node_id)}))
+        except OSError:
+            return False
+        return True
 
 
 class ParameterStore:
@@ -24,6 +71,8 @@ class ParameterStore:
         self.node = node
         #: this build's defaults over the EDS's, ``(index, sub) -> value`` (a module made for a platform)
         self.defaults: dict[tuple[int, int], float] = {}
+        #: values no reset changes, ``(index, sub) -> value`` (the device's serial number)
+        self.fixed: dict[tuple[int, int], float] = {}
 
     def _set(self, index: int, sub: int, value: float) -> None:
         var = self.node.sdo[index][sub] if sub else self.node.sdo[index]
@@ -37,9 +86,7 @@ class ParameterStore:
     def save(self) -> None:
         """Write the present values (atomically: a crash leaves the old set or the new one)."""
         values = {f"{v.index:04X}.{v.subindex}": v.raw for v in self._variables()}
-        tmp = self.path.with_suffix(".tmp")
-        tmp.write_text(json.dumps(values))
-        tmp.replace(self.path)
+        _write_atomically(self.path, json.dumps(values))
 
     def count_boot(self) -> int:
         """One more boot in the non-volatile boot counter (beside the parameters, never
@@ -51,9 +98,7 @@ class ParameterStore:
             boots = int(path.read_text()) + 1
         except (OSError, ValueError):
             boots = 0
-        tmp = path.with_suffix(".boots.tmp")
-        tmp.write_text(str(boots))
-        tmp.replace(path)
+        _write_atomically(path, str(boots))
         return boots
 
     def forget(self) -> None:
@@ -71,9 +116,10 @@ class ParameterStore:
         for (index, sub), value in self.defaults.items():
             if ours(index):
                 self._set(index, sub, value)
-        if not self.path.exists():
-            return
-        for key, value in json.loads(self.path.read_text()).items():
-            index, sub = (int(x, 16) if i == 0 else int(x) for i, x in enumerate(key.split(".")))
-            if ours(index):
-                self._set(index, sub, value)
+        if self.path.exists():
+            for key, value in json.loads(self.path.read_text()).items():
+                index, sub = (int(x, 16) if i == 0 else int(x) for i, x in enumerate(key.split(".")))
+                if ours(index):
+                    self._set(index, sub, value)
+        for (index, sub), value in self.fixed.items():  # as the device's own, no write of anyone's
+            self.node.data_store.setdefault(index, {})[sub] = self.node.sdo[index][sub].od.encode_raw(value)
