@@ -50,7 +50,7 @@ from rotmod.sim.imu_errors import preset as imu_preset
 from rotmod.sim.imu_sim import axis_point_truth
 from rotmod.sim.scenario import AUX_PRESET, FIELD_MOUNTS, Scenario, build, gnss_fixes
 from rotmod.sim.trajectory import field_route
-from rotmod.types import NavTrack
+from rotmod.types import Increments, NavTrack
 
 
 @dataclass
@@ -63,13 +63,9 @@ class MountResult:
     figures: dict
 
 
-def core_navigation(sc: Scenario, angle_quantum: float = 0.0) -> NavTrack:
-    """The scenario through the module's algorithm and the host's navigator, without CAN.
-
-    ``angle_quantum`` (rad) puts stall-cut angles on the grid the module reports them
-    on (the CAN path does; see :class:`rotmod.revolution.cuts.CutSchedule`). Row 0 of
-    the track stands for the start (the first increment's state repeated).
-    """
+def scenario_increments(sc: Scenario, angle_quantum: float = 0.0) -> Increments:
+    """The scenario's increments as the module's algorithm makes them (batch cuts, demodulation);
+    ``angle_quantum`` as :func:`core_navigation` has it."""
     t0 = float(sc.samples.t[0])
     start = (t0, sc.start_angle) if sc.start_angle is not None else (None if sc.mount.rotating else (t0, 0.0))
     samples, tags = sc.samples, None
@@ -79,6 +75,17 @@ def core_navigation(sc: Scenario, angle_quantum: float = 0.0) -> NavTrack:
                      angle_quantum=angle_quantum, rotating=sc.mount.rotating)
     inc = revolution_increments(samples, cuts)
     inc.position, inc.reoriented, inc.aux = increment_flags(samples.t, tags, inc.t0, inc.t1)
+    return inc
+
+
+def core_navigation(sc: Scenario, angle_quantum: float = 0.0) -> NavTrack:
+    """The scenario through the module's algorithm and the host's navigator, without CAN.
+
+    ``angle_quantum`` (rad) puts stall-cut angles on the grid the module reports them
+    on (the CAN path does; see :class:`rotmod.revolution.cuts.CutSchedule`). Row 0 of
+    the track stands for the start (the first increment's state repeated).
+    """
+    inc = scenario_increments(sc, angle_quantum)
     nav = LevelledNavigator(sc.nav)
     if "gnss" in sc.nav.updates:
         for fix in gnss_fixes(sc):

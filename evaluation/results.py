@@ -94,6 +94,25 @@ def field_section(out: Path) -> list[str]:
     return lines + [""]
 
 
+def axle_section(out: Path) -> list[str]:
+    """Both rear wheels fused against each alone (``python -m evaluation.axle_test``)."""
+    res = _load(out / "axle" / "axle.json")
+    lines = ["## Rear axle, two modules fused (`python -m evaluation.axle_test out/axle 10`)", ""]
+    if res is None:
+        return lines + ["Not measured: run `make results`.", ""]
+    lines += ["Both rear wheels of one car on the field route, each module with its own IMU errors and "
+              f"rolling radius, medians over {res['seeds']} seeds: each wheel alone, and the two in one "
+              "covariance with the rigid axle measured across them (`rotmod.nav.axle`), scored at the axle's "
+              "centre.", "",
+              "| mode | left alone, end / max % | right alone (the `wheel` mount) | fused centre | "
+              "fused max over the right's |", "|---|---|---|---|---|"]
+    for mode, m in res["medians"].items():
+        cells = " | ".join(f"{m[k]['final_pct']:.3f} / {m[k]['max_pct']:.3f}"
+                           for k in ("single_left", "single_right", "fused_centre"))
+        lines.append(f"| {mode} | {cells} | {m['fused_over_single']:.2f} |")
+    return lines + [""]
+
+
 def wid_section(out: Path) -> list[str]:
     """Every wheel of the WID trials (``rotmod wid TRIAL --wheel all``)."""
     lines = ["## Real wheels: WID (`rotmod wid $WID/TRIAL --wheel all --out out/wid/TRIAL`)", ""]
@@ -212,7 +231,7 @@ def render(out: Path) -> str:
              "below wrote under `out/`; do not edit by hand. Simulated figures are medians over seeds. What "
              "the figures mean: [design.md](design.md), \"Evaluation\"; their history: "
              "[CHANGELOG.md](../CHANGELOG.md).", ""]
-    for section in (field_section, wid_section, damaged_section, static_section, bench_section):
+    for section in (field_section, axle_section, wid_section, damaged_section, static_section, bench_section):
         lines += section(out)
     return "\n".join(lines)
 

@@ -32,6 +32,11 @@ Dynamics per increment of duration ``T`` (``dv_n`` the velocity increment in NED
     dv  += [dv_n x] phi - C_nm H db_a T
     phi += C_nm (H db_g T + e_z turn ds + [M dm turn, 0])
 
+Several filters may share one covariance (:class:`JointCovariance`: the wheels of one axle): each
+keeps its own block of states, and the blocks' cross-covariance is carried through every
+prediction, reset and update, so that a measurement of one wheel corrects the other as far as
+their errors are correlated, and a measurement across them (the rigid axle) is exact.
+
 References: P. D. Groves, *Principles of GNSS, Inertial and Multisensor Integrated
 Navigation Systems*, 2nd ed., ch. 14 (the error-state filter), ch. 16.3 (NHC, ZUPT);
 Wheel-INS (Niu et al., 2021) for the wheel's states.
@@ -140,6 +145,35 @@ def skew(v: NDArray) -> NDArray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
+class JointCovariance:
+    """One covariance over several filters' states (each filter a block of :data:`N`), and how to
+    hand each filter its share of an update's correction."""
+
+    def __init__(self, filters: list[ErrorStateFilter], apply: list) -> None:
+        """``apply[i]`` takes filter ``i``'s part of a correction (its navigator's ``_apply``)."""
+        self.P = np.zeros((N * len(filters), N * len(filters)))
+        self.apply = apply
+        for i, f in enumerate(filters):
+            self.P[i * N:(i + 1) * N, i * N:(i + 1) * N] = f.P
+            f.joint, f.block = self, slice(i * N, (i + 1) * N)
+
+    def update(self, residual: NDArray, H: NDArray, R: NDArray, skip: int | None = None) -> list[NDArray]:
+        """A measurement over the joint state (``H`` m x :attr:`P`'s size): each filter's part of the
+        correction, applied through ``apply`` to all but filter ``skip`` (whose caller applies it)."""
+        PHt = self.P @ H.T
+        _, KT, info = _POSV(H @ PHt + R, PHt.T)
+        if info:
+            raise np.linalg.LinAlgError(f"innovation covariance not positive definite (posv info {info})")
+        dx = KT.T @ residual
+        P = self.P - KT.T @ PHt.T
+        self.P = 0.5 * (P + P.T)
+        parts = [dx[i * N:(i + 1) * N] for i in range(len(self.apply))]
+        for i, part in enumerate(parts):
+            if i != skip and part.any():  # uncorrelated with the measurement: no correction at all
+                self.apply[i](part)
+        return parts
+
+
 class ErrorStateFilter:
     """Covariance of the navigation errors; ``hold`` pins the vertical channel (a level road)."""
 
@@ -147,10 +181,12 @@ class ErrorStateFilter:
         s = settings
         self.settings = s
         self.hold = hold
+        self.joint: JointCovariance | None = None  #: a covariance shared with other filters
+        self.block = slice(0, N)  #: this filter's states in it
         sig = np.concatenate([[s.position] * 3, [s.velocity] * 3, [s.tilt, s.tilt, s.heading],
                               [s.gyro_bias, s.gyro_bias, s.axis_gyro_bias], [s.accel_bias] * 3,
                               [s.axis_scale, s.radius_scale, s.spin_tilt, s.spin_tilt]])
-        self.P = np.diag(sig**2)
+        self._P = np.diag(sig**2)
         self._F = np.eye(N)
         q = np.zeros(N)
         q[VEL], q[ATT] = s.accel_noise**2, s.gyro_noise**2
@@ -161,13 +197,34 @@ class ErrorStateFilter:
         self._q_rate_fixed[RADIUS] = 0.0
         self.pin()
 
+    @property
+    def P(self) -> NDArray:  # noqa: N802 - the covariance's own name
+        """This filter's covariance (N x N; its block of the joint one when shared: a view)."""
+        return self._P if self.joint is None else self.joint.P[self.block, self.block]
+
+    @P.setter
+    def P(self, value: NDArray) -> None:  # noqa: N802
+        if self.joint is None:
+            self._P = value
+        else:
+            self.joint.P[self.block, self.block] = value
+
     def pin(self) -> None:
         """Hold the vertical channel's rows and columns at zero where it is not estimated."""
         if self.hold:  # height and vertical velocity are not estimated
-            P = self.P
+            P = self._P if self.joint is None else self.joint.P
             for k in PINNED:  # a row and a column at a time: cheaper than fancy indexing, per increment
+                k += self.block.start
                 P[k] = 0.0
                 P[:, k] = 0.0
+
+    def reset(self, states: NDArray | list[int], sigma: NDArray | list[float]) -> None:
+        """Start ``states`` again from the prior ``sigma``, uncorrelated with everything."""
+        P = self._P if self.joint is None else self.joint.P
+        idx = np.asarray(states) + self.block.start
+        P[idx, :] = 0.0
+        P[:, idx] = 0.0
+        P[idx, idx] = np.square(sigma)
 
     def predict(self, duration: float, dv_n: NDArray, c_nm: NDArray, gyro_h: NDArray, accel_h: NDArray,
                 turn: float, on_wheel: bool) -> None:
@@ -189,6 +246,13 @@ class ErrorStateFilter:
         F[ATT, BG] = g * T
         F[ATT, SCALE] = c_nm[:, 2] * turn
         F[ATT, SPIN] = g[:, :2] * turn
+        if self.joint is not None:  # the cross-covariance with the other filters: F on this block's rows
+            J, b = self.joint.P, self.block
+            J[b] = F @ J[b]
+            J[:, b] = J[:, b] @ F.T
+            J[b, b] += np.diag(self._q_rate * T if on_wheel else self._q_rate_fixed * T)
+            self.pin()
+            return
         P = F @ self.P @ F.T
         P.flat[::N + 1] += self._q_rate * T if on_wheel else self._q_rate_fixed * T  # the diagonal
         self.P = P
@@ -215,8 +279,14 @@ class ErrorStateFilter:
         (``H`` m x N, covariance ``R`` m x m).
 
         Returns the error estimate ``dx`` (estimated minus true, to be taken off the
-        solution). ``P - K H P``, symmetrised: the cheap form, exact for the optimal gain.
+        solution). ``P - K H P``, symmetrised: the cheap form, exact for the optimal gain. Sharing
+        a covariance, the other filters' parts of the correction go to them (:class:`JointCovariance`).
         """
+        if self.joint is not None:
+            Hj = np.zeros((H.shape[0], self.joint.P.shape[0]))
+            Hj[:, self.block] = H
+            me = self.block.start // N
+            return self.joint.update(residual, Hj, R, skip=me)[me]
         PHt = self.P @ H.T
         S = H @ PHt + R
         _, KT, info = _POSV(S, PHt.T)  # S is symmetric positive definite: Cholesky (LAPACK posv)

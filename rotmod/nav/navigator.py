@@ -290,13 +290,10 @@ class RevolutionNavigator:
             if self.chain.time > 0.0:
                 self.chain.break_off()
         if self.filter is not None:
-            s, P = self.settings, self.filter.P
+            s = self.settings
             for states, values, sigma in ((BG, self.gyro_bias, (s.gyro_bias, s.axis_gyro_bias)),
                                           (BA, self.accel_bias, (s.accel_bias, s.accel_bias))):
-                idx = np.arange(states.start, states.stop)[1:]
-                P[idx, :] = 0.0
-                P[:, idx] = 0.0
-                P[idx, idx] = np.square(sigma)
+                self.filter.reset(np.arange(states.start, states.stop)[1:], sigma)
                 values[1:] = 0.0
         self.position = position
 
@@ -451,12 +448,8 @@ class RevolutionNavigator:
         ``test_an_axle_gyro_bias_is_taken_back_once``).
         """
         assert self.filter is not None
-        k = BG.start + 2
         self.gyro_bias[2] = 0.0
-        P = self.filter.P
-        P[k] = 0.0
-        P[:, k] = 0.0
-        P[k, k] = self.settings.axis_gyro_bias**2
+        self.filter.reset([BG.start + 2], [self.settings.axis_gyro_bias])
 
 def navigate(state: NavState, inc: Increments, c_bm: Rotation, policy: MountPolicy,
              vertical: str = "free") -> NavTrack:

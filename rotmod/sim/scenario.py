@@ -68,6 +68,10 @@ STATIC_MOUNTS = {name: MOUNTS[name].kind for name in STATIC_MOUNT_NAMES}  #: sta
 WHEEL_GYRO_RANGE = np.deg2rad(4000.0)  #: rad/s; 50 km/h on a 0.3 m wheel is 2650 deg/s
 WHEEL_RADIUS = 0.3  #: nominal radius, m: what the host is told
 WHEEL_RADIUS_TRUE = 1.01 * WHEEL_RADIUS  #: the effective rolling radius, 1 % off: the filter must learn it
+#: the rear axle's left wheel (``build_axle``): its own rolling radius, and its IMU's errors drawn
+#: from the run's seed plus :data:`LEFT_SEED`
+LEFT_RADIUS_TRUE = 1.004 * WHEEL_RADIUS
+LEFT_SEED = 5000
 PLATFORM_HZ = 4.0  #: rev/s, as the paper's powered platform
 STATIC_HZ = 0.5  #: rev/s, the paper's turntable
 ALIGN_S = 9.0  #: levelling period within the initial 10 s stop, s
@@ -151,6 +155,9 @@ def _mount_and_profile(kind: str, mount: str, traj: GroundTrajectory, seed: int,
     if mount in ("wheel", *ENCODERLESS):
         m = wheel_mount("right")
         return m, WheelProfile(traj, m, WHEEL_RADIUS_TRUE)
+    if mount == "wheel-left":
+        m = wheel_mount("left")
+        return m, WheelProfile(traj, m, LEFT_RADIUS_TRUE)
     if mount == "reoriented":
         mount = "longitudinal"
     return platform_mount(mount), constant_rate(PLATFORM_HZ, duration, ripple=1e-3, jitter=1e-3, seed=seed)
@@ -184,12 +191,12 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
         traj = static(duration + 12.0)
         t = sample_times(duration + 10.0, spec.rate_hz)
     elif kind == "field":
-        if mount not in FIELD_MOUNTS:
+        if mount not in (*FIELD_MOUNTS, "wheel-left"):
             raise UsageError(f"field mounts: {list(FIELD_MOUNTS)}, not {mount!r}")
         if not 1 <= laps <= 50:
             raise UsageError(f"--laps must be 1 to 50, not {laps}")
         traj = field_route(laps)
-        if mount in ("wheel", *ENCODERLESS) and wheel_range:
+        if mount in ("wheel", "wheel-left", *ENCODERLESS) and wheel_range:
             spec = dataclasses.replace(spec, gyro=dataclasses.replace(spec.gyro, range=WHEEL_GYRO_RANGE))
         t = sample_times(traj.duration - 0.5, spec.rate_hz)
     else:
@@ -226,6 +233,15 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
     return Scenario(f"{kind}-{mount}", traj, m, prof, samples, pulses, seed, spec.rate_hz,
                     stall_timeout(rate) if m.rotating else FIXED_STEP_S, start_angle, nav, spec, rate,
                     schedule, aux)
+
+
+def build_axle(seed: int = 0, preset_name: str = "mti1", laps: int = 1, updates: tuple[str, ...] = (),
+               gnss_until: float = float("inf")) -> tuple[Scenario, Scenario]:
+    """Both rear wheels of one car on the field route: ``(left, right)``, each module with its own
+    IMU errors (the left's seeded ``seed + LEFT_SEED``) and rolling radius; the right one is the
+    ``wheel`` scenario of ``seed``."""
+    return tuple(build("field", mount, s, preset_name, laps, updates=updates, gnss_until=gnss_until)
+                 for mount, s in (("wheel-left", seed + LEFT_SEED), ("wheel", seed)))  # type: ignore[return-value]
 
 
 def stall_timeout(rev_s: float | None) -> float:
