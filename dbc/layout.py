@@ -48,11 +48,11 @@ def module_frame_id(node: int, template_id: int) -> int:
     return module_base(node) + template_id - TEMPLATE_BASE
 
 
-@cache
 def _template() -> cantools.database.can.Database:
+    """The shipped DBC, as :func:`dbc.database` loaded it (once)."""
     import dbc
 
-    return cantools.database.load_file(str(dbc.DBC_PATH), strict=True)
+    return dbc.database()
 
 
 def template_messages() -> list[cantools.database.can.Message]:

@@ -55,7 +55,7 @@ from module_fw.canopen.lss import LssSlave
 from module_fw.canopen.nmt import NmtSlaveService
 from module_fw.canopen.objects import OperatingMode
 from module_fw.canopen.sdo_server import Cia301SdoServer
-from module_fw.canopen.storage import DeviceMemory, ParameterStore
+from module_fw.canopen.storage import COMMUNICATION_END, DeviceMemory, ParameterStore
 from module_fw.ecu import EcuConfig, ModuleEcu
 from module_fw.encoder import STATE
 from module_fw.sources import LiveSource, PlatformSource, schedule_key
@@ -148,8 +148,9 @@ class ModuleDevice:
         self.node = canopen.LocalNode(node_id if node_id != Lss.UNCONFIGURED else TEMPLATE_NODE,
                                       str(dbc.EDS_PATH))
         self.node.sdo = Cia301SdoServer(self.node)  # before the network subscribes its requests
-        if old is not None:
-            self.node.data_store.update({i: dict(v) for i, v in old.data_store.items() if i >= 0x2000})
+        if old is not None:  # the application's values; the communication area starts again
+            kept = {i: dict(v) for i, v in old.data_store.items() if i >= COMMUNICATION_END}
+            self.node.data_store.update(kept)
         self.storage = ParameterStore(self.store, self.node)
         self.storage.defaults = defaults
         self.storage.fixed = {(objects.IDENTITY, 4): self.serial}
@@ -185,10 +186,8 @@ class ModuleDevice:
     def _take_pending(self) -> bool:
         """At a reset: a node-id LSS made pending becomes active (True: the loop renumbers the node
         and boots it, :meth:`_take_node_id`)."""
-        if self.lss.pending == self.node_id:
-            return False
-        self.lss.active = self._renumber = self.lss.pending
-        return True
+        self._renumber = self.lss.take_pending()
+        return self._renumber is not None
 
     def _reset_communication(self) -> bool:
         """NMT reset communication: the communication parameters' power-on values, or a new node-id
@@ -401,7 +400,7 @@ class ModuleDevice:
         if self._reboot:
             self._reboot = False
             with self._lock:
-                self.ecu = ModuleEcu(self.ecu_config(reorientation=self._schedule), self.storage.count_boot())
+                self.ecu = ModuleEcu(self.ecu_config(reorientation=self._schedule), self.memory.count_boot())
                 self._flags.update(saturation=0, corrupt=0)  # the new ECU counts from zero
         if self._dirty:
             self._apply()

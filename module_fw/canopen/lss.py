@@ -94,8 +94,15 @@ class LssSlave:
     def _switch(self, state: int) -> None:
         self.state, self._selected = state, 0
         if state == WAITING and self.active == Lss.UNCONFIGURED and self.pending != Lss.UNCONFIGURED:
-            self.active = self.pending
-            self._on_activate(self.pending)
+            self._on_activate(self.take_pending())
+
+    def take_pending(self) -> int | None:
+        """The pending node-id made the active one (at a reset, or for a device without one back in
+        the waiting state); returns it, or None when it is the active one already."""
+        if self.pending == self.active:
+            return None
+        self.active = self.pending
+        return self.active
 
     def _configure(self, cs: int, data: bytes) -> None:
         if cs == Lss.CONFIGURE_NODE_ID:

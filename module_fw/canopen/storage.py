@@ -2,8 +2,8 @@
 
 The stored set is a JSON file that survives a restart; "load" forgets it, so the
 EDS defaults come back at the next reset (CiA 301: restore takes effect after reset).
-Beside it (never restored to a default): the boot counter, and the device's serial number
-and its node-id as LSS stored it (:class:`DeviceMemory`).
+Beside it (never restored to a default): the device's serial number, its boot counter and
+its node-id as LSS stored it (:class:`DeviceMemory`).
 """
 
 from __future__ import annotations
@@ -27,7 +27,8 @@ def _write_atomically(path: Path, text: str) -> None:
 
 class DeviceMemory:
     """What the device keeps of its own beside ``path`` (the parameters' file): its serial number
-    (made at the first power-up, a device's own from then on) and the node-id LSS stored."""
+    (made at the first power-up, a device's own from then on), its boot counter and the node-id
+    LSS stored."""
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path).with_suffix(".device")
@@ -45,6 +46,15 @@ class DeviceMemory:
             mem["serial"] = int.from_bytes(os.urandom(4), "little") or 1
             _write_atomically(self.path, json.dumps(mem))
         return int(mem["serial"])
+
+    def count_boot(self) -> int:
+        """One more boot in the boot counter (never restored to a default); returns this boot's
+        number, 0 at the first power-up (as the batch simulation's module,
+        :class:`module_fw.ecu.ModuleEcu`, counts it). The frames carry it modulo 8."""
+        mem = self._read()
+        mem["boots"] = int(mem.get("boots", -1)) + 1
+        _write_atomically(self.path, json.dumps(mem))
+        return mem["boots"]
 
     def set_serial(self, serial: int) -> None:
         _write_atomically(self.path, json.dumps({**self._read(), "serial": int(serial)}))
@@ -87,19 +97,6 @@ class ParameterStore:
         """Write the present values (atomically: a crash leaves the old set or the new one)."""
         values = {f"{v.index:04X}.{v.subindex}": v.raw for v in self._variables()}
         _write_atomically(self.path, json.dumps(values))
-
-    def count_boot(self) -> int:
-        """One more boot in the non-volatile boot counter (beside the parameters, never
-        restored to a default); returns this boot's number, 0 at the first power-up (as the batch
-        simulation's module, :class:`module_fw.ecu.ModuleEcu`, counts it). The frames carry it
-        modulo 8."""
-        path = self.path.with_suffix(".boots")
-        try:
-            boots = int(path.read_text()) + 1
-        except (OSError, ValueError):
-            boots = 0
-        _write_atomically(path, str(boots))
-        return boots
 
     def forget(self) -> None:
         """Restore defaults: from the next reset on."""

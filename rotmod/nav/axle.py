@@ -23,7 +23,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
 from rotmod import earth
 from rotmod.nav import aiding
@@ -119,10 +118,8 @@ class AxleNavigator:
         o_sd, m_sd = other.sins, me.sins
         # the other hub at this instant, from this one (NED, m): carried along an arc at its velocity and
         # turn rate (a chord's error in a bend would be decimetres)
-        turn = other._yaw_rate() * dt
-        half = Rotation.from_rotvec([0.0, 0.0, 0.5 * turn]).as_matrix()
-        carried = earth.lla_difference_ned(o_sd.lat, o_sd.lon, 0.0, m_sd.lat, m_sd.lon, 0.0) \
-            + half @ o_sd.v * dt * float(np.sinc(turn / (2.0 * math.pi)))
+        ahead, _, turn = other.arc(dt)
+        carried = earth.lla_difference_ned(o_sd.lat, o_sd.lon, 0.0, m_sd.lat, m_sd.lon, 0.0) + ahead
         apart = carried if side == "left" else -carried  # right minus left
         axle = {side: _axle_n(me), other_side: _axle_n(other)}
         heading = {side: aiding.vehicle_heading(me.sins.C, me._axle_b),

@@ -145,6 +145,18 @@ def skew(v: NDArray) -> NDArray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
+def kalman_update(P: NDArray, residual: NDArray, H: NDArray, R: NDArray) -> tuple[NDArray, NDArray]:
+    """One Kalman update: the correction ``K residual`` and the covariance after it, ``P - K H P``
+    symmetrised (the cheap form, exact for the optimal gain; pinned rows stay zero: their gain is)."""
+    PHt = P @ H.T
+    _, KT, info = _POSV(H @ PHt + R, PHt.T)  # S is symmetric positive definite: Cholesky (LAPACK posv)
+    if info:
+        raise np.linalg.LinAlgError(f"innovation covariance not positive definite (posv info {info})")
+    K = KT.T
+    P = P - K @ PHt.T
+    return K @ residual, 0.5 * (P + P.T)
+
+
 class JointCovariance:
     """One covariance over several filters' states (each filter a block of :data:`N`), and how to
     hand each filter its share of an update's correction."""
@@ -160,13 +172,7 @@ class JointCovariance:
     def update(self, residual: NDArray, H: NDArray, R: NDArray, skip: int | None = None) -> list[NDArray]:
         """A measurement over the joint state (``H`` m x :attr:`P`'s size): each filter's part of the
         correction, applied through ``apply`` to all but filter ``skip`` (whose caller applies it)."""
-        PHt = self.P @ H.T
-        _, KT, info = _POSV(H @ PHt + R, PHt.T)
-        if info:
-            raise np.linalg.LinAlgError(f"innovation covariance not positive definite (posv info {info})")
-        dx = KT.T @ residual
-        P = self.P - KT.T @ PHt.T
-        self.P = 0.5 * (P + P.T)
+        dx, self.P = kalman_update(self.P, residual, H, R)
         parts = [dx[i * N:(i + 1) * N] for i in range(len(self.apply))]
         for i, part in enumerate(parts):
             if i != skip and part.any():  # uncorrelated with the measurement: no correction at all
@@ -209,10 +215,16 @@ class ErrorStateFilter:
         else:
             self.joint.P[self.block, self.block] = value
 
+    @property
+    def _whole(self) -> NDArray:
+        """The covariance this filter's states are rows of: its own, or the joint one (offset by
+        :attr:`block`)."""
+        return self._P if self.joint is None else self.joint.P
+
     def pin(self) -> None:
         """Hold the vertical channel's rows and columns at zero where it is not estimated."""
         if self.hold:  # height and vertical velocity are not estimated
-            P = self._P if self.joint is None else self.joint.P
+            P = self._whole
             for k in PINNED:  # a row and a column at a time: cheaper than fancy indexing, per increment
                 k += self.block.start
                 P[k] = 0.0
@@ -220,7 +232,7 @@ class ErrorStateFilter:
 
     def reset(self, states: NDArray | list[int], sigma: NDArray | list[float]) -> None:
         """Start ``states`` again from the prior ``sigma``, uncorrelated with everything."""
-        P = self._P if self.joint is None else self.joint.P
+        P = self._whole
         idx = np.asarray(states) + self.block.start
         P[idx, :] = 0.0
         P[:, idx] = 0.0
@@ -287,13 +299,5 @@ class ErrorStateFilter:
             Hj[:, self.block] = H
             me = self.block.start // N
             return self.joint.update(residual, Hj, R, skip=me)[me]
-        PHt = self.P @ H.T
-        S = H @ PHt + R
-        _, KT, info = _POSV(S, PHt.T)  # S is symmetric positive definite: Cholesky (LAPACK posv)
-        if info:
-            raise np.linalg.LinAlgError(f"innovation covariance not positive definite (posv info {info})")
-        K = KT.T
-        dx = K @ residual
-        P = self.P - K @ PHt.T
-        self.P = 0.5 * (P + P.T)  # the pinned rows stay zero: their gain is zero
+        dx, self.P = kalman_update(self.P, residual, H, R)
         return dx

@@ -311,6 +311,13 @@ class RevolutionNavigator:
         turned = aiding.vehicle_heading(c1, self._axle_b) - aiding.vehicle_heading(c0, self._axle_b)
         return ((turned + math.pi) % (2.0 * math.pi) - math.pi) / duration
 
+    def arc(self, dt: float) -> tuple[NDArray, NDArray, float]:
+        """Where the solution goes in ``dt`` s at its velocity and its last turn rate, along an arc:
+        the displacement (NED, m), the rotation about down by half the turn (3 x 3) and the turn (rad)."""
+        dpsi = self._yaw_rate() * dt
+        half = Rotation.from_rotvec([0.0, 0.0, 0.5 * dpsi]).as_matrix()
+        return (half @ self.sins.v) * dt * float(np.sinc(dpsi / (2.0 * math.pi))), half, dpsi
+
     def coast(self, gap: float) -> None:
         """Cross ``gap`` s with no increments (a module restart, a gap in its samples: the motion
         is unknown).
@@ -321,9 +328,8 @@ class RevolutionNavigator:
         progress (odometry, closure) end unused.
         """
         sd = self.sins
-        dpsi = self._yaw_rate() * gap
-        half = Rotation.from_rotvec([0.0, 0.0, 0.5 * dpsi]).as_matrix()
-        sd.correct(-(half @ sd.v) * gap * float(np.sinc(dpsi / (2.0 * math.pi))), np.zeros(3), np.zeros(3))
+        ahead, half, _ = self.arc(gap)
+        sd.correct(-ahead, np.zeros(3), np.zeros(3))
         turn = half @ half
         sd.C, sd.v = turn @ sd.C, turn @ sd.v
         sd.t += gap
