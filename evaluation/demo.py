@@ -28,9 +28,9 @@ from host_stack.receive import from_bus
 from host_stack.summary import error_row, report_lines
 from module_fw import simulation
 from module_fw.ecu import send_on_bus
-from rotmod.sim.scenario import Scenario, gnss_fixes
+from rotmod.sim.scenario import AxleScenario, Scenario, gnss_fixes
 from rotmod.types import NavState
-from rotmod.vocabulary import AIDING_MODES
+from rotmod.vocabulary import AIDING_MODES, UsageError
 
 GNSS_S = 30.0  #: s of GNSS the demo's host gets (10 s at rest, 20 s of driving)
 
@@ -47,6 +47,8 @@ def run_demo(sc: Scenario, out: str | Path, interface: str = "virtual", channel:
              realtime: bool = False, aiding: str = "aided", say: Callable[[str], None] = print,
              progress: Callable[[str], None] | None = None) -> HostRun:
     """ECU and host on one bus over the scenario ``sc``; prints the summary through ``say``."""
+    if isinstance(sc, AxleScenario):
+        raise UsageError("the demo runs one module: a wheel, not the rear-axle")
     t_start = time.monotonic()
     if aiding != "none":
         sc = dataclasses.replace(sc, nav=dataclasses.replace(sc.nav, updates=AIDING_MODES[aiding],

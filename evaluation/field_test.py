@@ -3,7 +3,9 @@
 Holds :func:`core_navigation` (a scenario through the module's algorithm and the
 host's navigator, without CAN: the batch cut schedule and demodulation, then
 :class:`rotmod.nav.navigator.LevelledNavigator`), :func:`score`, :func:`run_mount`
-(one mount in one mode, simulated, navigated and scored), :func:`run_field_test`
+(one mount in one mode, simulated, navigated and scored), :func:`axle_navigation` and
+:func:`run_axle_mount` (the ``rear-axle``: both rear wheels, one module each, in one
+:class:`rotmod.nav.axle.AxleNavigator`, scored at the axle's centre), :func:`run_field_test`
 (every mount and mode over seeds, medians), :func:`error_budget` (the error by
 source), :func:`format_table` and :func:`write_outputs` (JSON, map and error-growth
 plots).
@@ -29,7 +31,7 @@ distance travelled, and the autonomy times to 10, 50 and 100 m.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -40,6 +42,8 @@ from evaluation.metrics import navigation_errors, path_length
 from evaluation.scoring import horizontal_figures
 from host_stack.outputs import write_json
 from rotmod import earth
+from rotmod.mount import fixed_mount
+from rotmod.nav.axle import SIDES, AxleNavigator, AxleSettings
 from rotmod.nav.navigator import LevelledNavigator
 from rotmod.nav.policy import AIDING_MODES
 from rotmod.revolution.cuts import make_cuts
@@ -48,9 +52,12 @@ from rotmod.revolution.reoriented import increment_flags, rotor_samples
 from rotmod.sim.imu_errors import ImuSpec
 from rotmod.sim.imu_errors import preset as imu_preset
 from rotmod.sim.imu_sim import axis_point_truth
-from rotmod.sim.scenario import AUX_PRESET, FIELD_MOUNTS, Scenario, build, gnss_fixes
+from rotmod.sim.scenario import AUX_PRESET, FIELD_MOUNTS, Scenario, build, build_axle, gnss_fixes
 from rotmod.sim.trajectory import field_route
-from rotmod.types import Increments, NavTrack
+from rotmod.types import Increments, NavState, NavTrack, PositionFix
+
+AXLE = "rear-axle"  #: the field test's row of both rear wheels fused
+MOUNTS = (*FIELD_MOUNTS, AXLE)
 
 
 @dataclass
@@ -133,6 +140,41 @@ def run_mount(name: str, mode: str = "paper", laps: int = 1, preset_name: str = 
     return MountResult(name, nav, hz, figures)
 
 
+def axle_navigation(left: Scenario, right: Scenario, fixes: Iterable[PositionFix] = (),
+                    settings: AxleSettings | None = None, angle_quantum: float = 0.0
+                    ) -> tuple[AxleNavigator, list[NavState]]:
+    """Both wheels' increments in time order through one axle navigator; it, and the axle centre's
+    states (:meth:`AxleNavigator.centre`, from either wheel's increments) in time order;
+    ``angle_quantum`` as :func:`core_navigation` has it."""
+    axle = AxleNavigator(left.nav, right.nav, settings or AxleSettings())
+    for f in fixes:
+        axle.add_fix(f)
+    incs = {k: scenario_increments(sc, angle_quantum) for k, sc in zip(SIDES, (left, right), strict=True)}
+    centre: list[NavState] = []
+    for side, x in sorted(((k, x) for k in SIDES for x in incs[k]), key=lambda p: p[1].t1):
+        centre += [axle.centre(side, st) for st in axle.add(side, x)]
+    for k in SIDES:
+        centre += [axle.centre(k, st) for st in axle.finish(k)]
+    return axle, sorted(centre, key=lambda st: st.t)
+
+
+def run_axle_mount(mode: str, seed: int = 0, preset_name: str = "mti1", laps: int = 1,
+                   scenarios: tuple[Scenario, Scenario] | None = None,
+                   settings: AxleSettings | None = None) -> MountResult:
+    """The rear axle in one mode (``scenarios``: :func:`rotmod.sim.scenario.build_axle`'s, or built):
+    both wheels fused, the axle centre scored against the vehicle's reference point (the centre)."""
+    left, right = (dataclasses.replace(sc, nav=dataclasses.replace(sc.nav, updates=MODE_UPDATES[mode],
+                                                                   gnss_until=GNSS_S))
+                   for sc in (scenarios or build_axle(seed, preset_name, laps)))
+    fixes = gnss_fixes(right) if "gnss" in MODE_UPDATES[mode] else []  # one receiver on the car
+    axle, states = axle_navigation(left, right, fixes, settings)
+    nav = NavTrack.from_states(states)
+    figures, hz = score(dataclasses.replace(right, mount=fixed_mount()), nav)
+    figures["saturated_samples"] += int(left.samples.saturated.sum())
+    figures["axle_constraints"] = axle.constraints  #: rigid-axle updates made
+    return MountResult(AXLE, nav, hz, figures)
+
+
 def _median(values: list) -> float | None:
     """Median of figures, ``None`` (never reached) counting as beyond every number."""
     v = np.array([np.inf if x is None else x for x in values], dtype=float)
@@ -142,24 +184,25 @@ def _median(values: list) -> float | None:
 
 def run_field_test(seeds: int = 1, laps: int = 1, preset: str = "mti1",
                    progress: Callable[[str], None] | None = None) -> dict:
-    """Every mount in every mode over ``seeds`` seeds; a JSON-able dict (tracks of seed 0 kept apart)."""
-    per_seed: dict[str, dict[str, list[dict]]] = {m: {k: [] for k in MODES} for m in FIELD_MOUNTS}
+    """Every mount (and the rear axle) in every mode over ``seeds`` seeds; a JSON-able dict (tracks of
+    seed 0 kept apart)."""
+    per_seed: dict[str, dict[str, list[dict]]] = {m: {k: [] for k in MODES} for m in MOUNTS}
     tracks: dict[str, MountResult] = {}
     errors: dict[str, list[NDArray]] = {}
     for seed in range(seeds):
-        for name in FIELD_MOUNTS:
+        for name in MOUNTS:
             if progress:
                 progress(f"field test: seed {seed + 1}/{seeds}, {name}")
-            sc = build("field", name, seed, preset, laps)
+            sc = build("field", name, seed, preset, laps) if name != AXLE else build_axle(seed, preset, laps)
             for mode in MODES:
-                r = run_mount(name, mode, scenario=sc)
+                r = run_mount(name, mode, scenario=sc) if name != AXLE else run_axle_mount(mode, scenarios=sc)
                 per_seed[name][mode].append({"seed": seed, **r.figures})
                 grid = np.arange(0.0, float(r.nav.t[-1]), ERROR_STEP_S)
                 errors.setdefault(f"{name} {mode}", []).append(np.interp(grid, r.nav.t, r.horizontal_m))
                 if seed == 0:
                     tracks[f"{name} {mode}"] = r
     medians = {m: {k: {f: _median([r[f] for r in per_seed[m][k]]) for f in FIGURE_KEYS} for k in MODES}
-               for m in FIELD_MOUNTS}
+               for m in MOUNTS}
     traj = field_route(laps)
     truth = traj.state(np.arange(0.0, traj.duration, 0.5))
     return {"laps": laps, "preset": preset, "seeds": seeds, "gnss_s": GNSS_S, "duration_s": traj.duration,
@@ -170,7 +213,7 @@ def run_field_test(seeds: int = 1, laps: int = 1, preset: str = "mti1",
 
 ERROR_STEP_S = 0.5  #: s, the grid on which the median error growth is drawn
 COLOURS = {"chassis": "tab:red", "vertical": "tab:blue", "longitudinal": "tab:green", "wheel": "tab:purple",
-           "wheel-encoderless": "tab:orange", "reoriented": "tab:brown"}
+           "wheel-encoderless": "tab:orange", "reoriented": "tab:brown", AXLE: "tab:pink"}
 STYLES = {"paper": ":", "unaided": "--", "constrained": "-.", "aided": "-"}
 
 
@@ -202,7 +245,7 @@ def error_budget(seeds: int = 5, mode: str = "unaided", mount: str = "wheel", pr
     return out
 
 
-MOUNT_WIDTH = max(len(m) for m in FIELD_MOUNTS) + 2
+MOUNT_WIDTH = max(len(m) for m in MOUNTS) + 2
 
 
 def format_table(result: dict) -> str:

@@ -126,10 +126,11 @@ class ModuleMaster:
     def restore(self) -> None:
         self._sdo(lambda: setattr(self.node.sdo[0x1011][1], "raw", Signature.LOAD), "restore")
 
-    def nmt(self, command: str) -> None:
+    def nmt(self, command: str, everyone: bool = False) -> None:
+        """An NMT command to the node, or with ``everyone`` to every node at once (node-id 0)."""
         if command not in NMT:
             raise ConfigError(f"nmt command must be one of {', '.join(NMT)}, not {command!r}")
-        self.node.nmt.state = NMT[command]
+        (self.network.nmt if everyone else self.node.nmt).state = NMT[command]
 
     def scan(self, wait: float = 0.5) -> list[int]:
         """Node-ids that answer an SDO upload of the device type (the canopen scanner)."""
@@ -195,8 +196,11 @@ def run_action(master: ModuleMaster, action: str, names: list[str], duration: fl
         getattr(master, action)()
         return [f"{action}: done" + (" (defaults at the next reset)" if action == "restore" else "")], True
     if action == "nmt":
-        master.nmt(names[0] if names else "")
-        return [f"nmt {names[0]}: sent"], True
+        everyone = names[1:] == ["all"]
+        if len(names) > 1 + everyone:
+            raise ConfigError("nmt takes a command and, for every node at once, 'all'")
+        master.nmt(names[0] if names else "", everyone)
+        return [f"nmt {names[0]}{' (every node)' if everyone else ''}: sent"], True
     if action == "watch":
         period = master.get("Producer heartbeat time") / 1000.0
         return [f"{t:7.2f} s heartbeat {ev}" + (f" (over {3 * period:.2f} s)" if ev == "missing" else "")

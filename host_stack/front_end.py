@@ -1,7 +1,7 @@
 """The host's front end: received frames in, checked increments out, everything counted.
 
 Holds :class:`FrontEnd` (decode and check each frame, count the unreadable lines, the
-index pulses and the status frames, assemble the increments), :class:`LogFile` (a log
+index pulses and the status frames, assemble each module's increments), :class:`LogFile` (a log
 file as the input of a run, which can be read in another process) and
 :func:`worker_batches` (the front end over a log in a worker process, its increments
 handed over in batches). The front end is half the host's work on a log; on a machine
@@ -10,6 +10,7 @@ with two cores the navigation need not wait for it.
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import signal
 import traceback
@@ -29,22 +30,42 @@ UNREADABLE_KEPT = 50  #: unreadable lines quoted in the report (all are counted)
 BATCH = 64  #: increments a worker hands over at a time: 20 kB, so that a pipe (64 kB) takes a send at once
 
 
+#: an increment, the node-id of the module it came from, and the receive time (s) of the frame that
+#: completed it (host time: how several modules' clocks are aligned, :mod:`host_stack.clocks`)
+Tagged = tuple[int, Increment, float]
+
+
 @dataclass
 class FrontEnd:
-    """Decoder, assembler and the counters of what was not a navigation frame."""
+    """Decoder, one assembler a module navigated, and the counters of what was not a navigation frame.
+
+    One module is navigated (``node``; None: the first heard) unless ``fuse`` names several: then
+    their increments come out together, each on its module's clock. Other modules' frames are
+    counted, not assembled.
+    """
 
     decoder: FrameDecoder = field(default_factory=lambda: FrameDecoder(list(MODULE_FRAMES)))
-    assembler: IncrementAssembler = field(default_factory=IncrementAssembler)
     unreadable: list[str] = field(default_factory=list)  #: the first :data:`UNREADABLE_KEPT` of them
     unreadable_count: int = 0
     status_frames: int = 0
     pulses: int = 0
-    #: the module navigated (node-id; None: the first one heard); other modules' frames are counted
-    node: int | None = None
+    node: int | None = None  #: the one module navigated (None: the first heard; unused with ``fuse``)
+    fuse: tuple[int, ...] = ()  #: the modules navigated together, by node-id (empty: one, ``node``)
     modules: Counter[int] = field(default_factory=Counter)  #: frames accepted, by module node-id
+    assemblers: dict[int, IncrementAssembler] = field(default_factory=dict)  #: by node-id
 
-    def take(self, item: Received | Unreadable) -> list[Increment]:
-        """One received item; the increments it completes (in order, often none)."""
+    @property
+    def navigated(self) -> tuple[int, ...]:
+        """The node-ids of the modules navigated (none yet: no module heard)."""
+        return self.fuse or (() if self.node is None else (self.node,))
+
+    @property
+    def counts(self) -> Counter[str]:
+        """What the assemblers counted, summed over the modules navigated."""
+        return sum((a.counts for a in self.assemblers.values()), Counter())
+
+    def take(self, item: Received | Unreadable) -> list[Tagged]:
+        """One received item; the increments it completes (in order, often none), with their module."""
         if isinstance(item, Unreadable):
             self.unreadable_count += 1
             if len(self.unreadable) < UNREADABLE_KEPT:
@@ -53,42 +74,51 @@ class FrontEnd:
         frame = self.decoder.decode(item.msg, item.where)
         if frame is None:
             return []
-        self.modules[frame.node] += 1
-        if self.node is None:
-            self.node = frame.node
-        if frame.node != self.node:
-            return []
+        node = frame.node
+        self.modules[node] += 1
+        if self.fuse:
+            if node not in self.fuse:
+                return []
+        elif node != self.node:
+            if self.node is not None:
+                return []
+            self.node = node
         if frame.name == "ROTMOD_STATUS":
             self.status_frames += 1
             return []
         if frame.name == "ROTMOD_INDEX_PULSE":
             self.pulses += 1
             return []
-        return self.assembler.add(frame)
+        assembler = self.assemblers.get(node)
+        if assembler is None:
+            assembler = self.assemblers[node] = IncrementAssembler()
+        incs = assembler.add(frame)
+        return [(node, inc, frame.t) for inc in incs]
 
-    def finish(self) -> list[Increment]:
+    def finish(self) -> list[Tagged]:
         """The increments still held at the end of the input."""
-        return self.assembler.finish()
+        return [(node, inc, math.inf) for node, a in self.assemblers.items() for inc in a.finish()]
 
     def counters(self) -> dict:
         """What the front end counted (small, for handing to another process)."""
         d = self.decoder
         return {"seen": d.seen, "accepted": d.accepted, "rejected": d.rejected, "notes": d.notes,
-                "examples": d.examples, "counts": self.assembler.counts, "unreadable": self.unreadable,
-                "unreadable_count": self.unreadable_count, "status_frames": self.status_frames,
-                "pulses": self.pulses, "node": self.node, "modules": self.modules}
+                "examples": d.examples, "counts": {n: a.counts for n, a in self.assemblers.items()},
+                "unreadable": self.unreadable, "unreadable_count": self.unreadable_count,
+                "status_frames": self.status_frames, "pulses": self.pulses, "node": self.node,
+                "modules": self.modules}
 
     def take_counters(self, c: dict) -> None:
         """Another front end's :meth:`counters` as this one's (the worker's, in the parent)."""
         d = self.decoder
         d.seen, d.accepted, d.rejected, d.notes, d.examples = (c["seen"], c["accepted"], c["rejected"],
                                                                c["notes"], c["examples"])
-        self.assembler.counts = c["counts"]
+        self.assemblers = {n: IncrementAssembler(counts=k) for n, k in c["counts"].items()}
         self.unreadable, self.unreadable_count = c["unreadable"], c["unreadable_count"]
         self.status_frames, self.pulses = c["status_frames"], c["pulses"]
         self.node, self.modules = c["node"], c["modules"]
 
-    def batches(self, items: Iterable[Received | Unreadable]) -> Iterator[list[Increment]]:
+    def batches(self, items: Iterable[Received | Unreadable]) -> Iterator[list[Tagged]]:
         """``items`` through the front end, in this process: each item's increments, then the rest."""
         for item in items:
             incs = self.take(item)
@@ -117,13 +147,13 @@ class LogFile:
         return read_log(self.path)
 
 
-def _worker(path: Path, conn, batch: int, node: int | None) -> None:
+def _worker(path: Path, conn, batch: int, node: int | None, fuse: tuple[int, ...]) -> None:
     """The front end over the log at ``path``: ``(increments, counters)`` down ``conn`` per batch
     (:meth:`FrontEnd.counters`, for the report), then None; ``("error", text)`` on a failure."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to act on: it ends this
-    front = FrontEnd(node=node)
+    front = FrontEnd(node=node, fuse=fuse)
     try:
-        buf: list[Increment] = []
+        buf: list[Tagged] = []
         size = min(16, batch)  # the first batches small: the navigation starts at once
         for incs in front.batches(read_log(path)):
             buf.extend(incs)
@@ -139,10 +169,10 @@ def _worker(path: Path, conn, batch: int, node: int | None) -> None:
         conn.close()
 
 
-def worker_batches(log: LogFile, batch: int = BATCH,
-                   node: int | None = None) -> Iterator[tuple[list[Increment], dict]]:
-    """The front end over ``log`` (module ``node``'s frames, as :class:`FrontEnd` takes them) in a
-    worker process: ``(increments, its counters so far)`` per batch.
+def worker_batches(log: LogFile, batch: int = BATCH, node: int | None = None,
+                   fuse: tuple[int, ...] = ()) -> Iterator[tuple[list[Tagged], dict]]:
+    """The front end over ``log`` (module ``node``'s frames, or ``fuse``'s, as :class:`FrontEnd`
+    takes them) in a worker process: ``(increments, its counters so far)`` per batch.
 
     The worker reads ahead while the caller navigates. A failure in it is raised here as
     ``RuntimeError`` with its traceback; closing the generator early (an interrupt) ends it.
@@ -150,7 +180,7 @@ def worker_batches(log: LogFile, batch: int = BATCH,
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
     parent, child = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_worker, args=(log.path, child, batch, node), daemon=True)
+    proc = ctx.Process(target=_worker, args=(log.path, child, batch, node, fuse), daemon=True)
     proc.start()
     child.close()
     try:

@@ -10,6 +10,7 @@ say), and tags each state with the increment it came from.
 
 from __future__ import annotations
 
+import dataclasses
 from collections import deque
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
@@ -43,14 +44,20 @@ class NavRecord:
     merged: int
     seq: int
     aiding: str = "none"  #: an :data:`AIDING` name
+    modules: str = ""  #: the node-ids of the modules in it, joined by ``+`` (empty: not known)
 
 
 class HostNavigator:
-    """Levelling, then per-increment navigation; yields :class:`NavRecord` as it goes."""
+    """Levelling, then per-increment navigation; yields :class:`NavRecord` as it goes.
 
-    def __init__(self, cfg: NavConfig, fixes: Iterable[PositionFix] = ()) -> None:
+    ``nav`` is what navigates (a :class:`LevelledNavigator` of ``cfg`` unless given: one wheel of
+    an axle, :mod:`host_stack.axle_host`). :attr:`clock_shift` is what the module's times lack to
+    be on the GNSS fixes' timeline (another module's, :mod:`host_stack.clocks`; 0 with one)."""
+
+    def __init__(self, cfg: NavConfig, fixes: Iterable[PositionFix] = (), nav: LevelledNavigator | None = None
+                 ) -> None:
         self.cfg = cfg
-        self.nav = LevelledNavigator(cfg)
+        self.nav = LevelledNavigator(cfg) if nav is None else nav
         self._pending: deque[Increment] = deque()
         self._fixes = deque(sorted(fixes, key=lambda f: f.t)) if "gnss" in cfg.updates else deque()
         self._fixes_used = False
@@ -58,8 +65,9 @@ class HostNavigator:
         self._t_end: float | None = None  #: end of the last increment navigated, s
         self.coasted = {"gaps": 0, "seconds": 0.0}  #: stretches of unknown motion coasted across
         self._updates = cfg.policy.updates
+        self.clock_shift = 0.0  #: s added to the module's times to put them on the fixes' timeline
 
-    def _records(self, states: list[NavState]) -> Iterator[NavRecord]:
+    def _records(self, states: list[NavState], node: int | None = None) -> Iterator[NavRecord]:
         for st in states:
             inc = self._pending.popleft()
             # degraded: across lost increments, or after a stretch of unknown motion (a module restart)
@@ -69,15 +77,19 @@ class HostNavigator:
                 self.coasted["seconds"] += inc.t0 - self._t_end
             self._t_end = inc.t1
             quality = "degraded" if inc.merged > 1 or after_gap else "navigating"
-            yield NavRecord(inc.t1, st, quality, inc.merged, inc.seq,
-                            aiding_level(self.cfg, self._updates, inc.t1, self._fixes_used))
+            aiding = aiding_level(self.cfg, self._updates, inc.t1 + self.clock_shift, self._fixes_used)
+            yield NavRecord(inc.t1, st, quality, inc.merged, inc.seq, aiding, str(node) if node else "")
 
-    def add(self, inc: Increment) -> Iterator[NavRecord]:
-        """Take one increment; yields the navigation records it produces."""
-        while self._fixes and self._fixes[0].t <= inc.t1:
-            self._fixes_used |= self.nav.add_fix(self._fixes.popleft())
+    def add(self, inc: Increment, node: int | None = None) -> Iterator[NavRecord]:
+        """Take one increment (of the module ``node``, named in the records); yields the navigation
+        records it produces."""
+        while self._fixes and self._fixes[0].t <= inc.t1 + self.clock_shift:
+            fix = self._fixes.popleft()
+            if self.clock_shift:
+                fix = dataclasses.replace(fix, t=fix.t - self.clock_shift)
+            self._fixes_used |= self.nav.add_fix(fix)
         self._pending.append(inc)
-        yield from self._records(self.nav.add(inc))
+        yield from self._records(self.nav.add(inc), node)
 
     @property
     def gnss_fixes(self) -> dict[str, int]:
@@ -107,6 +119,6 @@ class HostNavigator:
                 "rolling_radius_sigma": float(np.sqrt(nav.filter.P[RADIUS, RADIUS])),
                 "axis_gyro_scale": float(nav.axis_scale)}
 
-    def finish(self) -> Iterator[NavRecord]:
+    def finish(self, node: int | None = None) -> Iterator[NavRecord]:
         """Flush a record too short to finish levelling: level on what there is."""
-        yield from self._records(self.nav.finish())
+        yield from self._records(self.nav.finish(), node)

@@ -21,7 +21,7 @@ from host_stack.navigate import NavRecord
 from rotmod.frames import euler_from_attitude
 
 CSV_HEADER = ("t_s,lat_deg,lon_deg,h_m,vn_mps,ve_mps,vd_mps,roll_deg,pitch_deg,yaw_deg,quality,merged,"
-              "sigma_h_m,aiding\n")
+              "sigma_h_m,aiding,modules\n")
 
 
 class NavCsvWriter:
@@ -37,7 +37,7 @@ class NavCsvWriter:
         v = s.velocity_n
         self.f.write(f"{r.t:.6f},{np.rad2deg(s.lat):.9f},{np.rad2deg(s.lon):.9f},{s.alt:.3f},"
                      f"{v[0]:.4f},{v[1]:.4f},{v[2]:.4f},{roll:.4f},{pitch:.4f},{yaw:.4f},"
-                     f"{r.quality},{r.merged},{s.sigma_h:.3f},{r.aiding}\n")
+                     f"{r.quality},{r.merged},{s.sigma_h:.3f},{r.aiding},{r.modules}\n")
 
     def close(self) -> None:
         self.f.close()

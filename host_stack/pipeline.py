@@ -23,6 +23,7 @@ import numpy as np
 
 import dbc
 from dbc import layout
+from host_stack.axle_host import AxleHostNavigator, AxleModules
 from host_stack.front_end import MODULE_FRAMES, FrontEnd, LogFile, worker_batches
 from host_stack.navigate import HostNavigator, NavRecord
 from host_stack.outputs import GpxWriter, NavCsvWriter, plot_track, write_json
@@ -67,7 +68,7 @@ class HostRun:
     completed: bool = False  #: the input ended and everything was navigated (False: interrupted or failed)
     interrupted: bool = False  #: stopped by Ctrl-C
     live: dict = field(default_factory=dict)  #: what the receiver counts live (``kernel_drops``)
-    navigator: HostNavigator | None = None
+    navigator: HostNavigator | AxleHostNavigator | None = None
 
     @property
     def navigated(self) -> bool:
@@ -95,7 +96,7 @@ class HostRun:
 
     def report(self, reference: Reference | None = None) -> dict:
         f = self.front
-        dec, counts = f.decoder, f.assembler.counts
+        dec, counts = f.decoder, f.counts
         rej: Counter[str] = Counter(dec.rejected)
         if f.unreadable_count:
             rej["unreadable_line"] = f.unreadable_count
@@ -121,8 +122,11 @@ class HostRun:
             "navigation_records": self.track.count,
             # frames accepted by module node-id, and the module navigated
             "modules": {str(n): int(k) for n, k in sorted(f.modules.items())},
-            "module_navigated": f.node,
+            "module_navigated": f.node if not f.fuse else list(f.fuse),
         }
+        if isinstance(self.navigator, AxleHostNavigator):
+            out["fusion"] = self.navigator.report()
+
         out.update(self.live)
         if self.navigator is not None and self.navigator.coasted["gaps"]:
             out["coasted"] = dict(self.navigator.coasted)
@@ -141,7 +145,8 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
              reference: Reference | None = None, publisher: NavPublisher | None = None,
              report_every: int = 200, on_record: Callable[[NavRecord], None] | None = None,
              fixes: Iterable[PositionFix] = (), keep_records: bool = True, stop_on_interrupt: bool = False,
-             live: dict | None = None, workers: int | None = None, node: int | None = None) -> HostRun:
+             live: dict | None = None, workers: int | None = None, node: int | None = None,
+             axle: AxleModules | None = None) -> HostRun:
     """Decode, check, assemble and navigate ``items``; write the outputs as it goes.
 
     ``fixes`` are GNSS positions (module time), used while ``cfg`` says (``gnss`` among
@@ -152,15 +157,18 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
     ``live`` is the receiver's counters (:func:`host_stack.receive.from_bus` ``stats``), reported.
     ``items`` a :class:`~host_stack.front_end.LogFile`: with ``workers`` 2 (the default where
     the machine has two cores) its front end runs in a worker process; 1 keeps it in this one.
-    ``node`` the module navigated (its node-id; None: the first heard), the others' frames counted.
+    ``node`` the module navigated (its node-id; None: the first heard), the others' frames counted;
+    ``axle`` two modules navigated as the wheels of one axle instead (:mod:`host_stack.axle_host`;
+    ``cfg`` then unused).
     """
-    navigator = HostNavigator(cfg, fixes)
-    run = HostRun(FrontEnd(node=node), navigator=navigator, live=live if live is not None else {})
+    navigator = HostNavigator(cfg, fixes) if axle is None else AxleHostNavigator(axle, fixes)
+    fuse = axle.fuse if axle is not None else ()
+    run = HostRun(FrontEnd(node=node, fuse=fuse), navigator=navigator, live=live if live is not None else {})
     if workers is None:
         workers = 2 if (os.cpu_count() or 1) >= 2 else 1
     if isinstance(items, LogFile) and workers > 1:
         def batches() -> Iterator[list]:
-            for incs, counters in worker_batches(items, node=node):
+            for incs, counters in worker_batches(items, node=node, fuse=fuse):
                 run.front.take_counters(counters)
                 yield incs
         source: Iterator[list] = batches()
@@ -183,7 +191,7 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
             csvw.write(rec)
             gpx.write(rec)
         if publisher is not None:
-            counts = run.front.assembler.counts
+            counts = run.front.counts
             publisher.publish(rec, counts.get("increments", 0), int(sum(run.front.decoder.rejected.values())),
                               counts.get("gaps", 0))
         if on_record is not None:
@@ -193,10 +201,10 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
 
     try:
         for incs in source:
-            for inc in incs:
-                for rec in navigator.add(inc):
+            for node, inc, rx in incs:
+                for rec in (navigator.add(inc, node) if axle is None else navigator.add(inc, node, rx)):
                     emit(rec)
-        for rec in navigator.finish():
+        for rec in (navigator.finish() if axle is not None else navigator.finish(run.front.node)):
             emit(rec)
         run.completed = True
     except KeyboardInterrupt:

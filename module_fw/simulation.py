@@ -1,12 +1,14 @@
 """The module ECU on a simulated scenario: its traffic, and the files a drive leaves.
 
 Holds :func:`ecu_frames` (the module's frames for a scenario, in module time
-order) and :func:`write` (``module.log`` as a candump ``-L`` log, ``truth.csv``,
-``gnss.csv`` and ``scenario.json``, everything ``rotmod simulate`` writes).
+order; both modules' of an axle, on one bus) and :func:`write` (``module.log`` as a
+candump ``-L`` log, ``truth.csv``, ``gnss.csv`` and ``scenario.json``, everything
+``rotmod simulate`` writes).
 """
 
 from __future__ import annotations
 
+import heapq
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
@@ -15,12 +17,17 @@ import can
 from dbc import candump
 from module_fw.ecu import EcuConfig, ModuleEcu
 from module_fw.sources import simulated
-from rotmod.sim.scenario import Scenario, write_reference_files, write_scenario_file
+from rotmod.sim.scenario import AxleScenario, Scenario, write_reference_files, write_scenario_file
 
 
-def ecu_frames(sc: Scenario, **changes: object) -> Iterator[can.Message]:
+def ecu_frames(sc: Scenario | AxleScenario, **changes: object) -> Iterator[can.Message]:
     """The module's traffic for the scenario, stamped in module time (``changes`` to its
-    :class:`EcuConfig`, e.g. ``node_id``)."""
+    :class:`EcuConfig`, e.g. ``node_id``); an axle's two modules under their node-ids, in time
+    order (their clocks started together)."""
+    if isinstance(sc, AxleScenario):
+        wheels = zip((sc.left, sc.right), sc.nodes, strict=True)
+        return heapq.merge(*(ecu_frames(w, **changes, node_id=n) for w, n in wheels),
+                           key=lambda m: m.timestamp)
     ecu = ModuleEcu(EcuConfig.for_scenario(sc, **changes))
     return ecu.run(simulated(sc.samples, sc.pulses, sc.aux_samples))
 
@@ -38,7 +45,7 @@ def write_frames(frames: Iterable[can.Message], path: Path, channel: str = "can0
     return n
 
 
-def write(sc: Scenario, out_dir: str | Path, channel: str = "can0", log_format: str = "log",
+def write(sc: Scenario | AxleScenario, out_dir: str | Path, channel: str = "can0", log_format: str = "log",
           frames: Iterable[can.Message] | None = None) -> dict[str, Path]:
     """Write ``module.LOG_FORMAT`` (a candump ``-L`` log by default), ``truth.csv``, ``gnss.csv`` and
     ``scenario.json`` into ``out_dir``; ``frames`` the scenario's :func:`ecu_frames` where the
@@ -47,6 +54,6 @@ def write(sc: Scenario, out_dir: str | Path, channel: str = "can0", log_format: 
     out.mkdir(parents=True, exist_ok=True)
     log = out / f"module.{log_format}"
     n = write_frames(ecu_frames(sc) if frames is None else frames, log, channel)
-    paths = {"log": log, **write_reference_files(sc, out)}
+    paths = {"log": log, **write_reference_files(sc.centre if isinstance(sc, AxleScenario) else sc, out)}
     paths["scenario"] = write_scenario_file(sc, out / "scenario.json", n)
     return paths

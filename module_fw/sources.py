@@ -14,6 +14,8 @@ each sample's start (rad, m/s).
 from __future__ import annotations
 
 import copy
+import dataclasses
+import math
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
@@ -78,22 +80,44 @@ def event_time(ev: Event) -> float:
     return ev.t if isinstance(ev, Pulse) else ev.t1
 
 
+def moved(ev: Event, by: float) -> Event:
+    """The event ``by`` s later."""
+    if isinstance(ev, Pulse):
+        return dataclasses.replace(ev, t=ev.t + by)
+    return dataclasses.replace(ev, t0=ev.t0 + by, t1=ev.t1 + by)
+
+
 class ReplaySource:
     """Events of a recorded or precomputed stream, served up to a module time as it passes.
 
-    The rotation is the record's own: a rate setpoint cannot change it.
+    The rotation is the record's own: a rate setpoint cannot change it. With ``wait`` the record
+    begins when :meth:`begin` says (a simulated car that drives off when the module is started),
+    its events moved by that module time; until then there is none.
     """
 
-    def __init__(self, events: Iterable[Event], end: float) -> None:
+    def __init__(self, events: Iterable[Event], end: float, wait: bool = False) -> None:
         self._it = iter(events)
         self._next: Event | None = next(self._it, None)
-        self.end = end  #: module time of the last event, s
+        self._end = end
+        self._offset: float | None = None if wait else 0.0  #: s, module time of the record's time 0
+
+    @property
+    def end(self) -> float:
+        """Module time of the last event, s (infinite while the record waits to begin)."""
+        return math.inf if self._offset is None else self._end + self._offset
+
+    def begin(self, t: float) -> None:
+        """A waiting record begins at module time ``t`` (s); once begun, nothing changes."""
+        if self._offset is None:
+            self._offset = t
 
     def advance(self, t: float) -> list[Event]:
         """The events available by module time ``t`` (s)."""
-        out = []
-        while self._next is not None and event_time(self._next) <= t:
-            out.append(self._next)
+        if self._offset is None:
+            return []
+        out, by = [], self._offset
+        while self._next is not None and event_time(self._next) + by <= t:
+            out.append(moved(self._next, by) if by else self._next)
             self._next = next(self._it, None)
         return out
 
@@ -210,6 +234,7 @@ def platform_source(sc: Scenario, rev_s: float | None = None) -> PlatformSource:
     return source
 
 
-def replay_source(sc: Scenario) -> ReplaySource:
-    """The scenario's precomputed samples and pulses, served as module time passes."""
-    return ReplaySource(simulated(sc.samples, sc.pulses, sc.aux_samples), float(sc.samples.t[-1]))
+def replay_source(sc: Scenario, wait: bool = False) -> ReplaySource:
+    """The scenario's precomputed samples and pulses, served as module time passes (with ``wait``,
+    from when :meth:`ReplaySource.begin` says)."""
+    return ReplaySource(simulated(sc.samples, sc.pulses, sc.aux_samples), float(sc.samples.t[-1]), wait)

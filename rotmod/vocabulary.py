@@ -39,6 +39,7 @@ MOUNTS: dict[str, MountName] = {
     "wheel-left": MountName("wheel-left", True, "the left wheel, with an index sensor"),
     "wheel-encoderless": MountName("wheel-right", False, "the right wheel, no index sensor"),
     "wheel-left-encoderless": MountName("wheel-left", False, "the left wheel, no index sensor"),
+    "rear-axle": MountName("wheel-right", True, "both rear wheels, a module each (node 34 left, 33 right)"),
 }
 STATIC_MOUNTS = ("none", "vertical", "horizontal")  #: the static turntable test's mounts
 FIELD_MOUNTS = ("chassis", "vertical", "longitudinal", "wheel", "wheel-encoderless", "reoriented")

@@ -41,8 +41,8 @@ def _cmd_field_test(args: argparse.Namespace) -> int:
 def _scenario(args: argparse.Namespace):
     from rotmod.sim import scenario  # a scenario that is not one there is: its UsageError
 
-    return scenario.build(args.scenario, args.mount, seed=args.seed, preset_name=args.preset, laps=args.laps,
-                          duration=args.duration)
+    return scenario.build_named(args.scenario, args.mount, seed=args.seed, preset_name=args.preset,
+                                laps=args.laps, duration=args.duration)
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
@@ -58,13 +58,13 @@ def _host_setup(args: argparse.Namespace, log: Path | None):
     from evaluation.scoring import Reference
     from host_stack.host_config import host_inputs
 
-    cfg, truth, fixes = host_inputs(
-        args.gnss, args.gnss_time_offset, _progress, log=log, scenario_file=args.scenario_file,
-        mount=args.mount, lat_deg=args.lat, lon_deg=args.lon, alt_m=args.alt, heading_deg=args.heading,
-        aiding=args.aiding, gnss_until=args.gnss_until, wheel_radius=args.wheel_radius,
-        heading_from_gnss=args.heading_from_gnss, imu=args.imu)
+    same = ("scenario_file", "mount", "aiding", "gnss_until", "wheel_radius", "heading_from_gnss", "imu",
+            "node", "axle", "track")  # the options host_inputs takes by their own names
+    cfg, truth, fixes, axle = host_inputs(args.gnss, args.gnss_time_offset, _progress, log=log,
+                                          lat_deg=args.lat, lon_deg=args.lon, alt_m=args.alt,
+                                          heading_deg=args.heading, **{k: getattr(args, k) for k in same})
     reference = args.reference or truth
-    return cfg, Reference.from_csv(reference) if reference else None, fixes
+    return cfg, Reference.from_csv(reference) if reference else None, fixes, axle
 
 
 def _finish(args: argparse.Namespace, run, ref, source: str) -> int:
@@ -105,9 +105,9 @@ def _cmd_navigate(args: argparse.Namespace) -> int:
     from host_stack.pipeline import OUTPUTS, run_host
 
     log = LogFile(Path(args.log))
-    cfg, ref, fixes = _host_setup(args, log.path)
+    cfg, ref, fixes, axle = _host_setup(args, log.path)
     run = run_host(log, cfg, args.out, ref, fixes=fixes, keep_records=False, stop_on_interrupt=True,
-                   node=args.node)
+                   node=args.node, axle=axle)
     status = _finish(args, run, ref, str(log.path))
     print("\n".join(f"wrote {Path(args.out) / n}" for n in OUTPUTS if (Path(args.out) / n).exists()))
     return status
@@ -134,12 +134,12 @@ def _cmd_host(args: argparse.Namespace) -> int:
     from host_stack.publish import NavPublisher
     from host_stack.receive import from_bus
 
-    cfg, ref, fixes = _host_setup(args, None)
+    cfg, ref, fixes, axle = _host_setup(args, None)
     with _bus(args) as bus:
         live: dict = {}
         run = run_host(from_bus(bus, module_frame_ids(), idle_stop=args.idle_stop, stats=live), cfg, args.out,
                        ref, NavPublisher(bus) if args.publish else None, fixes=fixes, keep_records=False,
-                       stop_on_interrupt=True, live=live, node=args.node)
+                       stop_on_interrupt=True, live=live, node=args.node, axle=axle)
     return _finish(args, run, ref, f"{args.interface}:{args.channel}")
 
 

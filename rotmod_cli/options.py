@@ -47,7 +47,8 @@ POSITIVE, FINITE = number(float, 0.0, 1e6, lo_open=True), number(float, -1e9, 1e
 SEEDS, NODE_ID = number(int, 1, 10000), number(int, 1, 127)
 MODULE_NODE = number(int, 33, 38)  #: dbc.layout.MODULE_NODES (not imported: cantools is slow to load)
 ECU_NODE = lambda text: 255 if text.strip() == "255" else MODULE_NODE(text)  # noqa: E731 - 255: none
-RADIUS, DURATION = number(float, 0.05, 2.0), number(float, 20.0, 4 * 3600.0)  #: wheel radius, m; record, s
+AXLE = lambda t: tuple(map(MODULE_NODE, t.split(","))) if "," in t else MODULE_NODE("LEFT,RIGHT?")  # noqa: E731
+LENGTH, DURATION = number(float, 0.05, 3.0), number(float, 20.0, 4 * 3600.0)  #: radius/track, m; record, s
 AIDING = list(vocab.AIDING_MODES)
 STRICT = "exit status 3 when any input was rejected or unreadable"
 AIDING_HELP = ("the aiding filter: none (the paper's SINS), unaided (stops only), constrained (+ NHC and "
@@ -75,7 +76,8 @@ def _scenario(p: argparse.ArgumentParser, positional: bool = True) -> None:
                         "wheel-encoderless, reoriented. " + vocab.mount_help())
     _add(p, ("--seed", number(int, 0, 2**32 - 1), 0, "the run's seed"),
          ("--preset", vocab.IMU_PRESETS, "mti1", "the simulated IMU"),
-         ("--laps", number(int, 1, 50), 1, "field: laps"), ("--duration", DURATION, 300.0, "static: s"))
+         ("--laps", number(int, 1, 50), 1, "field: laps"),
+         ("--duration", DURATION, None, "static: the record, s (300); field: the drive cut after, s"))
 
 
 def _host(p: argparse.ArgumentParser) -> None:
@@ -92,10 +94,11 @@ def _host(p: argparse.ArgumentParser) -> None:
          ("--gnss", str, None, "GNSS positions: a CSV (t_s,lat_deg,lon_deg,h_m) or an NMEA 0183 file"),
          ("--gnss-until", number(float, 0.0, 1e7), None, "use GNSS up to this module time, s"),
          ("--gnss-time-offset", FINITE, 0.0, "module time minus GNSS time, s (NMEA: from its first fix)"),
-         ("--wheel-radius", RADIUS, None, "nominal rolling radius, m"),
+         ("--wheel-radius", LENGTH, None, "nominal rolling radius, m"),
          ("--heading-from-gnss", bool, False, "the heading from the GNSS course once moving"),
-         ("--node", MODULE_NODE, None, "the module navigated, its node-id (default: the first heard)"),
-         ("--strict", bool, False, STRICT))
+         ("--node", MODULE_NODE, None, "the one module navigated, its node-id (default: the first heard)"),
+         ("--axle", AXLE, None, "LEFT,RIGHT: one axle's two modules fused (default: a scenario file's)"),
+         ("--track", LENGTH, None, "the axle's track, m"), ("--strict", bool, False, STRICT))
 
 
 def _bus(p: argparse.ArgumentParser) -> None:
@@ -121,7 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file")
     _add(p, ("--format", ("csv", "wid"), "csv", "csv: through --layout; wid: a WID IMUk.csv"),
          ("--layout", str, None, "csv: a TOML file naming the columns, units, spin axis and rate"),
-         ("--wheel-radius", RADIUS, 0.3, "rolling radius, m"),
+         ("--wheel-radius", LENGTH, 0.3, "rolling radius, m"),
          ("--imu", vocab.IMU_PRESETS, None, "filter preset"),
          ("--out", folder, "out/record", "output folder"), ("--strict", bool, False, STRICT))
     p = sub.add_parser("navigate", help="the host offline on a log (candump .log, .asc, .blf, ...)")
@@ -146,7 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
          ("--out", str, None, "DBC file to write (default: standard output)"))
     p = sub.add_parser("config", help="CANopen configuration of the module (scan, get, set, save, ...)")
     p.add_argument("action", choices=["scan", "get", "set", "save", "restore", "nmt", "watch", "lss"])
-    p.add_argument("names", nargs="*", help="get: names; set: name value; nmt: start|stop|preop|reset; "
+    p.add_argument("names", nargs="*", help="get: names; set: name value; nmt: start|stop|preop|reset [all]; "
                    "lss: SERIAL NODE-ID (none: the modules without a node-id)")
     _bus(p)
     _add(p, ("--node-id", NODE_ID, None, "default: the DBC's CANopenNodeId"),
@@ -171,7 +174,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("wid", help="a WID trial's wheel IMU through the module and the host, against GNSS")
     p.add_argument("trial", help="the trial's folder (IMUk.csv, GNSS.csv), e.g. ../shared/data/wid/trial06")
     _add(p, ("--wheel", str, "IMU1", "the wheel IMU file's name (IMU1 to IMU4), or all"),
-         ("--aiding", AIDING, "aided", AIDING_HELP), ("--wheel-radius", RADIUS, 0.288, "rolling radius, m"),
+         ("--aiding", AIDING, "aided", AIDING_HELP), ("--wheel-radius", LENGTH, 0.288, "rolling radius, m"),
          ("--gnss-sigma", number(float, 0.0, 100.0, lo_open=True), 0.05, "GNSS-RTK horizontal sigma, m"),
          ("--gnss-whole-drive", bool, False, "GNSS throughout (a calibration run)"),
          ("--clock-align", ("fit", "threshold"), "fit", "IMU/GNSS clocks: fitted, or the first 0.3 m"),

@@ -172,11 +172,11 @@ def test_an_interrupted_navigation_leaves_valid_files_and_says_so(files, capsys,
     real = pipeline.HostNavigator.add
     calls = {"n": 0}
 
-    def add(self, inc):
+    def add(self, inc, node=None):
         calls["n"] += 1
         if calls["n"] == 300:
             raise KeyboardInterrupt
-        yield from real(self, inc)
+        yield from real(self, inc, node)
 
     monkeypatch.setattr(pipeline.HostNavigator, "add", add)
     out = tmp_path / "run"

@@ -75,7 +75,7 @@ def test_field_test_cli_outputs(tmp_path, capsys):
     assert main(["field-test", "--seeds", "1", "--out", str(tmp_path), "--quiet"]) == 0
     data = json.loads((tmp_path / "field_test.json").read_text())
     assert set(data["medians"]) == {"chassis", "vertical", "longitudinal", "wheel", "wheel-encoderless",
-                                    "reoriented"}
+                                    "reoriented", "rear-axle"}
     for mount in data["medians"].values():
         assert set(mount) == {"paper", "unaided", "constrained", "aided"}
         for f in mount.values():
@@ -86,6 +86,7 @@ def test_field_test_cli_outputs(tmp_path, capsys):
     # GNSS-denied, the wheel's own data (stops, NHC, odometry) hold it to a share of a percent
     constrained = data["medians"]["wheel"]["constrained"]
     assert constrained["max_pct"] < 2.0 < data["medians"]["wheel"]["paper"]["max_pct"]
+    assert data["per_seed"]["rear-axle"]["constrained"][0]["axle_constraints"] > 2000  # both wheels fused
     for name in ("field_map.png", "field_error.png"):
         assert (tmp_path / name).stat().st_size > 10000
     out = capsys.readouterr().out

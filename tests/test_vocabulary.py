@@ -46,7 +46,7 @@ def test_help_needs_no_numerical_library():
 def test_navigate_takes_every_mount_name(tmp_path, name):
     from host_stack.host_config import host_config
 
-    cfg, _ = host_config(mount=name, lat_deg=32.0, lon_deg=35.0)
+    cfg, _, _ = host_config(mount=name, lat_deg=32.0, lon_deg=35.0)
     assert cfg.mount == MOUNTS[name].kind and cfg.index_sensor == MOUNTS[name].index_sensor
     assert math.isclose(cfg.lat, math.radians(32.0))
 

@@ -58,15 +58,16 @@ from module_fw.canopen.sdo_server import Cia301SdoServer
 from module_fw.canopen.storage import COMMUNICATION_END, DeviceMemory, ParameterStore
 from module_fw.ecu import EcuConfig, ModuleEcu
 from module_fw.encoder import STATE
-from module_fw.sources import LiveSource, PlatformSource, schedule_key
+from module_fw.sources import LiveSource, PlatformSource, ReplaySource, schedule_key
 from rotmod.mount import platform_mount
 from rotmod.reorientation import Reorientation
 from rotmod.sim.imu_errors import ImuErrorState, preset
 from rotmod.sim.live import LivePlatform
 from rotmod.sim.rotation import MotorProfile
-from rotmod.sim.scenario import STALL_REVOLUTIONS, Scenario
+from rotmod.sim.scenario import STALL_REVOLUTIONS, AxleScenario, Scenario
 from rotmod.sim.trajectory import static
 from rotmod.types import TWO_PI
+from rotmod.vocabulary import UsageError
 
 STANDSTILL_SPEED = 0.3 * TWO_PI / 360.0 * 0.3  #: m/s: 0.3 deg/s on a 0.3 m wheel
 FAST_CHUNK_S = 1.0  #: module time per loop pass when running as fast as possible
@@ -376,7 +377,10 @@ class ModuleDevice:
     def _supervise(self) -> None:
         """The conditions and their EMCY: a stall while the module is stalled, saturated or corrupt
         samples from the first one until :data:`CLEAR_AFTER_S` of module time passes without a
-        new one; each raised once, and reset (the error-reset EMCY) when it is over."""
+        new one; each raised once, and reset (the error-reset EMCY) when it is over. Without a
+        node-id there is no EMCY to send (CiA 305: LSS only)."""
+        if not self.configured:
+            return
         ecu, f, t = self.ecu, self._flags, self.module_time
         if ecu.state == "stalled":
             self.errors.raise_error(EmcyCode.STALL)
@@ -405,6 +409,8 @@ class ModuleDevice:
         if self._dirty:
             self._apply()
         self.module_time = t
+        if self.nmt.operational and isinstance(self.source, ReplaySource):
+            self.source.begin(t)  # a drive waiting for the start (once begun, it runs on)
         n = 0
         for msg in self.ecu.run(self.source.advance(t)):
             if self.nmt.operational:
@@ -458,7 +464,12 @@ def run_device(bus: can.BusABC, sc: Scenario, store: Path, node_id: int | None =
     chassis scenario replayed; returns the frames it sent. ``store`` holds what ``save`` stores."""
     from module_fw.sources import platform_source, replay_source
 
-    source = platform_source(sc) if sc.mount.rotating and not sc.mount.is_wheel else replay_source(sc)
+    if isinstance(sc, AxleScenario):
+        raise UsageError("the rear-axle is two modules: one 'rotmod ecu' a wheel, --mount wheel-left "
+                         f"--node-id {sc.nodes[0]} and --mount wheel --node-id {sc.nodes[1]}, one --seed")
+    # a replayed drive waiting for NMT start begins with it: the car drives off when the module starts
+    source = platform_source(sc) if sc.mount.rotating and not sc.mount.is_wheel else \
+        replay_source(sc, wait=not self_start)
     store.parent.mkdir(parents=True, exist_ok=True)
     dev = ModuleDevice(bus, store, node_id=node_id, source=source, base=EcuConfig.for_scenario(sc),
                        realtime=realtime, self_start=self_start)

@@ -18,6 +18,7 @@ Units: m, rad, s. Frames: NED; ``a`` points right.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -64,14 +65,20 @@ def _axle_n(nav: RevolutionNavigator) -> NDArray:
 
 
 class AxleNavigator:
-    """The two wheels of an axle, one increment of either at a time (each on its own clock,
-    already on one timeline); the vehicle's solution is the axle's centre."""
+    """The two wheels of an axle, one increment of either at a time, each wheel navigated on its own
+    clock; :attr:`clock_shift` puts them on one timeline (the right wheel's when it is 0 there).
+    The vehicle's solution is the axle's centre (:meth:`centre`)."""
 
     def __init__(self, left: NavConfig, right: NavConfig, settings: AxleSettings = AxleSettings()) -> None:
         self.settings = settings
         self.wheels = {"left": LevelledNavigator(left), "right": LevelledNavigator(right)}
         self.joint: JointCovariance | None = None
         self.constraints = 0  #: rigid-axle updates made
+        self.clock_shift = dict.fromkeys(SIDES, 0.0)  #: s added to each wheel's times: one timeline
+
+    def time(self, side: str) -> float:
+        """s: the wheel's solution's time on the axle's timeline."""
+        return self.wheels[side].nav.sins.t + self.clock_shift[side]  # type: ignore[union-attr]
 
     def add_fix(self, fix: PositionFix) -> None:
         """A GNSS position for both wheels (each takes it at its own lever arm)."""
@@ -83,7 +90,13 @@ class AxleNavigator:
         return navs if all(n is not None for n in navs.values()) else None  # type: ignore[return-value]
 
     def add(self, side: str, inc: Increment) -> list[NavState]:
-        """One increment of the wheel on ``side``; that wheel's states it produced."""
+        """One increment of the wheel on ``side``; that wheel's states it produced.
+
+        An increment that ends more than ``max_apart`` after the wheel's last solution (its frames
+        were lost, or its module restarted) leaves the wheel's position to the other wheel: the
+        rotation and the velocity change across it are the module's totals, the path is not known."""
+        before = self.wheels[side].nav
+        silent = inc.t1 - before.sins.t if before is not None else 0.0
         states = self.wheels[side].add(inc)
         navs = self._navs()
         if navs is None or not states:
@@ -93,15 +106,36 @@ class AxleNavigator:
             if any(f is None for f in filters):
                 return states
             self.joint = JointCovariance(filters, [navs[s]._apply for s in SIDES])
+        if silent > self.settings.max_apart and self.fresh(side):
+            spread = 0.5 * self.settings.carry_accel * silent**2  # m: where it may have gone
+            navs[side].filter.P[POS.start:POS.start + 2, POS.start:POS.start + 2] += spread**2 * np.eye(2)
         self._constrain(navs, side)
-        return states
+        return [*states[:-1], navs[side].state()]  # the last as the axle measured it
 
     def finish(self, side: str) -> list[NavState]:
         return self.wheels[side].finish()
 
+    def fresh(self, side: str) -> bool:
+        """Whether the other wheel's solution is recent enough for ``side``'s to be measured against it
+        (both navigating, at most ``max_apart`` apart): False, the axle rests on ``side`` alone."""
+        apart = abs(self.time("left") - self.time("right")) if self._navs() is not None else math.inf
+        return apart <= self.settings.max_apart
+
+    def centre(self, side: str, state: NavState) -> NavState:
+        """The axle's centre from the hub state ``state`` of the wheel on ``side``: half the track
+        along the level axle towards the other hub (its attitude, velocity and covariance the hub's)."""
+        nav = self.wheels[side].nav
+        axle_b = nav._axle_b if nav is not None and nav._axle_b is not None else RIGHT
+        a = state.c_nb.apply(axle_b)
+        a = np.array([a[0], a[1], 0.0]) / math.hypot(a[0], a[1])
+        to_centre = (0.5 if side == "left" else -0.5) * self.settings.track * a
+        rn, re = earth.principal_radii(state.lat, state.alt)  # plus the height
+        return dataclasses.replace(state, lat=state.lat + float(to_centre[0] / rn),
+                                   lon=state.lon + float(to_centre[1] / (re * math.cos(state.lat))))
+
     def _constrain(self, navs: dict[str, RevolutionNavigator], side: str) -> None:
         """The rigid axle measured at the end of ``side``'s increment."""
-        if abs(navs["left"].sins.t - navs["right"].sins.t) > self.settings.max_apart:
+        if not self.fresh(side):
             return
         assert self.joint is not None
         self.joint.update(*self.measurement(navs, side))
@@ -114,7 +148,7 @@ class AxleNavigator:
         s, me = self.settings, navs[side]
         other_side = "right" if side == "left" else "left"
         other = navs[other_side]
-        dt = me.sins.t - other.sins.t
+        dt = self.time(side) - self.time(other_side)
         o_sd, m_sd = other.sins, me.sins
         # the other hub at this instant, from this one (NED, m): carried along an arc at its velocity and
         # turn rate (a chord's error in a bend would be decimetres)

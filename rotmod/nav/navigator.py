@@ -210,9 +210,13 @@ class RevolutionNavigator:
             self._aid(inc, bias_h, still_residual, v0, vehicle_xy)
         if self.closure is not None and inc.end_pulse:
             self._close_chain()
+        return self.state()
+
+    def state(self) -> NavState:
+        """The solution now, with the filter's horizontal position covariance when it has one."""
         state = self.sins.state
-        if kf is not None:
-            state.p_horizontal = kf.P[:2, :2].copy()
+        if self.filter is not None:
+            state.p_horizontal = self.filter.P[:2, :2].copy()
         return state
 
     def _predict(self, inc: Increment, c_nm: NDArray, dv: NDArray, bias_h: NDArray, held: bool) -> None:

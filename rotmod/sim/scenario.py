@@ -72,6 +72,9 @@ WHEEL_RADIUS_TRUE = 1.01 * WHEEL_RADIUS  #: the effective rolling radius, 1 % of
 #: from the run's seed plus :data:`LEFT_SEED`
 LEFT_RADIUS_TRUE = 1.004 * WHEEL_RADIUS
 LEFT_SEED = 5000
+AXLE_MOUNT = "rear-axle"  #: both rear wheels, one module each (:class:`AxleScenario`)
+AXLE_NODES = (34, 33)  #: the rear axle's modules' node-ids, left and right (the right one the usual 33)
+TRACK_M = 1.5  #: m, the simulated car's rear track (:func:`rotmod.mount.wheel_mount`'s default)
 PLATFORM_HZ = 4.0  #: rev/s, as the paper's powered platform
 STATIC_HZ = 0.5  #: rev/s, the paper's turntable
 ALIGN_S = 9.0  #: levelling period within the initial 10 s stop, s
@@ -167,14 +170,14 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
           duration: float = 300.0, closure: bool = True, wheel_range: bool = True,
           updates: tuple[str, ...] = (), gnss_until: float = float("inf"), aux_preset: str = AUX_PRESET,
           reorientation: Reorientation = REORIENTED, spec: ImuSpec | None = None,
-          aux_spec: ImuSpec | None = None) -> Scenario:
+          aux_spec: ImuSpec | None = None, drive_s: float | None = None) -> Scenario:
     """The ``static`` (``none|vertical|horizontal``) or ``field`` (``chassis|vertical|
     longitudinal|wheel``) scenario, seeded; ``duration`` (s) is the static record's length;
     ``wheel_range=False`` keeps the preset's own gyro range on the wheel; ``updates`` and
     ``gnss_until`` configure the navigation's aiding filter (:class:`NavConfig`); ``aux_preset``
     is the auxiliary IMU of the ``reoriented`` mount and ``reorientation`` its schedule; ``spec``
     an IMU model in place of the preset's (an error budget's one source alone), ``aux_spec`` in place
-    of the auxiliary one's.
+    of the auxiliary one's; ``drive_s`` (s) where a field drive is cut (None: at its end).
 
     Raises :class:`~rotmod.vocabulary.UsageError` (a ``ValueError``) for an unknown kind, mount or
     preset, or a length out of range.
@@ -198,7 +201,8 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
         traj = field_route(laps)
         if mount in ("wheel", "wheel-left", *ENCODERLESS) and wheel_range:
             spec = dataclasses.replace(spec, gyro=dataclasses.replace(spec.gyro, range=WHEEL_GYRO_RANGE))
-        t = sample_times(traj.duration - 0.5, spec.rate_hz)
+        t = sample_times(traj.duration - 0.5 if drive_s is None else min(traj.duration - 0.5, drive_s),
+                         spec.rate_hz)
     else:
         raise UsageError(f"scenario must be 'static' or 'field', not {kind!r}")
     m, prof = _mount_and_profile(kind, mount, traj, seed, traj.duration)
@@ -208,7 +212,8 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
         exact = simulate_imu(traj, m, prof, t, run_servo(schedule, seed).sensor_turn)
         a = corrupt(aux_imu_errors(aux_spec or preset(aux_preset), seed), aux.dt, aux.dtheta, aux.dv)
         aux = ImuSamples(t, *a)
-    dth, dv, sat = corrupt(ImuErrorState.draw(spec, seed), exact.dt, exact.dtheta, exact.dv)
+    errors_seed = seed + LEFT_SEED if mount == "wheel-left" else seed  # the axle's two modules differ
+    dth, dv, sat = corrupt(ImuErrorState.draw(spec, errors_seed), exact.dt, exact.dtheta, exact.dv)
     samples = ImuSamples(t, dth, dv, sat)
     g = float(earth.gravity(traj.lat0, traj.alt0))
     start_angle = start_angle_from_gravity(samples, m.c_bm, g, ALIGN_S) if m.is_wheel else None
@@ -236,12 +241,42 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
 
 
 def build_axle(seed: int = 0, preset_name: str = "mti1", laps: int = 1, updates: tuple[str, ...] = (),
-               gnss_until: float = float("inf")) -> tuple[Scenario, Scenario]:
-    """Both rear wheels of one car on the field route: ``(left, right)``, each module with its own
-    IMU errors (the left's seeded ``seed + LEFT_SEED``) and rolling radius; the right one is the
-    ``wheel`` scenario of ``seed``."""
-    return tuple(build("field", mount, s, preset_name, laps, updates=updates, gnss_until=gnss_until)
-                 for mount, s in (("wheel-left", seed + LEFT_SEED), ("wheel", seed)))  # type: ignore[return-value]
+               gnss_until: float = float("inf"), drive_s: float | None = None) -> tuple[Scenario, Scenario]:
+    """Both rear wheels of one car on the field route: ``(left, right)``, the ``wheel-left`` and
+    ``wheel`` scenarios of ``seed``, each module with its own IMU errors (the left's drawn with
+    ``seed + LEFT_SEED``) and rolling radius."""
+    return tuple(build("field", mount, seed, preset_name, laps, updates=updates, gnss_until=gnss_until,
+                       drive_s=drive_s) for mount in ("wheel-left", "wheel"))  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
+class AxleScenario:
+    """Both rear wheels of one car (:func:`build_axle`), one module each: ``nodes`` their node-ids
+    on the bus (left, right), ``track`` the hubs apart (m)."""
+
+    left: Scenario
+    right: Scenario
+    nodes: tuple[int, int] = AXLE_NODES
+    track: float = TRACK_M
+
+    @property
+    def centre(self) -> Scenario:
+        """The right wheel's scenario with the axle's centre (the vehicle's reference point) as the
+        point its truth is of."""
+        return dataclasses.replace(self.right, name="field-rear-axle", mount=fixed_mount())
+
+
+def build_named(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps: int = 1,
+                duration: float | None = None) -> Scenario | AxleScenario:
+    """:func:`build`, or for the ``rear-axle`` mount both wheels (:func:`build_axle`); ``duration``
+    (s) the static record's (300 s when None), or where the field drive is cut (None: its end)."""
+    if mount == AXLE_MOUNT:
+        if kind != "field":
+            raise UsageError("the rear-axle mount is a field scenario")
+        return AxleScenario(*build_axle(seed, preset_name, laps, drive_s=duration))
+    if kind == "field":
+        return build(kind, mount, seed, preset_name, laps, drive_s=duration)
+    return build(kind, mount, seed, preset_name, laps, 300.0 if duration is None else duration)
 
 
 def stall_timeout(rev_s: float | None) -> float:
@@ -328,14 +363,22 @@ def write_reference_files(sc: Scenario, out_dir: str | Path) -> dict[str, Path]:
 
 
 #: a scenario.json's keys (``recording``: a recorded drive's defects, :mod:`module_fw.recorded_drive`)
-SCENARIO_KEYS = ("name", "seed", "frames", "host", "truth", "recording")
+SCENARIO_KEYS = ("name", "seed", "frames", "host", "truth", "recording", "axle")
 
 
-def write_scenario_file(sc: Scenario, path: str | Path, frames: int, truth_file: str = "truth.csv") -> Path:
-    """``scenario.json``: what the host must know (``host``: the :class:`NavConfig`), and the truth file."""
+def write_scenario_file(sc: Scenario | AxleScenario, path: str | Path, frames: int,
+                        truth_file: str = "truth.csv") -> Path:
+    """``scenario.json``: what the host must know (``host``: the :class:`NavConfig`), and the truth
+    file; of an axle, ``host`` is the right wheel's and ``axle`` holds ``track_m`` and each side's
+    ``node`` and ``host``."""
     path = Path(path)
-    meta = {"name": sc.name, "seed": sc.seed, "frames": frames, "host": config_to_json(sc.nav),
+    one = sc.centre if isinstance(sc, AxleScenario) else sc
+    meta = {"name": one.name, "seed": one.seed, "frames": frames, "host": config_to_json(one.nav),
             "truth": truth_file}
+    if isinstance(sc, AxleScenario):
+        meta["axle"] = {"track_m": sc.track, **{side: {"node": node, "host": config_to_json(w.nav)}
+                                                 for side, node, w in zip(("left", "right"), sc.nodes,
+                                                                          (sc.left, sc.right))}}
     path.write_text(json.dumps(meta, indent=1, allow_nan=False))
     return path
 
@@ -363,3 +406,19 @@ def read_nav_config(path: str | Path) -> tuple[NavConfig, Path | None]:
         raise ValueError(f"{path}: bad 'host' ({e})") from None
     truth_file = path.parent / str(meta.get("truth", "truth.csv"))
     return cfg, truth_file if truth_file.exists() else None
+
+
+def read_axle(path: str | Path) -> tuple[dict[str, int], dict[str, NavConfig], float] | None:
+    """A ``scenario.json``'s axle (:func:`write_scenario_file`): node-ids and configurations by side,
+    and the track (m); None when it holds one module. ``ValueError`` names the file and the fault."""
+    path = Path(path)
+    read_nav_config(path)  # the file's own faults first
+    axle = json.loads(path.read_text()).get("axle")
+    if axle is None:
+        return None
+    try:
+        nodes = {side: int(axle[side]["node"]) for side in ("left", "right")}
+        cfgs = {side: config_from_json(axle[side]["host"]) for side in ("left", "right")}
+        return nodes, cfgs, float(axle["track_m"])
+    except (KeyError, TypeError, ValueError) as e:
+        raise ValueError(f"{path}: bad 'axle' ({e!r})") from None
