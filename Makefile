@@ -52,7 +52,7 @@ bench: setup
 # every figure of docs/results.md (and the README's headline table), measured afresh
 results: setup static-test field-test bench
 	$(BIN)/python -m evaluation.axle_test out/axle 10
-	for t in trial06 trial10; do $(BIN)/rotmod wid $(WID)/$$t --wheel all --out out/wid/$$t || exit 1; done
+	for t in trial06 trial10; do $(BIN)/rotmod wid $(WID)/$$t --wheel rear-pair --out out/wid/$$t || exit 1; done
 	for t in trial06 trial10; do \
 	  $(BIN)/python -m evaluation.wid.damage $(WID)/$$t out/wid-damaged/input/$$t && \
 	  $(BIN)/rotmod wid out/wid-damaged/input/$$t --wheel all --out out/wid-damaged/$$t && \

@@ -22,7 +22,7 @@ from evaluation.static_test import AXES, CONFIGS, FIGURES, PAPER
 UNITS = {"e_deg": "attitude e, deg", "dV_mps": "velocity dV, m/s", "dS_km": "position dS, km"}
 MOUNT_NAMES = {"chassis": "chassis", "vertical": "vertical platform", "longitudinal": "longitudinal platform",
                "reoriented": "reoriented longitudinal platform", "wheel": "wheel",
-               "wheel-encoderless": "wheel, no index sensor"}
+               "wheel-encoderless": "wheel, no index sensor", "rear-axle": "rear axle, both wheels fused"}
 
 
 def _load(path: Path) -> dict | None:
@@ -115,12 +115,14 @@ def axle_section(out: Path) -> list[str]:
 
 def wid_section(out: Path) -> list[str]:
     """Every wheel of the WID trials (``rotmod wid TRIAL --wheel all``)."""
-    lines = ["## Real wheels: WID (`rotmod wid $WID/TRIAL --wheel all --out out/wid/TRIAL`)", ""]
+    lines = ["## Real wheels: WID (`rotmod wid $WID/TRIAL --wheel rear-pair --out out/wid/TRIAL`)", ""]
     trials = sorted(p.parent for p in (out / "wid").glob("*/wheels.json"))
     if not trials:
         return lines + ["Not measured: run `make results`.", ""]
     lines += ["One run per trial and wheel (real data: no seeds); the encoder-less module, the GNSS-RTK used "
-              "until one second after the car first exceeds 2 m/s, the rest of the drive scored against it.",
+              "until one second after the car first exceeds 2 m/s, the rest of the drive scored against it; "
+              "then the rear pair as two modules on one bus, fused by the host (one configuration for both "
+              "trials), scored at the axle's centre.",
               "", "| trial | wheel | rear | distance, m | end, m | end % | max, m | max % | RMS, m |",
               "|---|---|---|---|---|---|---|---|---|"]
     for trial in trials:
@@ -133,6 +135,12 @@ def wid_section(out: Path) -> list[str]:
                          f"{rep['max_m']:.2f} | {rep['max_pct']:.2f} | {rep['rms_m']:.2f} |")
         for wheel, why in wheels.get("failed", {}).items():
             lines.append(f"| {trial.name} | {wheel} | | not run: {why} | | | | | |")
+        pair = _load(trial / "rear-pair" / "report.json")
+        if pair is not None:
+            places = (("distance_m", 0), ("final_m", 2), ("final_pct", 2), ("max_m", 2), ("max_pct", 2),
+                      ("rms_m", 2))
+            cells = " | ".join(f"{pair[k]:.{p}f}" for k, p in places)
+            lines.append(f"| {trial.name} | {' + '.join(pair['wheels'])} fused | both | {cells} |")
     return lines + [""]
 
 
@@ -211,6 +219,10 @@ def headline(out: Path) -> list[str]:
             f = wheels["figures"][wheel]
             rows.append(f"| real rear wheel, WID {trial.name} {wheel} (GNSS at the start only) | "
                         f"{f['final_pct']:.2f} | {f['max_pct']:.2f} |")
+        pair = _load(trial / "rear-pair" / "report.json")
+        if pair is not None:
+            rows.append(f"| real rear pair fused, WID {trial.name} | {pair['final_pct']:.2f} | "
+                        f"{pair['max_pct']:.2f} |")
     if len(rows) == 2:
         rows.append("| not yet measured: run `make results` | | |")
     return rows

@@ -61,7 +61,7 @@ class _Wheel:
         return self.axle.add(self.side, inc)
 
     def add_fix(self, fix: PositionFix) -> bool:
-        return self.axle.wheels[self.side].add_fix(fix)
+        return self.axle.add_fix(fix, self.side)
 
     def finish(self) -> list[NavState]:
         return self.axle.finish(self.side)

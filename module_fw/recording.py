@@ -19,6 +19,7 @@ import can
 import numpy as np
 from numpy.typing import NDArray
 
+from dbc.layout import TEMPLATE_NODE
 from module_fw.ecu import EcuConfig, ModuleEcu
 from module_fw.recording_defects import RATE_TOLERANCE, Defects
 from module_fw.sources import Sample
@@ -98,8 +99,9 @@ def wheel_side(rec: Recording) -> str:
     return "wheel-right" if turned < 0 else "wheel-left"
 
 
-def recorded_traffic(rec: Recording, mount: Mount) -> Iterator[can.Message]:
-    """The module's frames for a wheel recording, stamped in module time.
+def recorded_traffic(rec: Recording, mount: Mount, node_id: int = TEMPLATE_NODE) -> Iterator[can.Message]:
+    """The module's frames for a wheel recording, stamped in module time, under ``node_id``'s
+    identifiers.
 
     Each piece (the record cut at a gap or a changed rate) is what a module whose samples stopped
     would send: its increments up to the last sample, then a restart (the next boot count) with
@@ -117,7 +119,7 @@ def recorded_traffic(rec: Recording, mount: Mount) -> Iterator[can.Message]:
         angle = start_angle_from_gravity(head, mount.c_bm, earth.G0, window) if boot == 0 else \
             angle_while_turning(head, mount.c_bm, window)
         cfg = EcuConfig(sample_rate_hz=rec.piece_rate(a, b), index="axis_gyro", stall_timeout=STALL_S,
-                        start_angle=angle)
+                        start_angle=angle, node_id=node_id)
         pieces.append((samples, cfg, boot))
     return _pieces_frames(pieces)
 

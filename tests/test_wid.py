@@ -135,3 +135,43 @@ def test_clock_alignment_choices(tmp_path):
         offsets[option[1]] = json.loads((out / "report.json").read_text())["imu_to_gnss_offset_s"]
     assert 0.15 < offsets["fit"] - offsets["threshold"] < 0.45, offsets
     assert offsets["0.125"] == 0.125
+
+
+def test_two_wheels_clock_offset_is_found_from_their_spin_rates():
+    """One wheel's record against itself with its clock moved by a known amount, rows dropped so
+    that no sample lines up: the offset comes back to a millisecond, either sign."""
+    import dataclasses
+
+    from evaluation.wid.reference import wheel_clock_offset
+
+    rec = read_wid(WID / "trial06" / "IMU2.csv")
+    for moved in (0.2375, -0.4125):
+        keep = np.arange(len(rec.t)) % 3 != 1
+        other = dataclasses.replace(rec, t=rec.t[keep] + moved, gyro=rec.gyro[keep], accel=rec.accel[keep],
+                                    saturated=rec.saturated[keep], pieces=[])
+        assert wheel_clock_offset(rec, other) == pytest.approx(moved, abs=1e-3)
+
+
+@pytest.mark.evaluation
+def test_the_rear_pair_as_two_modules_on_one_bus_fused(tmp_path):
+    """``rotmod wid TRIAL --wheel rear-pair``: the rear pair found from the data, as two encoder-less
+    modules (34 left, 33 right) on one log, the host fusing them: report.json has a single wheel's
+    fields, the fusion's, and the left wheel's clock found on the right's; the log and its scenario
+    file navigate the same by ``rotmod navigate`` alone (the axle named in the file)."""
+    from rotmod_cli.main import main
+
+    assert main(["wid", str(WID / "trial10"), "--wheel", "rear-pair", "--out", str(tmp_path)]) == 0
+    pair = tmp_path / "rear-pair"
+    rep = json.loads((pair / "report.json").read_text())
+    single = json.loads((tmp_path / "IMU2" / "report.json").read_text())
+    assert set(single) - {"steering_departure_deg"} <= set(rep)
+    assert rep["wheels"] == ["IMU4", "IMU2"] and rep["mount"] == "rear-axle"
+    fusion = rep["fusion"]
+    assert fusion["clock_shift_s"]["34"] == pytest.approx(rep["wheel_clock_offset_s"], abs=0.01)
+    assert fusion["axle_constraints"] > 0.9 * sum(fusion["records"].values())
+    # fused, the pair ends nearer than either rear wheel alone (docs/results.md has the figures)
+    alone = [json.loads((tmp_path / w / "report.json").read_text()) for w in rep["wheels"]]
+    assert rep["final_pct"] < min(a["final_pct"] for a in alone)
+    assert rep["max_pct"] < min(a["max_pct"] for a in alone)
+    log = (pair / "module.log").read_text().splitlines()
+    assert {line.split()[2][:2] for line in log} == {"11", "13"}  # 33's block at 0x110, 34's at 0x130

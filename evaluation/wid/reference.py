@@ -32,6 +32,7 @@ from evaluation.wid.reader import WID_ROW_S, read_wid_gnss
 from host_stack.navigate import NavRecord
 from host_stack.outputs import plot_track
 from host_stack.track import Track
+from module_fw.recording import Recording
 from rotmod import earth
 from rotmod.motion import first_distance_time, fitted_time_offset, time_offset
 from rotmod.nav.alignment import heading_from_track
@@ -232,6 +233,29 @@ def steering_departure(records: list[NavRecord] | Track, t_chassis: NDArray, yaw
     d = axle_heading(records)[m] - np.interp(t[m], t_chassis, yaw_chassis)
     fit = np.polyval(np.polyfit(t[m], d, STEERING_TREND), t[m])
     return float(np.sqrt(np.mean((d - fit) ** 2)))
+
+
+WHEEL_CLOCK_SPAN_S = 2.0  #: s: how far apart two wheels' clocks are searched
+WHEEL_CLOCK_GRID_S = 0.001  #: s: the grid the wheels' spin rates are compared on
+
+
+def wheel_clock_offset(a: Recording, b: Recording, span: float = WHEEL_CLOCK_SPAN_S) -> float:
+    """s to add to wheel ``a``'s clock to read wheel ``b``'s: where their spin rates (the axle gyros'
+    magnitude, the same but for turns and slip on one axle) agree best, by least squares over
+    ``span`` either way, to a fraction of the grid (a parabola through the best three)."""
+    grid = np.arange(max(a.t[0], b.t[0]) + span, min(a.t[-1], b.t[-1]) - span, WHEEL_CLOCK_GRID_S)
+
+    def rate(r: Recording, t: NDArray) -> NDArray:
+        ok = ~r.saturated
+        return np.interp(t, r.t[ok], np.abs(r.gyro[ok, 2]))
+
+    rb = rate(b, grid)
+    shifts = np.arange(-span, span + WHEEL_CLOCK_GRID_S / 2, WHEEL_CLOCK_GRID_S)
+    cost = np.array([np.mean((rate(a, grid - s) - rb) ** 2) for s in shifts])
+    k = int(np.clip(np.argmin(cost), 1, len(cost) - 2))
+    c0, c1, c2 = cost[k - 1:k + 2]
+    vertex = 0.5 * (c0 - c2) / (c0 - 2 * c1 + c2) if c0 - 2 * c1 + c2 > 0 else 0.0
+    return float(shifts[k] + vertex * WHEEL_CLOCK_GRID_S)
 
 
 def rear_pair(departure: dict[str, float], side: dict[str, str]) -> list[str]:

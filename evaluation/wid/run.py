@@ -2,8 +2,9 @@
 
 Holds :class:`WidOptions` (what ``rotmod wid`` may change), :func:`run_wheel` (one wheel
 IMU: its module traffic as a candump log, the host on it, the figures, ``report.json`` and
-``map.png``) and :func:`run_trial` (every wheel, and which are the rear ones, found from the
-data: ``wheels.json``). The data path is the product's: :func:`module_fw.recording.recorded_traffic`
+``map.png``), :func:`run_trial` (every wheel, and which are the rear ones, found from the
+data: ``wheels.json``) and :func:`run_pair` (the rear pair so found as two modules on one bus,
+fused by the host as one axle). The data path is the product's: :func:`module_fw.recording.recorded_traffic`
 makes the frames a real module would have sent, :func:`host_stack.pipeline.run_host` reads
 them back from the log.
 """
@@ -17,16 +18,30 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from evaluation.wid.reader import read_wid
-from evaluation.wid.reference import WidReference, chassis_yaw, rear_pair, steering_departure
+from evaluation.wid.reference import (
+    WidReference,
+    chassis_yaw,
+    rear_pair,
+    steering_departure,
+    wheel_clock_offset,
+)
+from host_stack.axle_host import AxleModules
 from host_stack.front_end import LogFile
 from host_stack.outputs import write_json
 from host_stack.pipeline import run_host
-from module_fw.recorded_drive import write_recorded_drive
-from module_fw.recording import wheel_distance
+from module_fw.recorded_drive import write_recorded_axle, write_recorded_drive
+from module_fw.recording import wheel_distance, wheel_side
+from rotmod.nav.axle import SIDES, AxleSettings
 
 WHEELS = ("IMU1", "IMU2", "IMU3", "IMU4")  #: a trial's wheel IMU files
+PAIR = "rear-pair"  #: ``--wheel``'s name for the rear pair fused
 #: m: the WID car's effective rolling radius as its dataset states it (1.81 m a revolution)
 WHEEL_RADIUS = 0.288
+#: the axle of a real car with wheel IMUs fixed by hand: its track (a Skoda Roomster's, hub to hub,
+#: m), how far the two IMUs sit from where the track puts them (m: the hub caps, the axle direction
+#: each IMU's own axis gives, off the axle by a degree or two) and how far the two axles' headings
+#: from those axes are apart (rad: the mounting, the toe)
+WID_AXLE = AxleSettings(track=1.5, track_sigma=0.1, heading_sigma=math.radians(10.0))
 
 
 @dataclass(frozen=True)
@@ -60,6 +75,8 @@ def run_wheel(trial: str | Path, wheel: str, out: str | Path, opts: WidOptions =
     :func:`trial_chassis_yaw` of the trial (read here when not given). ``WidError`` when the
     wheel's file is not there or nothing navigated."""
     trial, out = Path(trial), Path(out)
+    if wheel == PAIR:
+        return run_pair(trial, out, opts, say)
     path = trial / f"{wheel}.csv"
     if not path.exists():
         valid = ", ".join(w for w in WHEELS if (trial / f"{w}.csv").exists()) or "none"
@@ -124,3 +141,59 @@ def run_trial(trial: str | Path, out: str | Path, opts: WidOptions = WidOptions(
                "failed": failed, "defects": defects}
     write_json(out / "wheels.json", summary)
     return summary, failed
+
+
+def run_pair(trial: str | Path, out: str | Path, opts: WidOptions = WidOptions(),
+             say: Callable[[str], None] = print) -> dict:
+    """The trial's rear pair (found from the data: :func:`run_trial` into ``out/IMUk``) as two
+    encoder-less modules on one bus, nodes 34 (left) and 33 (right), the left's frames on the bus
+    at its clock moved onto the right's (:func:`~evaluation.wid.reference.wheel_clock_offset`:
+    the two axle gyros), fused by the host; the GNSS on the right wheel's clock. Writes
+    ``out/rear-pair``: ``module.log``, ``scenario.json``, ``host/``, ``report.json`` (a single
+    wheel's fields, the wheel-specific ones by wheel, and the host's ``fusion``) and ``map.png``."""
+    trial, out = Path(trial), Path(out)
+    summary, _ = run_trial(trial, out, opts, say)
+    if len(summary["rear"]) != 2:
+        raise WidError(f"{trial}: no rear pair found (wheels run: {', '.join(summary['figures']) or 'none'})")
+    recs = {w: read_wid(trial / f"{w}.csv") for w in summary["rear"]}
+    wheel = {wheel_side(r).removeprefix("wheel-"): w for w, r in recs.items()}
+    left, right = (recs[wheel[s]] for s in SIDES)
+    shift = wheel_clock_offset(left, right)  # s: the left wheel's clock onto the right's (the bus's)
+    pair = out / PAIR
+    axle = write_recorded_axle([left, right], pair, opts.wheel_radius, opts.imu, track=WID_AXLE.track,
+                               bus_shift=(shift, 0.0))
+    rolled = wheel_distance(right, opts.wheel_radius)
+    ref = WidReference.load(trial / "GNSS.csv", right.t, rolled, opts.gnss_sigma, opts.clock_align,
+                            opts.clock_offset)
+    cfgs = {}
+    for s in SIDES:  # the antenna taken above the axle's centre, its lever's uncertainty as for one wheel
+        cfg = ref.nav_config(axle.cfgs[s], opts.aiding, opts.gnss_sigma)
+        lever = (0.0, WID_AXLE.track / 2 if s == "left" else -WID_AXLE.track / 2, 0.0)
+        cfgs[s] = dataclasses.replace(cfg, gnss_lever_b=lever, gnss_until=math.inf if opts.gnss_whole_drive
+                                      else cfg.gnss_until)
+    modules = AxleModules(axle.nodes, cfgs, WID_AXLE)
+    run = run_host(LogFile(axle.log), cfgs["right"], pair / "host", fixes=ref.fixes, keep_records=False,
+                   axle=modules)
+    if not run.navigated:
+        raise WidError(f"{trial}: the rear pair: nothing navigated")
+    figures, hz = ref.score(run.track)
+    fusion = run.report()["fusion"]
+    by_wheel = {wheel[s]: fusion["wheels"][str(axle.nodes[s])] for s in SIDES}
+    recordings = {wheel[s]: axle.recordings[s] for s in SIDES}
+    defects = {k: sum(r["recording_defects"].get(k, 0) for r in recordings.values())
+               for r0 in recordings.values() for k in r0["recording_defects"]}
+    per_wheel = {k: {w: e.get(k) for w, e in by_wheel.items()}
+                 for k in ("rolling_radius_m", "rolling_radius_sigma", "axis_gyro_scale")}
+    per_wheel.update({k: {w: r[k] for w, r in recordings.items()}
+                      for k in ("recording_defects_first", "recording_pieces")})
+    report = {"trial": trial.name, "wheel": PAIR, "wheels": [wheel[s] for s in SIDES], "mount": "rear-axle",
+              "frames": axle.frames, "aiding": opts.aiding, "imu": opts.imu, **figures, **per_wheel,
+              "recording_defects": defects, "wheel_clock_offset_s": shift, "fusion": fusion}
+    write_json(pair / "report.json", report)
+    ref.write_map(pair / "map.png", run.track, hz)
+    say(f"{trial.name} rear pair {wheel['left']}+{wheel['right']} fused: {figures['distance_m']:.0f} m "
+        f"driven; horizontal error at the end {figures['final_m']:.2f} m ({figures['final_pct']:.2f} %), max "
+        f"{figures['max_m']:.2f} m ({figures['max_pct']:.2f} %); the left wheel's clock "
+        f"{shift * 1e3:+.0f} ms from the right's, {fusion['axle_constraints']} axle measurements")
+    say(f"wrote {pair / 'report.json'}, {pair / 'map.png'}, {pair / 'module.log'}")
+    return report

@@ -13,6 +13,11 @@ and turn rate:
   (each wheel's own rolled distance, its own radius) in position form;
 - the two axles' headings are one heading (the toe and the axle's bend within ``heading_sigma``).
 
+The car's one GNSS receiver gives each fix to both wheels. Its error is then the same in both, so
+each wheel takes it with twice its variance (:data:`SHARED_FIX`): together they learn from it what
+one fix says, not two (given to both as it is, the filters believe the axle's centre twice as
+well as the fix gives it, and the fused solution leans on a heading it does not have).
+
 Units: m, rad, s. Frames: NED; ``a`` points right.
 """
 
@@ -33,6 +38,7 @@ from rotmod.nav.navigator import LevelledNavigator, RevolutionNavigator
 from rotmod.types import Increment, NavState, PositionFix
 
 SIDES = ("left", "right")
+SHARED_FIX = math.sqrt(2.0)  #: a fix's sigma for each of the two wheels that take it
 RIGHT = np.array([0.0, 1.0, 0.0])
 DEG = math.pi / 180.0
 
@@ -46,6 +52,13 @@ class AxleSettings:
     heading_sigma: float = 0.3 * DEG  #: rad: the two axles' headings apart (toe, the axle's bend)
     max_apart: float = 1.0  #: s: the other wheel's solution is carried this far at most
     carry_accel: float = 1.0  #: m/s^2: the acceleration the carry leaves out, as noise
+
+
+def _shared_fixes(cfg: NavConfig) -> NavConfig:
+    """``cfg`` for a wheel that shares its fixes with the other: a fix's sigma set in it, larger."""
+    if cfg.gnss_sigma_h is None:
+        return cfg
+    return dataclasses.replace(cfg, gnss_sigma_h=cfg.gnss_sigma_h * SHARED_FIX)
 
 
 def _heading_row(nav: RevolutionNavigator) -> NDArray:
@@ -71,7 +84,8 @@ class AxleNavigator:
 
     def __init__(self, left: NavConfig, right: NavConfig, settings: AxleSettings = AxleSettings()) -> None:
         self.settings = settings
-        self.wheels = {"left": LevelledNavigator(left), "right": LevelledNavigator(right)}
+        cfgs = zip(SIDES, (left, right), strict=True)
+        self.wheels = {k: LevelledNavigator(_shared_fixes(c)) for k, c in cfgs}
         self.joint: JointCovariance | None = None
         self.constraints = 0  #: rigid-axle updates made
         self.clock_shift = dict.fromkeys(SIDES, 0.0)  #: s added to each wheel's times: one timeline
@@ -80,10 +94,12 @@ class AxleNavigator:
         """s: the wheel's solution's time on the axle's timeline."""
         return self.wheels[side].nav.sins.t + self.clock_shift[side]  # type: ignore[union-attr]
 
-    def add_fix(self, fix: PositionFix) -> None:
-        """A GNSS position for both wheels (each takes it at its own lever arm)."""
-        for w in self.wheels.values():
-            w.add_fix(fix)
+    def add_fix(self, fix: PositionFix, side: str | None = None) -> bool:
+        """A GNSS position for both wheels (each takes it at its own lever arm, with the variance of
+        a fix shared: :data:`SHARED_FIX`), or for the wheel on ``side`` alone (a host feeding each
+        wheel's fixes as its increments pass them); whether a wheel took it."""
+        shared = dataclasses.replace(fix, sigma_h=fix.sigma_h * SHARED_FIX, sigma_v=fix.sigma_v * SHARED_FIX)
+        return any([self.wheels[k].add_fix(shared) for k in ((side,) if side else SIDES)])
 
     def _navs(self) -> dict[str, RevolutionNavigator] | None:
         navs = {k: w.nav for k, w in self.wheels.items()}
