@@ -102,12 +102,20 @@ def run_wheel(trial: str | Path, wheel: str, out: str | Path, opts: WidOptions =
     if chassis is not None:  # the chassis IMU, on the wheels' clock: does this wheel steer?
         departure = steering_departure(run.track, *chassis, cfg.gnss_until)
         report["steering_departure_deg"] = math.degrees(departure)
+    f = figures
+    return _written(out, report, ref, run.track, hz, say,
+                    f"{trial.name} {wheel} ({side}): {f['distance_m']:.0f} m driven; horizontal error at the "
+                    f"end {f['final_m']:.1f} m ({f['final_pct']:.1f} %), max {f['max_m']:.1f} m "
+                    f"({f['max_pct']:.1f} %), RMS {f['rms_m']:.1f} m; GNSS until {cfg.gnss_until:.1f} s "
+                    f"(motion from {ref.motion_s:.1f} s)")
+
+
+def _written(out: Path, report: dict, ref: WidReference, track, hz, say: Callable[[str], None], line: str
+             ) -> dict:
+    """``report.json`` and ``map.png`` into ``out``, ``line`` said and what was written; the report."""
     write_json(out / "report.json", report)
-    ref.write_map(out / "map.png", run.track, hz)
-    say(f"{trial.name} {wheel} ({side}): {figures['distance_m']:.0f} m driven; horizontal error at the end "
-        f"{figures['final_m']:.1f} m ({figures['final_pct']:.1f} %), max {figures['max_m']:.1f} m "
-        f"({figures['max_pct']:.1f} %), RMS {figures['rms_m']:.1f} m; GNSS until {cfg.gnss_until:.1f} s "
-        f"(motion from {ref.motion_s:.1f} s)")
+    ref.write_map(out / "map.png", track, hz)
+    say(line)
     say(f"wrote {out / 'report.json'}, {out / 'map.png'}, {out / 'module.log'}")
     return report
 
@@ -189,11 +197,9 @@ def run_pair(trial: str | Path, out: str | Path, opts: WidOptions = WidOptions()
     report = {"trial": trial.name, "wheel": PAIR, "wheels": [wheel[s] for s in SIDES], "mount": "rear-axle",
               "frames": axle.frames, "aiding": opts.aiding, "imu": opts.imu, **figures, **per_wheel,
               "recording_defects": defects, "wheel_clock_offset_s": shift, "fusion": fusion}
-    write_json(pair / "report.json", report)
-    ref.write_map(pair / "map.png", run.track, hz)
-    say(f"{trial.name} rear pair {wheel['left']}+{wheel['right']} fused: {figures['distance_m']:.0f} m "
-        f"driven; horizontal error at the end {figures['final_m']:.2f} m ({figures['final_pct']:.2f} %), max "
-        f"{figures['max_m']:.2f} m ({figures['max_pct']:.2f} %); the left wheel's clock "
-        f"{shift * 1e3:+.0f} ms from the right's, {fusion['axle_constraints']} axle measurements")
-    say(f"wrote {pair / 'report.json'}, {pair / 'map.png'}, {pair / 'module.log'}")
-    return report
+    f = figures
+    return _written(pair, report, ref, run.track, hz, say,
+                    f"{trial.name} rear pair {wheel['left']}+{wheel['right']} fused: {f['distance_m']:.0f} m "
+                    f"driven; horizontal error at the end {f['final_m']:.2f} m ({f['final_pct']:.2f} %), max "
+                    f"{f['max_m']:.2f} m ({f['max_pct']:.2f} %); the left wheel's clock "
+                    f"{shift * 1e3:+.0f} ms from the right's, {fusion['axle_constraints']} axle measurements")
