@@ -55,11 +55,6 @@ class FrontEnd:
     assemblers: dict[int, IncrementAssembler] = field(default_factory=dict)  #: by node-id
 
     @property
-    def navigated(self) -> tuple[int, ...]:
-        """The node-ids of the modules navigated (none yet: no module heard)."""
-        return self.fuse or (() if self.node is None else (self.node,))
-
-    @property
     def counts(self) -> Counter[str]:
         """What the assemblers counted, summed over the modules navigated."""
         return sum((a.counts for a in self.assemblers.values()), Counter())
