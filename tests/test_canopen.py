@@ -298,3 +298,35 @@ def test_reorientation_is_configured_over_canopen_and_the_frames_say_where_the_i
     with pytest.raises(ConfigError, match="0x08000022"):
         master.set("Reorientation interval", 10)
     assert master.get("Reorientation interval") == 2
+
+
+def test_nmt_to_every_node_starts_two_modules_in_one_frame_and_their_drives_with_it(tmp_path):
+    """``config nmt start all``: one NMT frame to node-id 0 starts both modules; a replayed drive
+    waiting for the start (``--wait-for-nmt``) begins with it, on the module's clock since boot."""
+    from module_fw.sources import replay_source
+    from rotmod.sim import scenario
+
+    channel = "co-nmt-all"
+    sc = scenario.build("field", "wheel", seed=0, drive_s=12.0)
+    buses = [can.Bus(interface="virtual", channel=channel) for _ in range(2)]
+    devices = [ModuleDevice(b, tmp_path / f"m{n}.json", node_id=n, source=replay_source(sc, wait=True),
+                            self_start=False) for b, n in zip(buses, (33, 34), strict=True)]
+    for d in devices:
+        d.start()
+    spy = can.Bus(interface="virtual", channel=channel)
+    try:
+        time.sleep(0.5)
+        assert not [m for m in _frames(spy, 0.3) if 0x110 <= m.arbitration_id <= 0x17F]
+        assert all(d.source.end == float("inf") for d in devices)  # waiting: no drive yet
+        started = time.monotonic()
+        main(["config", "nmt", "start", "all", "--interface", "virtual", "--channel", channel])
+        nmt = [m for m in _frames(spy, 1.0) if m.arbitration_id == 0]
+        assert [bytes(m.data) for m in nmt] == [b"\x01\x00"]  # start, every node
+        for d in devices:  # each drive begun at its module's time of the start, half a second after its boot
+            begun = d.source.end - float(sc.samples.t[-1])
+            assert d.nmt.operational and 0.4 < begun < 0.5 + time.monotonic() - started + 1.0
+    finally:
+        for d in devices:
+            d.stop()
+        for b in (*buses, spy):
+            b.shutdown()
