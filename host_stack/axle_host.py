@@ -81,7 +81,6 @@ class AxleHostNavigator:
         self.alone = {n: {"records": 0, "seconds": 0.0} for n in self.hosts}  #: of those, on one wheel
         self._last_t: dict[int, float | None] = dict.fromkeys(self.hosts, None)
         self.clocks = ClockAlignment(reference=modules.nodes["right"])
-        self.cfg = modules.configs["right"]  # what the run's outputs are told (GNSS window, aiding)
 
     def _centred(self, node: int, recs: Iterable[NavRecord]) -> Iterator[NavRecord]:
         side = self.side[node]

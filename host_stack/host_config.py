@@ -18,7 +18,7 @@ from pathlib import Path
 
 from host_stack.axle_host import AxleModules
 from host_stack.gnss_input import read_fixes
-from rotmod.nav.axle import AxleSettings
+from rotmod.nav.axle import SIDES, AxleSettings
 from rotmod.nav.config import NavConfig
 from rotmod.sim.scenario import AXLE_MOUNT, AXLE_NODES, read_axle, read_nav_config
 from rotmod.types import PositionFix
@@ -79,12 +79,11 @@ def host_config(log: Path | None = None, scenario_file: str | Path | None = None
         return cfg, truth, None
     nodes, cfgs, file_track = axle_file or ({}, {}, AxleSettings().track)
     if axle is not None:
-        nodes = dict(zip(("left", "right"), axle))
-    sides = ("left", "right")
+        nodes = dict(zip(SIDES, axle, strict=True))
     # without a scenario file's own: the one configuration, the left module its mirror image
     own = {"left": dataclasses.replace(cfg, mount=cfg.mount.replace("right", "left")), "right": cfg}
     own.update({k: dataclasses.replace(c, **changes) for k, c in cfgs.items()})
-    modules = AxleModules(nodes or dict(zip(sides, AXLE_NODES, strict=True)), own,
+    modules = AxleModules(nodes or dict(zip(SIDES, AXLE_NODES, strict=True)), own,
                           AxleSettings(track=track if track is not None else file_track))
     return cfg, truth, modules
 

@@ -25,6 +25,7 @@ from module_fw.recording import Recording, levelling_period, recorded_traffic, w
 from module_fw.recording_defects import Defects
 from rotmod.mount import Mount
 from rotmod.nav.config import NavConfig, config_to_json
+from rotmod.sim.scenario import axle_to_json
 
 
 def recording_report(defects: Defects, pieces: int) -> dict:
@@ -111,8 +112,7 @@ def write_recorded_axle(recs: list[Recording], out: str | Path, wheel_radius: fl
     cfgs = {s: NavConfig(mount=f"wheel-{s}", index_sensor=False, align_s=levelling_period(by_side[s]),
                          wheel_radius=wheel_radius, imu=imu) for s in sides}
     recordings = {s: recording_report(by_side[s].defects, len(by_side[s].pieces)) for s in sides}
-    axle = {"track_m": track, **{s: {"node": node[s], "host": config_to_json(cfgs[s])} for s in sides}}
     meta = {"name": "+".join(by_side[s].path.name for s in sides), "frames": n,
-            "host": config_to_json(cfgs["right"]), "axle": axle}
+            "host": config_to_json(cfgs["right"]), "axle": axle_to_json(node, cfgs, track)}
     (out / "scenario.json").write_text(json.dumps(meta, indent=1, allow_nan=False) + "\n")
     return RecordedAxle(out / "module.log", out / "scenario.json", n, cfgs, node, recordings)

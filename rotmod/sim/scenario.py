@@ -376,9 +376,8 @@ def write_scenario_file(sc: Scenario | AxleScenario, path: str | Path, frames: i
     meta = {"name": one.name, "seed": one.seed, "frames": frames, "host": config_to_json(one.nav),
             "truth": truth_file}
     if isinstance(sc, AxleScenario):
-        meta["axle"] = {"track_m": sc.track, **{side: {"node": node, "host": config_to_json(w.nav)}
-                                                 for side, node, w in zip(("left", "right"), sc.nodes,
-                                                                          (sc.left, sc.right))}}
+        meta["axle"] = axle_to_json(dict(zip(("left", "right"), sc.nodes, strict=True)),
+                                    {"left": sc.left.nav, "right": sc.right.nav}, sc.track)
     path.write_text(json.dumps(meta, indent=1, allow_nan=False))
     return path
 
@@ -406,6 +405,13 @@ def read_nav_config(path: str | Path) -> tuple[NavConfig, Path | None]:
         raise ValueError(f"{path}: bad 'host' ({e})") from None
     truth_file = path.parent / str(meta.get("truth", "truth.csv"))
     return cfg, truth_file if truth_file.exists() else None
+
+
+def axle_to_json(nodes: dict[str, int], cfgs: dict[str, NavConfig], track: float) -> dict:
+    """A ``scenario.json``'s ``axle``: ``track_m``, and by side its module's ``node`` and ``host``
+    configuration (what :func:`read_axle` reads)."""
+    sides = {s: {"node": nodes[s], "host": config_to_json(cfgs[s])} for s in ("left", "right")}
+    return {"track_m": track, **sides}
 
 
 def read_axle(path: str | Path) -> tuple[dict[str, int], dict[str, NavConfig], float] | None:
