@@ -269,6 +269,34 @@ def test_watching_starts_clean_and_refuses_a_disabled_heartbeat(link):
         master.watch_heartbeat(0.5)
 
 
+def test_a_start_arriving_with_a_new_schedule_sends_no_frame_of_the_old_boot(tmp_path):
+    """The schedule's SDO and the NMT start both land between two steps of the module's loop
+    (a loaded machine): that step restarts the module before it sends, so every frame is boot 1's."""
+    channel = "co-start-with-schedule"
+    dev_bus, host_bus, spy = (can.Bus(interface="virtual", channel=channel) for _ in range(3))
+    master = ModuleMaster(host_bus)
+    device = ModuleDevice(dev_bus, tmp_path / "store.json", realtime=False)  # stepped here, no loop
+    try:
+        device.boot()
+        device.step(0.5)  # boot 0, pre-operational
+        master.set("Reorientation interval", 2)
+        master.nmt("start")
+        time.sleep(0.3)  # NMT is unconfirmed: the device's notifier takes it
+        assert device.nmt.operational
+        for t in np.arange(1.0, 4.0, 0.5):
+            device.step(float(t))
+        state = dbc.database().get_message_by_name("ROTMOD_REV_STATE")
+        boots = [state.decode(m.data)["BootCount"] for m in _frames(spy, 0.3)
+                 if m.arbitration_id == state.frame_id]
+        assert boots and set(boots) == {1}
+    finally:
+        device.network.notifier.stop()
+        device.node.nmt.stop_heartbeat()
+        master.close()
+        for b in (dev_bus, host_bus, spy):
+            b.shutdown()
+
+
 @pytest.mark.slow
 def test_reorientation_is_configured_over_canopen_and_the_frames_say_where_the_imu_is(link):
     """0x2004/0x2007/0x2008 set before start: the module restarts (a new boot count) and turns
@@ -294,7 +322,8 @@ def test_reorientation_is_configured_over_canopen_and_the_frames_say_where_the_i
     assert sum(f["Reorientation"] for f in flags) < 0.5 * len(flags)
     assert device.ecu.cfg.reorientation is not None and device.ecu.cfg.reorientation.dwell_s == 2.0
     assert device.ecu.aux_samples > 0
-    assert {f["BootCount"] for f in flags} == {1}  # booted (boot 0) at start, restarted by the new schedule
+    boots = {f["BootCount"] for f in flags}  # one restart per change the loop saw: 1 to 3 of them
+    assert len(boots) == 1 and 0 not in boots  # booted (boot 0) at start, restarted by the new schedule
     with pytest.raises(ConfigError, match="0x08000022"):
         master.set("Reorientation interval", 10)
     assert master.get("Reorientation interval") == 2

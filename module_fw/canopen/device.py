@@ -397,17 +397,23 @@ class ModuleDevice:
             f[key] = count
         self.errors.flush()
 
+    def _restart(self) -> None:
+        """A new ECU on the dictionary's configuration and the pending schedule: a new boot count."""
+        self._reboot = False
+        with self._lock:
+            self.ecu = ModuleEcu(self.ecu_config(reorientation=self._schedule), self.memory.count_boot())
+            self._flags.update(saturation=0, corrupt=0)  # the new ECU counts from zero
+
     def step(self, t: float) -> int:
         """Advance the module clock to ``t`` (s): events through the ECU, frames out; returns frames sent."""
         if self._renumber is not None:
             self._take_node_id()
         if self._reboot:
-            self._reboot = False
-            with self._lock:
-                self.ecu = ModuleEcu(self.ecu_config(reorientation=self._schedule), self.memory.count_boot())
-                self._flags.update(saturation=0, corrupt=0)  # the new ECU counts from zero
+            self._restart()
         if self._dirty:
             self._apply()
+            if self._reboot:  # a new schedule: restarted before this step sends (a start may come with it)
+                self._restart()
         self.module_time = t
         if self.nmt.operational and isinstance(self.source, ReplaySource):
             self.source.begin(t)  # a drive waiting for the start (once begun, it runs on)
