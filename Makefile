@@ -47,7 +47,8 @@ reorientation-sweep: setup
 bench: setup
 	@mkdir -p out/bench
 	set -o pipefail; { $(BIN)/python bench/bench_cli.py && $(BIN)/python bench/bench_core.py && \
-	  $(BIN)/python bench/bench_can.py && $(BIN)/python bench/bench_memory.py; } 2>&1 | tee out/bench/bench.txt
+	  $(BIN)/python bench/bench_can.py && $(BIN)/python bench/bench_memory.py && \
+	  $(BIN)/python bench/bench_batch.py; } 2>&1 | tee out/bench/bench.txt
 
 # every figure of docs/results.md (and the README's headline table), measured afresh
 results: setup static-test field-test bench

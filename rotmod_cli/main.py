@@ -53,18 +53,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _host_setup(args: argparse.Namespace, log: Path | None):
-    """The navigation's configuration, the reference to score against (or None) and the GNSS fixes."""
-    from evaluation.scoring import Reference
-    from host_stack.host_config import host_inputs
-
+def _host_options(args: argparse.Namespace) -> dict:
+    """The host's options of a command line by :func:`evaluation.offline.host_setup`'s names."""
     same = ("scenario_file", "mount", "aiding", "gnss_until", "wheel_radius", "heading_from_gnss", "imu",
-            "node", "axle", "track")  # the options host_inputs takes by their own names
-    cfg, truth, fixes, axle = host_inputs(args.gnss, args.gnss_time_offset, _progress, log=log,
-                                          lat_deg=args.lat, lon_deg=args.lon, alt_m=args.alt,
-                                          heading_deg=args.heading, **{k: getattr(args, k) for k in same})
-    reference = args.reference or truth
-    return cfg, Reference.from_csv(reference) if reference else None, fixes, axle
+            "node", "axle", "track", "gnss", "gnss_time_offset", "reference")
+    start = {"lat_deg": args.lat, "lon_deg": args.lon, "alt_m": args.alt, "heading_deg": args.heading}
+    return {**{k: getattr(args, k) for k in same}, **start}
 
 
 def _finish(args: argparse.Namespace, run, ref, source: str) -> int:
@@ -101,16 +95,27 @@ def _defects(args: argparse.Namespace, count: int, line: str) -> int:
 
 
 def _cmd_navigate(args: argparse.Namespace) -> int:
-    from host_stack.front_end import LogFile
-    from host_stack.pipeline import OUTPUTS, run_host
+    from evaluation.offline import navigate_log
+    from host_stack.pipeline import OUTPUTS
 
-    log = LogFile(Path(args.log))
-    cfg, ref, fixes, axle = _host_setup(args, log.path)
-    run = run_host(log, cfg, args.out, ref, fixes=fixes, keep_records=False, stop_on_interrupt=True,
-                   node=args.node, axle=axle)
-    status = _finish(args, run, ref, str(log.path))
+    run, ref = navigate_log(args.log, args.out, _progress, **_host_options(args))
+    status = _finish(args, run, ref, args.log)
     print("\n".join(f"wrote {Path(args.out) / n}" for n in OUTPUTS if (Path(args.out) / n).exists()))
     return status
+
+
+def _cmd_batch(args: argparse.Namespace) -> int:
+    from evaluation.batch import run_batch
+
+    rows = run_batch(args.inputs, args.out, args.workers, args.scheduler, args.force, _progress)
+    n = {s: sum(r["status"] == s for r in rows) for s in ("ok", "damaged", "failed")}
+    print(f"wrote {Path(args.out) / 'summary.csv'} and summary.parquet: {n['ok']} ok, "
+          f"{n['damaged']} damaged, {n['failed']} failed")
+    if n["failed"] == len(rows):
+        return 1
+    first = next((f"; the first, {r['path']}: {r['error']}" for r in rows if r["status"] == "failed"), "")
+    line = f"{n['failed']} log(s) failed, {n['damaged']} damaged{first}"
+    return _defects(args, n["failed"] + n["damaged"], line)
 
 
 def _bus(args: argparse.Namespace):
@@ -130,11 +135,12 @@ def _cmd_ecu(args: argparse.Namespace) -> int:
 
 
 def _cmd_host(args: argparse.Namespace) -> int:
+    from evaluation.offline import host_setup
     from host_stack.pipeline import module_frame_ids, run_host
     from host_stack.publish import NavPublisher
     from host_stack.receive import from_bus
 
-    cfg, ref, fixes, axle = _host_setup(args, None)
+    cfg, ref, fixes, axle = host_setup(None, _progress, **_host_options(args))
     with _bus(args) as bus:
         live: dict = {}
         run = run_host(from_bus(bus, module_frame_ids(), idle_stop=args.idle_stop, stats=live), cfg, args.out,

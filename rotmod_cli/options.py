@@ -131,6 +131,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("log")
     _add(p, ("--out", folder, "out/navigate", "output folder"))
     _host(p)
+    p = sub.add_parser("batch", help="a corpus of logs navigated on Dask, one summary (docs/batch.md)")
+    p.add_argument("inputs", nargs="+", metavar="INPUT", help="log files, or folders searched recursively")
+    _add(p, ("--out", folder, "out/batch", "output folder"), ("--scheduler", str, None, "tcp://HOST:PORT"),
+         ("--workers", number(int, 1, 512), None, "local worker processes (default: one per core)"),
+         ("--force", bool, False, "run again logs with complete outputs"), ("--strict", bool, False, STRICT))
     p = sub.add_parser("ecu", help="the module ECU live on a bus, a CANopen node")
     _scenario(p)
     _bus(p)

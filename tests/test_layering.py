@@ -81,9 +81,9 @@ def test_no_dataset_lives_in_the_product():
 
 
 def test_the_cli_is_parsing_and_calls():
-    """Arguments in, one library call a command: thirteen commands in about 400 lines."""
+    """Arguments in, one library call a command: fourteen commands in about 420 lines."""
     lines = sum(len(p.read_text().splitlines()) for p in files("rotmod_cli"))
-    assert lines <= 410, lines
+    assert lines <= 425, lines
 
 
 def test_the_checker_sees_a_violation(tmp_path):
