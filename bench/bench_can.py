@@ -4,9 +4,10 @@ Prints:
 - offline navigation of a one-hour drive log (candump ``-L``, wheel mount) as a
   multiple of real time (target: 1000x or more), the plain SINS and with the aiding
   filter, and the ratio of the two measured in the same run;
-- decode throughput, frames/s: this host's reader and checked decoder against
+- decode throughput, frames/s: this host's columnar reader and decoder (a log in blocks of
+  arrays, :mod:`host_stack.columns`) and its frame-by-frame one (the live path's) against
   python-can's ``LogReader`` plus cantools ``decode_message`` per frame, measured in
-  the same run on the same log;
+  the same run on the same log, with the two paths' counts compared;
 - live latency from the frame that completes an increment to the navigation
   output, median and p99, on python-can's virtual bus with the ECU paced in real
   time;
@@ -78,12 +79,20 @@ def main() -> None:
           f"{span / tf:.0f}x real time, {tf / tn:.2f} times the plain SINS's time; in one process "
           f"{span / tf1:.0f}x, ratio {tf1 / tf:.2f}; target 1000x")
 
+    from host_stack.columns import read_columns
     from host_stack.decode import FrameDecoder
 
-    def ours() -> None:
+    def by_frames() -> FrameDecoder:
         d = FrameDecoder()
         for item in read_log(log):
             d.decode(item.msg)
+        return d
+
+    def by_columns() -> FrameDecoder:
+        d = FrameDecoder()
+        for cols, _bad in read_columns(log):
+            d.decode_columns(cols)
+        return d
 
     db = dbc.database()
 
@@ -91,10 +100,13 @@ def main() -> None:
         for msg in can.LogReader(str(log)):
             db.decode_message(msg.arbitration_id, msg.data)
 
-    t_ours, t_base = best_of(ours, 2), best_of(baseline, 1)
-    print(f"decode throughput: ours {len(frames) / t_ours:,.0f} frames/s (read, E2E CRC and counter checks, "
-          f"decode); python-can LogReader + cantools decode_message {len(frames) / t_base:,.0f} frames/s; "
-          f"ratio {t_base / t_ours:.1f}")
+    same = all(getattr(by_frames(), k) == getattr(by_columns(), k) for k in ("seen", "accepted", "rejected"))
+    t_cols, t_frames, t_base = best_of(by_columns, 3), best_of(by_frames, 2), best_of(baseline, 1)
+    print(f"decode throughput (read, E2E CRC and counter checks, decode): columnar "
+          f"{len(frames) / t_cols:,.0f} frames/s, frame by frame {len(frames) / t_frames:,.0f}; python-can "
+          f"LogReader + cantools decode_message {len(frames) / t_base:,.0f} frames/s; ratio columnar / "
+          f"baseline {t_base / t_cols:.1f} (target 5), frame by frame / baseline {t_base / t_frames:.1f}; "
+          f"counts {'identical' if same else 'DIFFERENT'}")
 
     # live latency: 20 s of driving, paced in real time on the virtual bus
     seg = [m for m in frames if 15.0 <= m.timestamp < 35.0]

@@ -21,7 +21,8 @@ from pathlib import Path
 
 import dbc
 from host_stack.assemble import IncrementAssembler
-from host_stack.decode import FrameDecoder
+from host_stack.columns import FrameColumns, read_columns
+from host_stack.decode import Decoded, FrameDecoder
 from host_stack.receive import LOG_FORMATS, Received, Unreadable, read_log
 from rotmod.types import Increment
 
@@ -62,13 +63,27 @@ class FrontEnd:
     def take(self, item: Received | Unreadable) -> list[Tagged]:
         """One received item; the increments it completes (in order, often none), with their module."""
         if isinstance(item, Unreadable):
-            self.unreadable_count += 1
-            if len(self.unreadable) < UNREADABLE_KEPT:
-                self.unreadable.append(f"{item.where}: {item.reason}")
+            self._unreadable(item)
             return []
         frame = self.decoder.decode(item.msg, item.where)
-        if frame is None:
-            return []
+        return [] if frame is None else self._frame(frame)
+
+    def take_block(self, cols: FrameColumns, bad: list[Unreadable]) -> list[Tagged]:
+        """A block of a log's frames as columns (:mod:`host_stack.columns`) and the unreadable items
+        met in it, checked and decoded at once: what :meth:`take` makes of them one by one."""
+        for item in bad:
+            self._unreadable(item)
+        out: list[Tagged] = []
+        for frame in self.decoder.decode_columns(cols).frames():
+            out += self._frame(frame)
+        return out
+
+    def _unreadable(self, item: Unreadable) -> None:
+        self.unreadable_count += 1
+        if len(self.unreadable) < UNREADABLE_KEPT:
+            self.unreadable.append(f"{item.where}: {item.reason}")
+
+    def _frame(self, frame: Decoded) -> list[Tagged]:
         node = frame.node
         self.modules[node] += 1
         if self.fuse:
@@ -121,6 +136,15 @@ class FrontEnd:
                 yield incs
         yield self.finish()
 
+    def log_batches(self, path: Path) -> Iterator[list[Tagged]]:
+        """The log file at ``path`` through the front end a block at a time (:meth:`take_block`):
+        what :meth:`batches` makes of :func:`read_log`'s items, in larger batches."""
+        for cols, bad in read_columns(path):
+            incs = self.take_block(cols, bad)
+            if incs:
+                yield incs
+        yield self.finish()
+
 
 @dataclass(frozen=True)
 class LogFile:
@@ -150,11 +174,11 @@ def _worker(path: Path, conn, batch: int, node: int | None, fuse: tuple[int, ...
     try:
         buf: list[Tagged] = []
         size = min(16, batch)  # the first batches small: the navigation starts at once
-        for incs in front.batches(read_log(path)):
+        for incs in front.log_batches(path):
             buf.extend(incs)
-            if len(buf) >= size:
-                conn.send((buf, front.counters()))
-                buf = []
+            while len(buf) >= size:
+                conn.send((buf[:size], front.counters()))
+                buf = buf[size:]
                 size = min(2 * size, batch)
         conn.send((buf, front.counters()))
         conn.send(None)

@@ -172,6 +172,8 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
                 run.front.take_counters(counters)
                 yield incs
         source: Iterator[list] = batches()
+    elif isinstance(items, LogFile):
+        source = run.front.log_batches(items.path)
     else:
         source = run.front.batches(items)
     out = Path(out_dir) if out_dir is not None else None

@@ -53,7 +53,7 @@ def read_log(path: str | Path) -> Iterator[Received | Unreadable]:
     """Frames of a log file, with every unreadable line reported in place."""
     path = Path(path)
     if path.suffix.lower() == ".log":
-        if _is_binary(path):
+        if looks_binary(path):
             yield Unreadable(str(path), "not a candump log: binary data (a BLF or MF4 log needs its suffix)")
             return
         try:
@@ -87,7 +87,7 @@ def read_log(path: str | Path) -> Iterator[Received | Unreadable]:
         yield from _blf_check(path, reader, n)
 
 
-def _is_binary(path: Path) -> bool:
+def looks_binary(path: Path) -> bool:
     """True when the start of ``path`` is not text (a NUL byte, or not UTF-8)."""
     try:
         with path.open("rb") as f:

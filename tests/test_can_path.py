@@ -215,6 +215,6 @@ def test_a_failure_in_the_worker_process_is_raised_with_its_cause(tmp_path, whee
         yield from ()
         raise MemoryError("no room")  # what the front end cannot report as a bad line
 
-    monkeypatch.setattr(front_end, "read_log", broken)  # the forked worker has it too
+    monkeypatch.setattr(front_end, "read_columns", broken)  # the forked worker has it too
     with pytest.raises(RuntimeError, match="MemoryError: no room"):
         run_host(front_end.LogFile(path), sc.nav, workers=2)

@@ -44,5 +44,5 @@ __all__ = [
 @pytest.fixture
 def raw(tmp_path):
     with raw_node(tmp_path / "store.json", lambda: can.Bus(interface="socketcan", channel=CHANNEL),
-                  slow=SLOW, fuzz_frames=2000) as node:
+                  slow=SLOW, fuzz_frames=1000) as node:  # 3,000 on the virtual bus (test_cia301)
         yield node
