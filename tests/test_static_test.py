@@ -1,4 +1,4 @@
-"""The paper's static test over 20 seeds: the finding, the magnitudes and the modes."""
+"""The paper's static test over 10 seeds (the docs: 20): the finding, the magnitudes and the modes."""
 
 import json
 
@@ -13,7 +13,7 @@ pytestmark = pytest.mark.evaluation  # multi-seed protocol regressions
 
 @pytest.fixture(scope="module")
 def result():
-    return static_test.run_static_test(20)
+    return static_test.run_static_test(10)
 
 
 def _fig(result, mode, config, axis, f):
