@@ -76,7 +76,7 @@ def test_a_corpus_on_a_local_cluster_is_a_row_a_log_and_the_random_file_fails_al
 @pytest.mark.slow
 def test_each_log_writes_what_navigate_writes_for_it(corpus, local_batch, tmp_path):
     out = local_batch[0]
-    for seed in (0, 5):
+    for seed in SEEDS:
         name = f"fleet/drive{seed}/module.{'blf' if seed == 5 else 'log'}"
         assert main(["navigate", str(corpus / name), "--out", str(tmp_path / name)]) == 0
         for f in ("nav.csv", "track.gpx"):
