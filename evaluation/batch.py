@@ -87,7 +87,8 @@ def _stamp(log: Path) -> list[float]:
     return [st.st_size, st.st_mtime]
 
 
-def _row(task: LogTask, report: dict | None, status: str, error: str, elapsed: float) -> dict:
+def _row(task: LogTask, report: dict | None, status: str, error: str, elapsed: float,
+         navigated_m: float | None = None) -> dict:
     rep = report or {}
     errors = rep.get("errors") or {}
     span = rep.get("module_time_s")
@@ -95,7 +96,7 @@ def _row(task: LogTask, report: dict | None, status: str, error: str, elapsed: f
             "frames_seen": rep.get("frames_seen"), "frames_rejected_total": rep.get("frames_rejected_total"),
             "increments": rep.get("increments"), "gaps": rep.get("gaps"),
             "module_restarts": rep.get("module_restarts"),
-            "distance_m": errors.get("distance_m", rep.get("navigated_distance_m")),
+            "distance_m": errors.get("distance_m", navigated_m),
             "final_share_pct": errors.get("final_pct"), "max_horizontal_m": errors.get("max_m"),
             "module_time_s": span[1] - span[0] if span else None, "elapsed_s": round(elapsed, 3)}
 
@@ -118,11 +119,10 @@ def navigate_one(task: LogTask) -> dict:
         row = _row(task, None, "failed", text, time.perf_counter() - t0)
     else:
         report = run.report(ref)
-        if len(run.track):
-            report["navigated_distance_m"] = float(path_length(*run.track.arrays()[1:])[-1])
+        navigated = float(path_length(*run.track.arrays()[1:])[-1]) if len(run.track) else None
         code, line = run.outcome(str(task.log))
         status = "failed" if code else ("damaged" if report["frames_rejected_total"] else "ok")
-        row = _row(task, report, status, line if code else "", time.perf_counter() - t0)
+        row = _row(task, report, status, line if code else "", time.perf_counter() - t0, navigated)
     write_json(task.out / ROW_FILE, {"row": row, "log": _stamp(task.log)})
     return row
 

@@ -17,19 +17,13 @@ from host_stack.front_end import LogFile
 from host_stack.host_config import host_inputs
 from host_stack.pipeline import HostRun, run_host
 
-#: the host options :func:`host_stack.host_config.host_inputs` takes by name (all optional)
-HOST_OPTIONS = ("scenario_file", "mount", "aiding", "gnss_until", "wheel_radius", "heading_from_gnss", "imu",
-                "node", "axle", "track", "lat_deg", "lon_deg", "alt_m", "heading_deg")
-
 
 def host_setup(log: Path | None, say: Callable[[str], None], gnss: str | None = None,
                gnss_time_offset: float = 0.0, reference: str | Path | None = None, **options
                ) -> tuple:
     """``(cfg, reference or None, fixes, axle)`` of a run on ``log`` (None: live) with the host
-    ``options`` (:data:`HOST_OPTIONS`); ``say`` hears what aiding and which fixes it uses."""
-    unknown = set(options) - set(HOST_OPTIONS)
-    if unknown:
-        raise TypeError(f"not a host option: {', '.join(sorted(unknown))}")
+    ``options`` (:func:`host_stack.host_config.host_config`'s); ``say`` hears what aiding and which
+    fixes it uses."""
     cfg, truth, fixes, axle = host_inputs(gnss, gnss_time_offset, say, log=log, **options)
     ref = reference or truth
     return cfg, Reference.from_csv(ref) if ref else None, fixes, axle

@@ -230,21 +230,22 @@ def _parse_regular(buf: NDArray[np.uint8]) -> tuple[NDArray, FrameColumns, NDArr
     n = len(ends)
     starts = np.concatenate([[0], ends[:-1] + 1])
     cr = np.flatnonzero(newline[1:] & (buf[pos[:-1]] == 13) & (pos[:-1] + 1 == pos[1:]))
-    ends[np.cumsum(newline)[cr]] -= 1  # a CR LF: the line ends at the CR
+    lines_before = np.cumsum(newline)  # the line each delimiter lies on
+    ends[lines_before[cr]] -= 1  # a CR LF: the line ends at the CR
     keep = ~newline
     keep[cr] = False
-    line = np.cumsum(newline)[keep]  # the line each delimiter lies on
+    line = lines_before[keep]
     pos, kind = pos[keep], kind[keep]
     count = np.bincount(line, minlength=n)
     first = np.concatenate([[0], np.cumsum(count)[:-1]])
     ok = count == len(_PATTERN)
     rows = np.flatnonzero(ok)
-    marks = pos[first[rows, None] + np.arange(len(_PATTERN))]  # ( . ) space space #
-    ok[rows] = (kind[first[rows, None] + np.arange(len(_PATTERN))] == _PATTERN).all(axis=1)
-    ok[rows] &= marks[:, 0] == starts[rows]
-    rows = np.flatnonzero(ok)
-    m = pos[first[rows, None] + np.arange(len(_PATTERN))]
-    opening, dot, close, sp1, sp2, hsh = m.T
+    each = first[rows, None] + np.arange(len(_PATTERN))
+    marks = pos[each]  # ( . ) space space #
+    shaped = (kind[each] == _PATTERN).all(axis=1) & (marks[:, 0] == starts[rows])
+    ok[rows] = shaped
+    rows, marks = rows[shaped], marks[shaped]
+    opening, dot, close, sp1, sp2, hsh = marks.T
     end = ends[rows]
     n_int, n_frac, n_id, n_hex = dot - opening - 1, close - dot - 1, hsh - sp2 - 1, end - hsh - 1
     good = (n_int >= 1) & (n_int <= MAX_INT_DIGITS) & (n_frac >= 1) & (n_frac <= MAX_FRAC_DIGITS)

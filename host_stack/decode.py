@@ -239,7 +239,7 @@ class DecodedColumns:
     """The accepted frames of a block: their rows, messages and raw signal values."""
 
     def __init__(self, decoder: FrameDecoder, cols: FrameColumns, rows: NDArray, msg: NDArray) -> None:
-        self.cols, self.rows, self.msg = cols, rows, msg
+        self.cols, self.rows = cols, rows
         tab = decoder._table
         self._decoder = decoder
         v = np.ascontiguousarray(cols.data[rows]).view("<u8")[:, 0]  # each frame's 8 bytes, little-endian

@@ -105,10 +105,10 @@ def _cmd_navigate(args: argparse.Namespace) -> int:
 
 
 def _cmd_batch(args: argparse.Namespace) -> int:
-    from evaluation.batch import run_batch
+    from evaluation.batch import STATUSES, run_batch
 
     rows = run_batch(args.inputs, args.out, args.workers, args.scheduler, args.force, _progress)
-    n = {s: sum(r["status"] == s for r in rows) for s in ("ok", "damaged", "failed")}
+    n = {s: sum(r["status"] == s for r in rows) for s in STATUSES}
     print(f"wrote {Path(args.out) / 'summary.csv'} and summary.parquet: {n['ok']} ok, "
           f"{n['damaged']} damaged, {n['failed']} failed")
     if n["failed"] == len(rows):
