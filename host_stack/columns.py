@@ -26,6 +26,7 @@ from dbc import candump
 from host_stack.receive import Unreadable, looks_binary, read_log
 
 BLOCK_BYTES = 256 << 10  #: a candump log is read this many bytes at a time (memory flat, a worker streams)
+FIRST_BLOCK_BYTES = 16 << 10  #: ... after a first block this small, doubling: the first frames come at once
 BLOCK_FRAMES = 65536  #: frames of another format gathered into one block
 _HEX = np.full(256, 255, dtype=np.uint8)  #: the value of each byte as a hex digit (255: not one)
 for _i, _c in enumerate(b"0123456789abcdef"):
@@ -108,9 +109,10 @@ def read_columns(path: str | Path) -> Iterator[Block]:
         yield from _gathered(path)  # the frame-by-frame reader names the problem
         return
     with f:
-        first_line, carry = 1, b""
+        first_line, carry, size = 1, b"", min(FIRST_BLOCK_BYTES, BLOCK_BYTES)
         while True:
-            chunk = f.read(BLOCK_BYTES)
+            chunk = f.read(size)
+            size = min(2 * size, BLOCK_BYTES)
             if not chunk:  # the end: a last line without its newline is a line
                 if carry:
                     yield _candump_block(path, carry + b"\n", first_line)[:2]

@@ -10,6 +10,7 @@ with two cores the navigation need not wait for it.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import multiprocessing
 import signal
@@ -24,11 +25,17 @@ from host_stack.assemble import IncrementAssembler
 from host_stack.columns import FrameColumns, read_columns
 from host_stack.decode import Decoded, FrameDecoder
 from host_stack.receive import LOG_FORMATS, Received, Unreadable, read_log
-from rotmod.types import Increment
+from rotmod.types import Increment, Increments
+
+try:
+    import fcntl
+except ImportError:  # not Unix: the pipe's default size
+    fcntl = None
 
 MODULE_FRAMES = tuple(m.name for m in dbc.database().messages if "ROTMOD" in m.senders)
 UNREADABLE_KEPT = 50  #: unreadable lines quoted in the report (all are counted)
-BATCH = 64  #: increments a worker hands over at a time: 20 kB, so that a pipe (64 kB) takes a send at once
+BATCH = 64  #: increments a worker hands over at a time: 12 kB, so that a pipe (64 kB) takes a send at once
+PIPE_BYTES = 1 << 20  #: how far ahead a worker may read: 5,000 increments, twenty minutes of a wheel
 
 
 #: an increment, the node-id of the module it came from, and the receive time (s) of the frame that
@@ -166,6 +173,17 @@ class LogFile:
         return read_log(self.path)
 
 
+def _wire(tagged: list[Tagged]) -> tuple[list[int], Increments, list[float]]:
+    """A batch as the worker sends it: the increments as columns (:class:`Increments`), which
+    pickle in a few arrays where an :class:`Increment` each costs the parent more than its
+    navigation's strapdown step to unpickle."""
+    return [t[0] for t in tagged], Increments.from_rows([t[1] for t in tagged]), [t[2] for t in tagged]
+
+
+def _unwire(nodes: list[int], incs: Increments, rx: list[float]) -> list[Tagged]:
+    return list(zip(nodes, incs, rx))
+
+
 def _worker(path: Path, conn, batch: int, node: int | None, fuse: tuple[int, ...]) -> None:
     """The front end over the log at ``path``: ``(increments, counters)`` down ``conn`` per batch
     (:meth:`FrontEnd.counters`, for the report), then None; ``("error", text)`` on a failure."""
@@ -177,15 +195,24 @@ def _worker(path: Path, conn, batch: int, node: int | None, fuse: tuple[int, ...
         for incs in front.log_batches(path):
             buf.extend(incs)
             while len(buf) >= size:
-                conn.send((buf[:size], front.counters()))
+                conn.send((_wire(buf[:size]), front.counters()))
                 buf = buf[size:]
                 size = min(2 * size, batch)
-        conn.send((buf, front.counters()))
+        conn.send((_wire(buf), front.counters()))
         conn.send(None)
     except Exception:  # handed to the parent, which raises it
         conn.send(("error", traceback.format_exc()))
     finally:
         conn.close()
+
+
+def _widen(conn, size: int = PIPE_BYTES) -> None:
+    """Let the worker read up to ``size`` bytes ahead (Linux; elsewhere the pipe's default, 64 kB):
+    with 64 kB it waits on the navigation whenever that is a block of the log behind it, and the
+    navigation then waits on it."""
+    if hasattr(fcntl, "F_SETPIPE_SZ"):  # Linux
+        with contextlib.suppress(OSError):  # above /proc/sys/fs/pipe-max-size: the default stays
+            fcntl.fcntl(conn.fileno(), fcntl.F_SETPIPE_SZ, size)
 
 
 def worker_batches(log: LogFile, batch: int = BATCH, node: int | None = None,
@@ -199,6 +226,7 @@ def worker_batches(log: LogFile, batch: int = BATCH, node: int | None = None,
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
     parent, child = ctx.Pipe(duplex=False)
+    _widen(parent)
     proc = ctx.Process(target=_worker, args=(log.path, child, batch, node, fuse), daemon=True)
     proc.start()
     child.close()
@@ -213,7 +241,7 @@ def worker_batches(log: LogFile, batch: int = BATCH, node: int | None = None,
                 return
             if msg[0] == "error":
                 raise RuntimeError(f"{log.path}: the front-end worker failed:\n{msg[1]}")
-            yield msg
+            yield _unwire(*msg[0]), msg[1]
     finally:
         parent.close()
         if proc.is_alive():

@@ -19,6 +19,7 @@ from scipy.spatial.transform import Rotation
 from host_stack.navigate import NavRecord
 
 MAX_RECORDS = 250_000  #: 16 MB: about 15 hours of a wheel at 4.5 records a second
+PENDING = 256  #: records whose attitude is turned into a quaternion together
 
 
 class Track:
@@ -35,6 +36,10 @@ class Track:
         self.stride = 1  #: one row kept per this many records
         self.count = 0  #: records appended (kept or not)
         self._skip = 0
+        #: rows whose quaternion is still to be found from their attitude matrix, and those matrices:
+        #: found :data:`PENDING` at a time (scipy over a stack costs what one matrix does in Python)
+        self._pending: list[int] = []
+        self._matrices: list[NDArray] = []
 
     def append(self, rec: NavRecord) -> None:
         self.count += 1
@@ -42,18 +47,34 @@ class Track:
         if self._skip:
             return
         s = rec.state
-        self._cols.extend((rec.t, s.lat, s.lon, s.alt))
-        self._cols.extend(s.quat)
+        m = s.c_nb_matrix
+        if m is None:
+            self._cols.extend((rec.t, s.lat, s.lon, s.alt, *s.quat))
+        else:
+            self._pending.append(len(self))
+            self._matrices.append(m)
+            self._cols.extend((rec.t, s.lat, s.lon, s.alt, 0.0, 0.0, 0.0, 1.0))
+            if len(self._pending) >= PENDING:
+                self._settle()
         if len(self) >= self.max_records:
             kept = self._table()[::2].copy()
             self._cols = array("d", kept.ravel().tolist())
             self.stride *= 2
+
+    def _settle(self) -> None:
+        """The pending rows' quaternions (scipy's scalar-last order, ``w >= 0``)."""
+        if self._pending:
+            quats = Rotation.from_matrix(np.array(self._matrices)).as_quat(canonical=True)
+            np.frombuffer(self._cols, dtype=float).reshape(-1, 8)[self._pending, 4:] = quats
+            self._pending.clear()
+            self._matrices.clear()
 
     def __len__(self) -> int:
         """Rows kept (``count`` is the records seen)."""
         return len(self._cols) // 8
 
     def _table(self) -> NDArray:
+        self._settle()
         return np.frombuffer(self._cols, dtype=float).reshape(-1, 8) if len(self) else np.zeros((0, 8))
 
     @property

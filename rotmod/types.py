@@ -18,6 +18,7 @@ Units: s, rad, m/s. Frames: s sensor, m mount (z = rotation axis), n NED, b body
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -153,8 +154,14 @@ class Increments:
 
         return Increment(**{name: scalar(name) for name in INCREMENT_FIELDS})
 
-    def __iter__(self):
-        return (self.row(j) for j in range(len(self)))
+    def __iter__(self) -> Iterator[Increment]:
+        """The increments in order, as :meth:`row` gives them: each column turned into Python
+        values once, not an element at a time (a worker's batches, :mod:`host_stack.front_end`)."""
+        columns = []
+        for name in INCREMENT_FIELDS:
+            c = getattr(self, name)
+            columns.append(list(c.copy()) if c.ndim == 2 else c.tolist())  # rows of a copy, not the caller's
+        return (Increment(*values) for values in zip(*columns))
 
     @classmethod
     def from_rows(cls, rows: list[Increment]) -> Increments:
@@ -204,6 +211,12 @@ class NavState:
         state = cls(t, lat, lon, alt, velocity_n, None)
         state.__dict__["_c_nb_matrix"] = c_nb_matrix
         return state
+
+    @property
+    def c_nb_matrix(self) -> NDArray | None:
+        """``C_nb`` as the matrix the state was made from (:meth:`from_matrix`; not a copy), None
+        when its attitude was given as a Rotation."""
+        return self.__dict__.get("_c_nb_matrix")
 
     @property
     def quat(self) -> NDArray:

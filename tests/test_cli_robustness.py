@@ -227,3 +227,30 @@ def test_the_track_stays_bounded_and_spans_the_whole_drive():
     assert track.count == 10_000 and len(track) < 1000 and track.stride == 16
     assert t[0] == 0.0 and t[-1] > 9_980.0 and np.all(np.diff(t) > 0)
     assert track.nbytes <= 1000 * 64
+
+
+def test_a_tracks_attitudes_are_its_records_own_as_matrices_or_rotations_and_when_thinned():
+    """The track finds the quaternions of a SINS's states (matrices) a stack at a time: every row's
+    attitude is still its record's, next to rows given as rotations, across the stacks and after
+    the track has thinned itself."""
+    from scipy.spatial.transform import Rotation
+
+    from host_stack.navigate import NavRecord
+    from host_stack.track import PENDING, Track
+    from rotmod.types import NavState
+
+    attitudes = Rotation.random(3 * PENDING + 17, random_state=3)
+    states = []
+    for k, r in enumerate(attitudes):
+        if k % 3:
+            states.append(NavState.from_matrix(float(k), 0.1, 0.2, 0.0, np.zeros(3), r.as_matrix()))
+        else:
+            states.append(NavState(float(k), 0.1, 0.2, 0.0, np.zeros(3), r))
+    for max_records in (10_000, PENDING):
+        track = Track(max_records=max_records)
+        for k, state in enumerate(states):
+            track.append(NavRecord(float(k), state, "navigating", 1, k))
+        kept = track.t.astype(int)
+        assert len(kept) == (len(states) if max_records > len(states) else len(track)) and track.stride >= 1
+        angle = (track.c_nb * attitudes[kept].inv()).magnitude()
+        assert np.all(angle < 1e-12)

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 import dbc
 from dbc import candump
 from host_stack import columns
-from host_stack.columns import read_columns
+from host_stack.columns import FrameColumns, read_columns
 from host_stack.decode import FrameDecoder
 from host_stack.front_end import FrontEnd, LogFile
 from host_stack.pipeline import run_host
@@ -175,7 +175,7 @@ def test_the_signals_decoded_in_numpy_are_cantools_own(wheel, tmp_path):
     candump.write_log(frames[:5000], path)
     db = dbc.database()
     decoder = FrameDecoder()
-    (cols, _), = read_columns(path)
+    cols = FrameColumns.concat([block for block, _ in read_columns(path)])
     decoded = decoder.decode_columns(cols)
     assert len(decoded) == 5000
     seen = set()

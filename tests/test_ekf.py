@@ -9,7 +9,22 @@ from scipy.spatial.transform import Rotation
 from rotmod import earth
 from rotmod.frames import rotation_z
 from rotmod.nav import aiding
-from rotmod.nav.ekf import ATT, BG, RADIUS, SCALE, VEL, ErrorStateFilter, FilterSettings, N, bias_map, skew
+from rotmod.nav.ekf import (
+    ATT,
+    BA,
+    BG,
+    PINNED,
+    POS,
+    RADIUS,
+    SCALE,
+    SPIN,
+    VEL,
+    ErrorStateFilter,
+    FilterSettings,
+    N,
+    bias_map,
+    skew,
+)
 from rotmod.nav.strapdown import Strapdown
 from rotmod.types import NavState
 
@@ -147,3 +162,45 @@ def test_an_update_with_nothing_to_correct_changes_nothing():
     P = kf.P.copy()
     kf.update(*aiding.zupt(np.zeros(3), dataclasses.replace(S, zupt=1e6)))  # no information
     assert np.allclose(kf.P, P, rtol=1e-9, atol=1e-15)
+
+
+@pytest.mark.parametrize("hold", [True, False])
+@pytest.mark.parametrize("held", [True, False])
+def test_the_prediction_is_the_error_dynamics_of_the_module_docstring(hold, held):
+    """``P+ = F P F^T + Q T`` with ``F`` written out from :mod:`rotmod.nav.ekf`'s dynamics, the
+    pinned rows and columns zero on a level road, against :meth:`ErrorStateFilter.predict`."""
+    rng = np.random.default_rng(7)
+    kf = ErrorStateFilter(S, hold=hold)
+    A = rng.normal(size=(N, N))
+    kf.P = A @ A.T * 1e-4
+    kf.pin()
+    P0 = kf.P.copy()
+    T, turn = 0.23, 1.4
+    dv_n = rng.normal(size=3)
+    c_nm = Rotation.from_rotvec(rng.normal(size=3)).as_matrix()
+    accel_h = np.eye(3)
+    accel_h[:2, :2] = bias_map(0.7, turn)
+    gyro_h = accel_h.copy()
+    if held:
+        gyro_h[:2] = 0.0
+    for _ in range(2):  # twice: what one prediction leaves in the transition must not reach the next
+        kf.predict(T, dv_n, c_nm, gyro_h, accel_h, turn, True)
+    F = np.eye(N)
+    F[POS, VEL] = np.eye(3) * T
+    F[VEL, ATT] = skew(dv_n)
+    F[VEL, BA] = -c_nm @ accel_h * T
+    F[ATT, BG] = c_nm @ gyro_h * T
+    F[ATT, SCALE] = c_nm[:, 2] * turn
+    F[ATT, SPIN] = (c_nm @ gyro_h)[:, :2] * turn
+    q = np.zeros(N)
+    q[VEL], q[ATT] = S.accel_noise**2, S.gyro_noise**2
+    q[BG], q[BA] = S.gyro_bias_walk**2, S.accel_bias_walk**2
+    q[SCALE], q[RADIUS] = S.axis_scale_walk**2, S.radius_walk**2
+    want = P0
+    for _ in range(2):
+        want = F @ want @ F.T + np.diag(q * T)
+        if hold:
+            want[PINNED] = 0.0
+            want[:, PINNED] = 0.0
+    assert np.allclose(kf.P, want, rtol=1e-12, atol=1e-18)
+    assert not hold or (not kf.P[PINNED].any() and not kf.P[:, PINNED].any())

@@ -60,7 +60,7 @@ def vehicle_velocity(c_nb: NDArray, v_n: NDArray, axle_b: NDArray | None = None)
     if axle_b is None:
         c_bn = c_nb.T
         H[:, VEL] = c_bn
-        H[:, ATT] = -c_bn @ skew(v)
+        H[:, ATT] = (skew(v) @ c_nb).T  # -C_bn [v x] = C_bn [v x]^T
         return c_bn @ v, H
     a = c_nb @ axle_b
     ad = cross3(a, DOWN)
@@ -150,14 +150,20 @@ def sensor_sums(sums: NDArray, vehicle_m: NDArray, bias: NDArray, tilt: NDArray,
     spin axis's tilt alone; held still, the increment itself carries the same bias (no
     information); in between, the part ``I - M^T M`` of it.
     """
-    M = bias_xy_map
-    predicted = bias * duration + tilt * turn + M.T @ vehicle_m
-    H = np.zeros((2, N))
-    share = EYE2 - M.T @ M
-    H[:, BG.start:BG.start + 2] = share * duration
-    H[:, SPIN] = share * turn
-    sigma = s.sensor_sums + 0.1 * math.hypot(vehicle_m[0], vehicle_m[1])  # the mean-rotation model's error
-    return predicted - np.asarray(sums, dtype=float), H, EYE2 * sigma**2
+    (m00, m01), (m10, m11) = bias_xy_map.tolist()  # in scalars: a 2 x 2's arithmetic, every increment
+    v0, v1 = float(vehicle_m[0]), float(vehicle_m[1])
+    # b T + m turn + M^T w
+    predicted = (float(bias[0]) * duration + float(tilt[0]) * turn + m00 * v0 + m10 * v1,
+                 float(bias[1]) * duration + float(tilt[1]) * turn + m01 * v0 + m11 * v1)
+    s00, s01, s11 = 1.0 - (m00 * m00 + m10 * m10), -(m00 * m01 + m10 * m11), 1.0 - (m01 * m01 + m11 * m11)
+    H = np.zeros((2, N))  # share = I - M^T M (symmetric) times T on the biases, times the turn on the tilt
+    b, m = BG.start, SPIN.start
+    T = duration
+    H[0, b], H[0, b + 1], H[1, b], H[1, b + 1] = s00 * T, s01 * T, s01 * T, s11 * T
+    H[0, m], H[0, m + 1], H[1, m], H[1, m + 1] = s00 * turn, s01 * turn, s01 * turn, s11 * turn
+    sigma = s.sensor_sums + 0.1 * math.hypot(v0, v1)  # the mean-rotation model's error
+    return (np.array([predicted[0] - float(sums[0]), predicted[1] - float(sums[1])]), H,
+            np.array([[sigma * sigma, 0.0], [0.0, sigma * sigma]]))
 
 
 def position_fix(predicted_minus_fix_ned: NDArray, c_nb: NDArray, lever_b: NDArray, sigma_h: float,

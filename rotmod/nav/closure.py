@@ -92,7 +92,7 @@ class ClosureCalibrator:
             tot[0] += y
             tot[1 + 2 * slot] += turn + vehicle_rotation
             tot[2 + 2 * slot] += duration
-            y, h = float(tot[0]), tot[1:].copy()
+            y, h = float(tot[0]), tot[1:]
         else:
             h = np.zeros(2 * self.slots)
             h[2 * slot:2 * slot + 2] = turn + vehicle_rotation, duration

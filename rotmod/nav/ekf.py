@@ -44,6 +44,7 @@ Wheel-INS (Niu et al., 2021) for the wheel's states.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -133,12 +134,18 @@ def bias_map(angle0: float, turn: float) -> NDArray:
 
     Uniform rotation within the increment is assumed; ``Rz(angle0)`` when it did not turn.
     """
+    return sensor_to_mount(angle0, turn)[:2, :2]
+
+
+def sensor_to_mount(angle0: float, turn: float) -> NDArray:
+    """``blockdiag(M, 1)`` (3 x 3, :func:`bias_map`'s ``M``): how a constant sensor-frame rate
+    reaches the mount-frame increment, per second; in scalars (the filter's every increment)."""
     a1 = angle0 + turn
     if abs(turn) < 1e-9:
-        c, s = np.cos(angle0), np.sin(angle0)
-        return np.array([[c, -s], [s, c]])
-    ds, dc = np.sin(a1) - np.sin(angle0), np.cos(a1) - np.cos(angle0)
-    return np.array([[ds, dc], [-dc, ds]]) / turn
+        c, s = math.cos(angle0), math.sin(angle0)
+        return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    ds, dc = (math.sin(a1) - math.sin(angle0)) / turn, (math.cos(a1) - math.cos(angle0)) / turn
+    return np.array([[ds, dc, 0.0], [-dc, ds, 0.0], [0.0, 0.0, 1.0]])
 
 
 def skew(v: NDArray) -> NDArray:
@@ -194,10 +201,14 @@ class ErrorStateFilter:
                               [s.axis_scale, s.radius_scale, s.spin_tilt, s.spin_tilt]])
         self._P = np.diag(sig**2)
         self._F = np.eye(N)
+        self._K = np.zeros((3, N - BG.start))  #: the attitude rows' factor in :meth:`predict`
         q = np.zeros(N)
         q[VEL], q[ATT] = s.accel_noise**2, s.gyro_noise**2
         q[BG], q[BA] = s.gyro_bias_walk**2, s.accel_bias_walk**2
         q[SCALE], q[RADIUS] = s.axis_scale_walk**2, s.radius_walk**2
+        if hold:  # the pinned states' transition rows and noise zero: the prediction keeps them pinned
+            self._F[PINNED] = 0.0
+            q[PINNED] = 0.0
         self._q_rate = q  #: process noise per second of every state
         self._q_rate_fixed = q.copy()
         self._q_rate_fixed[RADIUS] = 0.0
@@ -232,11 +243,12 @@ class ErrorStateFilter:
 
     def reset(self, states: NDArray | list[int], sigma: NDArray | list[float]) -> None:
         """Start ``states`` again from the prior ``sigma``, uncorrelated with everything."""
-        P = self._whole
-        idx = np.asarray(states) + self.block.start
-        P[idx, :] = 0.0
-        P[:, idx] = 0.0
-        P[idx, idx] = np.square(sigma)
+        P, start = self._whole, self.block.start
+        for k, sd in zip(states, sigma, strict=True):  # a state at a time: mostly one, at every revolution
+            k = int(k) + start
+            P[k] = 0.0
+            P[:, k] = 0.0
+            P[k, k] = sd * sd
 
     def predict(self, duration: float, dv_n: NDArray, c_nm: NDArray, gyro_h: NDArray, accel_h: NDArray,
                 turn: float, on_wheel: bool) -> None:
@@ -250,25 +262,32 @@ class ErrorStateFilter:
         """
         T = duration
         F = self._F
-        F[0, 3] = F[1, 4] = F[2, 5] = T  # POS, VEL: the identity times T
-        x, y, z = float(dv_n[0]), float(dv_n[1]), float(dv_n[2])
-        F[3, 7], F[3, 8], F[4, 6], F[4, 8], F[5, 6], F[5, 7] = -z, y, z, -x, -y, x  # VEL, ATT: [dv_n x]
-        F[VEL, BA] = -(c_nm @ accel_h) * T
-        g = c_nm @ gyro_h
-        F[ATT, BG] = g * T
-        F[ATT, SCALE] = c_nm[:, 2] * turn
-        F[ATT, SPIN] = g[:, :2] * turn
+        x, y, z = dv_n.tolist()
+        # POS, VEL: the identity times T; VEL, ATT: [dv_n x]; a pinned row stays zero
+        F[0, 3] = F[1, 4] = T
+        F[3, 7], F[3, 8], F[4, 6], F[4, 8] = -z, y, z, -x
+        a = c_nm @ accel_h
+        if self.hold:
+            F[3:5, BA] = a[:2] * -T
+        else:
+            F[2, 5] = T
+            F[5, 6], F[5, 7] = -y, x
+            F[VEL, BA] = a * -T
+        # ATT on BG..SPIN in one product: C_nm H [T I | 0 | turn e_z | 0 | turn e_x, e_y] (H e_z = e_z)
+        K = self._K
+        K[0, 0] = K[1, 1] = K[2, 2] = T
+        K[2, SCALE - BG.start] = K[0, SPIN.start - BG.start] = K[1, SPIN.start + 1 - BG.start] = turn
+        F[ATT, BG.start:] = c_nm @ (gyro_h @ K)
+        q = self._q_rate * T if on_wheel else self._q_rate_fixed * T
         if self.joint is not None:  # the cross-covariance with the other filters: F on this block's rows
             J, b = self.joint.P, self.block
             J[b] = F @ J[b]
             J[:, b] = J[:, b] @ F.T
-            J[b, b] += np.diag(self._q_rate * T if on_wheel else self._q_rate_fixed * T)
-            self.pin()
+            J[b, b] += np.diag(q)
             return
         P = F @ self.P @ F.T
-        P.flat[::N + 1] += self._q_rate * T if on_wheel else self._q_rate_fixed * T  # the diagonal
+        P.ravel()[::N + 1] += q  # the diagonal (a view: P is contiguous)
         self.P = P
-        self.pin()
 
     def coast(self, gap: float, speed: float, heading: bool = True) -> None:
         """Grow the uncertainty across ``gap`` s with no measurement of the motion (a module

@@ -51,7 +51,7 @@ from rotmod.nav.ekf import (
     VEL,
     ErrorStateFilter,
     FilterSettings,
-    bias_map,
+    sensor_to_mount,
 )
 from rotmod.nav.gnss_aiding import GnssAiding
 from rotmod.nav.imu_presets import preset_settings
@@ -61,7 +61,6 @@ from rotmod.reorientation import SEQUENCES
 from rotmod.types import Increment, Increments, NavState, NavTrack, PositionFix
 
 DEFAULT_SETTINGS = FilterSettings()
-EYE3 = np.eye(3)
 #: closure estimates, one per position a reoriented module's main IMU can take
 CLOSURE_SLOTS = max(len(positions) for positions in SEQUENCES.values())
 
@@ -109,7 +108,6 @@ class RevolutionNavigator:
         #: the vehicle-frame velocity and its H at this increment's end, while its updates are made
         self._vehicle: tuple[NDArray, NDArray] | None = None
         self.c_bm = c_bm
-        self._c_mb = c_bm.inv().as_matrix()
         self._c_bm = c_bm.as_matrix()
         self._axis_b = self._c_bm[:, 2].copy()
         #: the axle, pointing right, that the vehicle frame is built from where the mount frame
@@ -126,11 +124,13 @@ class RevolutionNavigator:
         self.position = 0  #: the main IMU's position (a reoriented module), the closure slot in use
         self.gnss = GnssAiding(self.cfg, self.settings, self._axle_b)
 
-    def frame_rotation_m(self) -> NDArray:
-        """Rotation rate of the navigation frame (Earth + transport) in the mount frame, rad/s."""
+    def frame_rotation_m(self, c_nm: NDArray | None = None) -> NDArray:
+        """Rotation rate of the navigation frame (Earth + transport) in the mount frame, rad/s;
+        ``c_nm`` the mount-to-NED matrix now, where the caller has it."""
         sd = self.sins
-        w_ie, w_en, _, _, _ = sd.earth_terms(sd.lat, sd.alt, sd.v)
-        return self._c_mb @ (sd.C.T @ (w_ie + w_en))
+        ie_x, ie_z, en_x, en_y, en_z, *_ = sd.rates_now()
+        c_nm = sd.C @ self._c_bm if c_nm is None else c_nm
+        return np.array([ie_x + en_x, en_y, ie_z + en_z]) @ c_nm  # C_mn w_in
 
     def expected_axis_rotation(self, duration: float, dtheta_m: NDArray, turn: float,
                                frame_rotation_m: NDArray | None = None) -> float:
@@ -167,22 +167,23 @@ class RevolutionNavigator:
         dv = np.array(inc.dv_m, dtype=float)
         kf = self.filter
         held = self.policy.holds(inc)
-        w_frame = self.frame_rotation_m()  # the navigation frame's rotation, mount axes, rad/s
+        c_nm = self.sins.C @ self._c_bm
+        w_frame = self.frame_rotation_m(c_nm)  # the navigation frame's rotation, mount axes, rad/s
         if kf is not None:
-            bias_h = EYE3.copy()
-            bias_h[:2, :2] = bias_map(inc.angle1 - turn, turn)
+            bias_h = sensor_to_mount(inc.angle1 - turn, turn)
             dv -= bias_h @ self.accel_bias * duration
         if self.closure is not None:
-            raw = dtheta[2]
+            raw = float(dtheta[2])
             dtheta[2] = self.closure.correct(raw, duration, self.position)
             if self._retro:
                 self.chain.add_sums(self.position, self.sins.C @ self._axis_b, raw, duration, dtheta[2])
             self.chain.add(raw, turn, duration, self.expected_axis_rotation(duration, dtheta, turn, w_frame),
                            self.policy.may_calibrate(inc))
         if kf is not None:
-            dtheta -= bias_h @ self.gyro_bias * duration
-            dtheta[:2] -= bias_h[:2, :2] @ self.spin_tilt * turn
-            dtheta[2] -= self.axis_scale * turn
+            # the biases over the duration, and the spin axis's tilt and the axis scale over the turn
+            # (bias_h's third row and column are the axis's own: M m turn on x, y and s turn on z)
+            per_turn = np.array([self.spin_tilt[0], self.spin_tilt[1], self.axis_scale])
+            dtheta -= bias_h @ (self.gyro_bias * duration + per_turn * turn)
             vehicle_xy = dtheta[:2].copy()  # the vehicle's cross-axis rotation, biases taken off
             still_residual = dtheta - w_frame * duration
             still_residual[2] -= turn
@@ -197,7 +198,6 @@ class RevolutionNavigator:
             # while the wheel may creep: the axle component (bias taken off) is the mount
             # frame's true turn about the axle, the filter's to correct.
             dtheta[:2] = w_frame[:2] * duration
-        c_nm = self.sins.C @ self._c_bm
         v0 = self.sins.v.copy()
         lat0, lon0, c0 = self.sins.lat, self.sins.lon, self.sins.C
         self.sins.step(duration, self._c_bm @ dtheta, self._c_bm @ dv)
@@ -231,8 +231,9 @@ class RevolutionNavigator:
                 # accelerometer bias over g): a step about the axle the filter must allow for
                 axle_n = c_nm[:, 2]
                 kf.P[ATT, ATT] += np.outer(axle_n, axle_n) * self.settings.start_angle**2
-        gyro_h = bias_h.copy()
+        gyro_h = bias_h
         if held:
+            gyro_h = bias_h.copy()
             gyro_h[:2] = 0.0  # the held attitude was not integrated
         kf.predict(duration, c_nm @ dv, c_nm, gyro_h, bias_h, turn, self.policy.standstill_hold)
         if inc.merged > 1:
@@ -371,14 +372,17 @@ class RevolutionNavigator:
         if not self._queued:
             return
         assert self.filter is not None
-        r = np.concatenate([q[0] for q in self._queued])
-        H = np.vstack([q[1] for q in self._queued])
-        R = np.zeros((len(r), len(r)))  # block-diagonal: the updates' noises are independent
-        k = 0
-        for q in self._queued:
-            m = len(q[0])
-            R[k:k + m, k:k + m] = q[2]
-            k += m
+        if len(self._queued) == 1:
+            r, H, R = self._queued[0]
+        else:
+            r = np.concatenate([q[0] for q in self._queued])
+            H = np.concatenate([q[1] for q in self._queued])
+            R = np.zeros((len(r), len(r)))  # block-diagonal: the updates' noises are independent
+            k = 0
+            for q in self._queued:
+                m = len(q[0])
+                R[k:k + m, k:k + m] = q[2]
+                k += m
         self._queued.clear()
         self._apply(self.filter.update(r, H, R))
 
@@ -401,7 +405,7 @@ class RevolutionNavigator:
                 and math.isfinite(sums[1]):
             self._update(*aiding.sensor_sums(sums, vehicle_xy, self.gyro_bias[:2], self.spin_tilt,
                                                      bias_h[:2, :2], inc.duration, inc.turn, s))
-        if "gnss" in pol.updates:
+        if "gnss" in pol.updates and self.gnss.fixes:
             for update in self.gnss.updates(sd, self.filter.P):
                 self._update(*update)
         self._flush()
@@ -419,7 +423,7 @@ class RevolutionNavigator:
         with what the speed may have changed by across it (:data:`MERGED_ACCEL`) as noise.
         """
         ch, s = self.odometry, self.settings
-        forward = float(aiding.vehicle_forward(self.sins.C, self._axle_b) @ (0.5 * (v0 + self.sins.v)))
+        forward = float(aiding.vehicle_forward(self.sins.C, self._axle_b) @ (v0 + self.sins.v)) * 0.5
         ch.add(inc.turn, inc.duration, forward, inc.stopped, inc.merged > 1)
         if not inc.end_pulse:
             return

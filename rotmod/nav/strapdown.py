@@ -68,7 +68,9 @@ class Strapdown:
         self._alt_hold = self.alt
         if vertical == "hold":
             self.v[2] = 0.0
-        self._accel_prev: NDArray | None = None
+        self._rates_key: tuple[float, ...] = ()
+        self._rates: tuple[float, ...] = ()
+        self._accel_prev: tuple[float, float, float] | None = None  #: m/s^2, NED, over the last step
         self._dt_prev = 0.0
 
     @property
@@ -84,11 +86,13 @@ class Strapdown:
     def state(self) -> NavState:
         return NavState.from_matrix(self.t, self.lat, self.lon, self.alt, self.v.copy(), self.C)
 
-    def earth_terms(self, lat: float, alt: float, v: NDArray
-                     ) -> tuple[NDArray, NDArray, NDArray, float, float]:
-        """``(w_ie, w_en, g, R_N, R_E)`` at ``lat``, ``alt`` and NED velocity ``v`` (:func:`earth_rates`)."""
-        ie_x, ie_z, en_x, en_y, en_z, g, rn, re = earth_rates(lat, alt, float(v[0]), float(v[1]))
-        return np.array([ie_x, 0.0, ie_z]), np.array([en_x, en_y, en_z]), np.array([0.0, 0.0, g]), rn, re
+    def rates_now(self) -> tuple[float, ...]:
+        """:func:`earth_rates` at the solution now; kept while the solution does not change (the
+        navigator asks for them before a step, which starts from them)."""
+        key = (self.lat, self.alt, float(self.v[0]), float(self.v[1]))
+        if key != self._rates_key:
+            self._rates_key, self._rates = key, earth_rates(*key)
+        return self._rates
 
     def correct(self, d_ned: NDArray, dv_n: NDArray, phi: NDArray) -> None:
         """Take estimated errors off the solution: position (NED m), velocity (m/s), attitude.
@@ -118,11 +122,11 @@ class Strapdown:
         fx, fy, fz = (self.C @ dv_b).tolist()
         hold = self.vertical == "hold"
 
-        def velocity(lat_e: float, alt_e: float, ux: float, uy: float, uz: float) -> tuple:
-            """``v + f_n - (w_in h / 2) x f_n + (g - (2 w_ie + w_en) x u) h``, the Earth terms at
-            ``lat_e, alt_e, u`` (:func:`earth_rates`), in scalars: numpy's per-call cost on
-            3-vectors is many times their arithmetic (the same result to the last bit)."""
-            ie_x, ie_z, en_x, en_y, en_z, g, rn, re = earth_rates(lat_e, alt_e, ux, uy)
+        def velocity(rates: tuple[float, ...], ux: float, uy: float, uz: float) -> tuple:
+            """``v + f_n - (w_in h / 2) x f_n + (g - (2 w_ie + w_en) x u) h``, the Earth terms
+            ``rates`` (:func:`earth_rates`) at a point where the velocity is ``u``, in scalars:
+            numpy's per-call cost on 3-vectors is many times their arithmetic."""
+            ie_x, ie_z, en_x, en_y, en_z, g, rn, re = rates
             wx, wy, wz = ie_x + en_x, en_y, ie_z + en_z  # w_in
             cx, cy, cz = 2.0 * ie_x + en_x, en_y, 2.0 * ie_z + en_z  # 2 w_ie + w_en
             h = 0.5 * dt
@@ -132,25 +136,26 @@ class Strapdown:
             return nx, ny, nz, rn, re, (wx, wy, wz)
 
         # predictor: Earth terms at the start
-        px, py, pz, rn, re, _ = velocity(lat, alt, vx, vy, vz)
+        px, py, pz, rn, re, _ = velocity(self.rates_now(), vx, vy, vz)
         mx, my, mz = 0.5 * (vx + px), 0.5 * (vy + py), 0.5 * (vz + pz)
         lat_mid = lat + 0.5 * dt * mx / rn
         alt_mid = alt - 0.5 * dt * mz
         # corrector: Earth terms at mid-step
-        nx, ny, nz, rn, re, (wx, wy, wz) = velocity(lat_mid, alt_mid, mx, my, mz)
-        v_new = np.array([nx, ny, nz])
-        dr = 0.5 * dt * (v + v_new)
-        accel = (v_new - v) / dt
+        nx, ny, nz, rn, re, (wx, wy, wz) = velocity(earth_rates(lat_mid, alt_mid, mx, my), mx, my, mz)
+        h = 0.5 * dt
+        dr = [h * (vx + nx), h * (vy + ny), h * (vz + nz)]
+        accel = ((nx - vx) / dt, (ny - vy) / dt, (nz - vz) / dt)
         if self._accel_prev is not None:
             # trapezoid plus the jerk term -j h^3/12 (exact for linear acceleration);
             # it matters for long per-revolution steps at low speed
-            jerk = (accel - self._accel_prev) / (0.5 * (dt + self._dt_prev))
-            dr -= jerk * dt**3 / 12.0
+            span, cube = 0.5 * (dt + self._dt_prev), dt**3 / 12.0
+            for k in range(3):
+                dr[k] -= (accel[k] - self._accel_prev[k]) / span * cube
         self._accel_prev, self._dt_prev = accel, dt
         self.lat = lat + dr[0] / rn
-        self.lon = self.lon + dr[1] / (re * np.cos(lat_mid))
-        self.alt = self._alt_hold if self.vertical == "hold" else alt - dr[2]
-        self.v = v_new
+        self.lon = self.lon + dr[1] / (re * math.cos(lat_mid))
+        self.alt = self._alt_hold if hold else alt - dr[2]
+        self.v = np.array([nx, ny, nz])
         self.C = rotvec_matrix((-wx * dt, -wy * dt, -wz * dt)) @ self.C @ rotvec_matrix(dtheta_b)
         self.t += dt
 
