@@ -53,6 +53,7 @@ bench: setup
 # every figure of docs/results.md (and the README's headline table), measured afresh
 results: setup static-test field-test bench
 	$(BIN)/python -m evaluation.axle_test out/axle 10
+	$(BIN)/python -m evaluation.weave_test out/weave 10
 	for t in trial06 trial10; do $(BIN)/rotmod wid $(WID)/$$t --wheel rear-pair --out out/wid/$$t || exit 1; done
 	for t in trial06 trial10; do \
 	  $(BIN)/python -m evaluation.wid.damage $(WID)/$$t out/wid-damaged/input/$$t && \

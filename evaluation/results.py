@@ -113,6 +113,25 @@ def axle_section(out: Path) -> list[str]:
     return lines + [""]
 
 
+def weave_section(out: Path) -> list[str]:
+    """The weave route at the revolution rate (``python -m evaluation.weave_test``)."""
+    res = _load(out / "weave" / "weave.json")
+    lines = ["## A weave faster than the revolutions (`python -m evaluation.weave_test out/weave 10`)", ""]
+    if res is None:
+        return lines + ["Not measured: run `make results`.", ""]
+    lines += ["The vertical platform on the `weave` route (a straight road at 30 km/h weaving 0.5 m to "
+              "either side at 0.5 Hz, about 0.5 g lateral), navigated as `rotmod navigate` does by default "
+              "without GNSS (`constrained`: for a platform, the non-holonomic constraint), one increment a "
+              f"revolution; medians over {res['seeds']} seeds, with the MTi-1 model and with error-free "
+              "sensors (the aliasing alone).", "",
+              "| rev/s | sensors | max, m | max % | end, m | nav.csv records |", "|---|---|---|---|---|---|"]
+    for hz, by in res["medians"].items():
+        for sensors, m in by.items():
+            lines.append(f"| {hz} | {sensors} | {m['max_m']:.2f} | {m['max_pct']:.2f} | {m['final_m']:.2f} | "
+                         f"{m['records']:.0f} |")
+    return lines + [""]
+
+
 def wid_section(out: Path) -> list[str]:
     """Every wheel of the WID trials (``rotmod wid TRIAL --wheel all``)."""
     lines = ["## Real wheels: WID (`rotmod wid $WID/TRIAL --wheel rear-pair --out out/wid/TRIAL`)", ""]
@@ -243,7 +262,8 @@ def render(out: Path) -> str:
              "below wrote under `out/`; do not edit by hand. Simulated figures are medians over seeds. What "
              "the figures mean: [design.md](design.md), \"Evaluation\"; their history: "
              "[CHANGELOG.md](../CHANGELOG.md).", ""]
-    for section in (field_section, axle_section, wid_section, damaged_section, static_section, bench_section):
+    for section in (field_section, axle_section, weave_section, wid_section, damaged_section, static_section,
+                    bench_section):
         lines += section(out)
     return "\n".join(lines)
 

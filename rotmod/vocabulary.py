@@ -43,6 +43,11 @@ MOUNTS: dict[str, MountName] = {
 }
 STATIC_MOUNTS = ("none", "vertical", "horizontal")  #: the static turntable test's mounts
 FIELD_MOUNTS = ("chassis", "vertical", "longitudinal", "wheel", "wheel-encoderless", "reoriented")
+#: the field drives: the source paper's ~2 km loop, and a 0.5 Hz weave on a straight road at 30 km/h
+FIELD_ROUTES = ("field", "weave")
+#: rev/s, what a motor-turned platform's rate setpoint may be: the EDS's limits of object 0x2000
+#: (``tests/test_vocabulary.py`` holds them equal)
+PLATFORM_RATE_RANGE = (0.5, 5.0)
 
 #: named sets of the aiding filter's updates: ``none`` the paper's SINS (no filter); ``unaided``
 #: the module's own data only (bias estimation, zero-velocity and zero-rate updates at stops);

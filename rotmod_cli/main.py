@@ -42,7 +42,8 @@ def _scenario(args: argparse.Namespace):
     from rotmod.sim import scenario  # a scenario that is not one there is: its UsageError
 
     return scenario.build_named(args.scenario, args.mount, seed=args.seed, preset_name=args.preset,
-                                laps=args.laps, duration=args.duration)
+                                laps=args.laps, duration=args.duration, route=args.route,
+                                rotation_hz=args.rotation_hz)
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:

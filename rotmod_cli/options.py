@@ -77,7 +77,10 @@ def _scenario(p: argparse.ArgumentParser, positional: bool = True) -> None:
     _add(p, ("--seed", number(int, 0, 2**32 - 1), 0, "the run's seed"),
          ("--preset", vocab.IMU_PRESETS, "mti1", "the simulated IMU"),
          ("--laps", number(int, 1, 50), 1, "field: laps"),
-         ("--duration", DURATION, None, "static: the record, s (300); field: the drive cut after, s"))
+         ("--duration", DURATION, None, "static: the record, s (300); field: the drive cut after, s"),
+         ("--route", vocab.FIELD_ROUTES, "field", "field: the paper's 2 km loop, or a 0.5 Hz weave, 30 km/h"),
+         ("--rotation-hz", number(float, *vocab.PLATFORM_RATE_RANGE), None,
+          "a motor-turned platform's rate, rev/s (static 0.5, field 4)"))
 
 
 def _host(p: argparse.ArgumentParser) -> None:

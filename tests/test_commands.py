@@ -102,3 +102,29 @@ def test_strict_exits_3_when_any_input_was_rejected_or_unreadable(tmp_path, whee
     assert "warning:" in capsys.readouterr().err
     assert main(["navigate", str(damaged), "--out", str(tmp_path / "c"), "--strict"]) == 3
     assert "strict:" in capsys.readouterr().err
+
+
+def test_simulate_takes_the_weave_route_and_a_platform_rate(tmp_path, capsys):
+    """``rotmod simulate field --mount vertical --route weave --rotation-hz 0.5``: the module turns at
+    the rate asked for (its increments two seconds long, navigated as they come), its
+    scenario.json names the route; a rate for a mount no motor turns, a route for the turntable
+    or a rate the module's EDS does not allow is a usage error naming it."""
+    import json
+
+    out = tmp_path / "sim"
+    assert main(["simulate", "field", "--mount", "vertical", "--route", "weave", "--rotation-hz", "0.5",
+                 "--duration", "60", "--out", str(out)]) == 0
+    assert json.loads((out / "scenario.json").read_text())["name"] == "field-weave-vertical"
+    assert main(["navigate", str(out / "module.log"), "--out", str(tmp_path / "nav")]) == 0
+    rows = (tmp_path / "nav" / "nav.csv").read_text().splitlines()[1:]
+    t = np.array([float(r.split(",")[0]) for r in rows])
+    assert 20 < len(t) < 32 and np.isclose(np.median(np.diff(t)), 2.0, rtol=0.01)
+    capsys.readouterr()
+    for bad, says in ((["field", "--mount", "wheel", "--rotation-hz", "1"], "not the wheel mount's"),
+                      (["static", "--mount", "vertical", "--route", "weave"], "a field scenario's"),
+                      (["field", "--mount", "vertical", "--rotation-hz", "8"], "out of range (from 0.5")):
+        try:
+            code = main(["simulate", *bad, "--out", str(tmp_path / "bad")])
+        except SystemExit as e:  # argparse's range check
+            code = e.code
+        assert code == 2 and says in capsys.readouterr().err, bad

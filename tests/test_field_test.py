@@ -196,3 +196,18 @@ def test_an_axle_gyro_bias_is_taken_back_once(perfect, mode):
     pulling_away = (nav.t > 10.0) & (nav.t < 30.0)
     error = np.degrees(np.linalg.norm(navigation_errors(nav, truth)["attitude_rad"][pulling_away], axis=1))
     assert error.max() < 1.5, error.max()
+
+
+def test_a_weave_faster_than_the_revolutions_is_aliased(perfect):
+    """Error-free sensors on the weave (0.5 Hz, 0.5 g): at 4 rev/s a weave spans eight increments and
+    the SINS follows it to the centimetre; at the paper's 0.5 rev/s it spans one, whose trapezoid
+    sees the lateral velocity only at the revolution's ends, and the solution drifts off by metres
+    a revolution: the limitation the source paper names (an output at the revolution rate)."""
+    figures = {}
+    for hz in (0.5, 1.0, 4.0):
+        sc = scenario.build("field", "vertical", spec=perfect, closure=False, route="weave", rotation_hz=hz)
+        assert sc.rotation_hz == hz and np.isclose(np.median(np.diff(sc.pulses.t)), 1.0 / hz, rtol=1e-2)
+        figures[hz] = field_test.run_mount("vertical", "paper", scenario=sc).figures
+    assert figures[4.0]["max_m"] < 0.1
+    assert figures[1.0]["max_m"] > 10 * figures[4.0]["max_m"]
+    assert figures[0.5]["max_m"] > 10 * figures[1.0]["max_m"] and figures[0.5]["max_pct"] > 3.0

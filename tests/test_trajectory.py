@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from rotmod import earth
 from rotmod.sim import trajectory
@@ -44,3 +45,24 @@ def test_gnss_noise_and_rate(field_lap):
     st = field_lap.state(g["t"])
     d = earth.lla_difference_ned(g["lat"], g["lon"], g["alt"], st.lat, st.lon, st.alt)
     assert abs(np.std(d[:, 0]) - 0.5) < 0.05 and abs(np.std(d[:, 1]) - 0.5) < 0.05
+
+
+def test_the_weave_is_half_a_metre_at_half_a_hertz_and_half_a_g():
+    """The weave route: 30 km/h, a sine 0.5 m to either side at 0.5 Hz (about 0.5 g at its peaks),
+    from rest and back to rest, the road's heading the same after it as before."""
+    w = trajectory.weave_route()
+    t = np.arange(0.0, w.duration, 0.05)
+    s, v, _ = w.motion(t)
+    _, kappa, _ = w.geometry(s)
+    assert np.isclose(v.max(), 30 / 3.6) and v[0] == 0.0 and v[-1] == 0.0
+    assert 0.45 < np.abs(v**2 * kappa).max() / 9.81 < 0.55
+    weaving = (s > 120.0) & (s < w.path_length - 120.0)  # past the lead-in and the half weave into it
+    st = w.state(t[weaving])
+    north = earth.lla_difference_ned(st.lat, st.lon, st.alt, st.lat[0], st.lon[0], st.alt[0])[:, 0]
+    assert 0.45 < 0.5 * (north.max() - north.min()) < 0.55  # heading east: north is the lateral offset
+    spectrum = np.abs(np.fft.rfft(north - north.mean()))
+    assert np.isclose(np.fft.rfftfreq(len(north), 0.05)[np.argmax(spectrum)], 0.5, atol=0.02)
+    ends = w.state(np.array([0.0, w.duration]))
+    assert abs(ends.heading[1] - ends.heading[0]) < 1e-9
+    assert trajectory.weave_route(2).path_length - w.path_length == pytest.approx(
+        trajectory.WEAVES_PER_LAP * 30 / 3.6 / trajectory.WEAVE_HZ)

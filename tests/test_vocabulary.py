@@ -18,6 +18,7 @@ from rotmod.vocabulary import (
     FIELD_MOUNTS,
     IMU_PRESETS,
     MOUNTS,
+    PLATFORM_RATE_RANGE,
     REORIENTATION_SEQUENCES,
     STATIC_MOUNTS,
     best_aiding,
@@ -30,6 +31,19 @@ def test_the_light_names_are_the_librarys():
     assert set(REORIENTATION_SEQUENCES) == set(SEQUENCES)
     assert all(m.kind in MOUNT_AXES for m in MOUNTS.values())
     assert set(FIELD_MOUNTS) | set(STATIC_MOUNTS) <= set(MOUNTS)
+
+
+def test_the_platform_rates_allowed_are_the_edss():
+    """``--rotation-hz`` takes what the module's rate setpoint (0x2000) takes: the EDS's limits."""
+    import configparser
+
+    import dbc
+    from module_fw.canopen import objects
+
+    eds = configparser.ConfigParser()
+    eds.read(dbc.EDS_PATH)
+    setpoint = eds[f"{objects.RATE_SETPOINT:04X}"]
+    assert (float(setpoint["LowLimit"]), float(setpoint["HighLimit"])) == PLATFORM_RATE_RANGE
 
 
 def test_help_needs_no_numerical_library():

@@ -52,7 +52,7 @@ from rotmod.sim.rotation import (
     index_pulses,
 )
 from rotmod.sim.servo import Servo
-from rotmod.sim.trajectory import GroundTrajectory, field_route, simulate_gnss, static
+from rotmod.sim.trajectory import ROUTES, GroundTrajectory, simulate_gnss, static
 from rotmod.types import ImuSamples, IndexPulses, PositionFix
 from rotmod.vocabulary import FIELD_MOUNTS, MOUNTS, UsageError
 from rotmod.vocabulary import STATIC_MOUNTS as STATIC_MOUNT_NAMES
@@ -76,6 +76,9 @@ AXLE_MOUNT = "rear-axle"  #: both rear wheels, one module each (:class:`AxleScen
 AXLE_NODES = (34, 33)  #: the rear axle's modules' node-ids, left and right (the right one the usual 33)
 TRACK_M = 1.5  #: m, the simulated car's rear track (:func:`rotmod.mount.wheel_mount`'s default)
 PLATFORM_HZ = 4.0  #: rev/s, as the paper's powered platform
+#: the mounts a motor turns, by scenario kind (``rotation_hz`` sets their rate)
+MOTOR_MOUNTS = {"static": ("vertical", "horizontal", "longitudinal"),
+                "field": ("vertical", "longitudinal", "reoriented")}
 STATIC_HZ = 0.5  #: rev/s, the paper's turntable
 ALIGN_S = 9.0  #: levelling period within the initial 10 s stop, s
 #: what the filter is told of the simulated wheel, which rolls without slip on an ideal road and has
@@ -149,10 +152,10 @@ def aux_imu_errors(spec: ImuSpec, seed: int) -> ImuErrorState:
     return ImuErrorState.draw(spec, seed + AUX_SEED)
 
 
-def _mount_and_profile(kind: str, mount: str, traj: GroundTrajectory, seed: int, duration: float
-                       ) -> tuple[Mount, RotationProfile]:
+def _mount_and_profile(kind: str, mount: str, traj: GroundTrajectory, seed: int, duration: float,
+                       rotation_hz: float) -> tuple[Mount, RotationProfile]:
     if kind == "static":
-        return turntable(mount, duration, seed)
+        return turntable(mount, duration, seed, rotation_hz)
     if mount == "chassis":
         return Mount(kind="chassis"), FixedProfile()
     if mount in ("wheel", *ENCODERLESS):
@@ -163,21 +166,24 @@ def _mount_and_profile(kind: str, mount: str, traj: GroundTrajectory, seed: int,
         return m, WheelProfile(traj, m, LEFT_RADIUS_TRUE)
     if mount == "reoriented":
         mount = "longitudinal"
-    return platform_mount(mount), constant_rate(PLATFORM_HZ, duration, ripple=1e-3, jitter=1e-3, seed=seed)
+    return platform_mount(mount), constant_rate(rotation_hz, duration, ripple=1e-3, jitter=1e-3, seed=seed)
 
 
 def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps: int = 1,
           duration: float = 300.0, closure: bool = True, wheel_range: bool = True,
           updates: tuple[str, ...] = (), gnss_until: float = float("inf"), aux_preset: str = AUX_PRESET,
           reorientation: Reorientation = REORIENTED, spec: ImuSpec | None = None,
-          aux_spec: ImuSpec | None = None, drive_s: float | None = None) -> Scenario:
+          aux_spec: ImuSpec | None = None, drive_s: float | None = None, route: str = "field",
+          rotation_hz: float | None = None) -> Scenario:
     """The ``static`` (``none|vertical|horizontal``) or ``field`` (``chassis|vertical|
     longitudinal|wheel``) scenario, seeded; ``duration`` (s) is the static record's length;
     ``wheel_range=False`` keeps the preset's own gyro range on the wheel; ``updates`` and
     ``gnss_until`` configure the navigation's aiding filter (:class:`NavConfig`); ``aux_preset``
     is the auxiliary IMU of the ``reoriented`` mount and ``reorientation`` its schedule; ``spec``
     an IMU model in place of the preset's (an error budget's one source alone), ``aux_spec`` in place
-    of the auxiliary one's; ``drive_s`` (s) where a field drive is cut (None: at its end).
+    of the auxiliary one's; ``drive_s`` (s) where a field drive is cut (None: at its end); ``route``
+    the field drive's (:data:`~rotmod.sim.trajectory.ROUTES`); ``rotation_hz`` (rev/s) a motor-turned
+    platform's rate (None: the turntable's :data:`STATIC_HZ`, a field platform's :data:`PLATFORM_HZ`).
 
     Raises :class:`~rotmod.vocabulary.UsageError` (a ``ValueError``) for an unknown kind, mount or
     preset, or a length out of range.
@@ -187,6 +193,8 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
             spec = preset(preset_name)
         except KeyError as e:
             raise UsageError(e.args[0]) from None
+    if route not in ROUTES or (route != "field" and kind != "field"):
+        raise UsageError(f"routes: {', '.join(ROUTES)} (a field scenario's), not {route!r}")
     if kind == "static":
         mount = "horizontal" if mount == "longitudinal" else mount  # the turntable's name for it
         if not 20.0 <= duration <= MAX_DURATION_S:
@@ -198,14 +206,20 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
             raise UsageError(f"field mounts: {list(FIELD_MOUNTS)}, not {mount!r}")
         if not 1 <= laps <= 50:
             raise UsageError(f"--laps must be 1 to 50, not {laps}")
-        traj = field_route(laps)
+        traj = ROUTES[route](laps)
         if mount in ("wheel", "wheel-left", *ENCODERLESS) and wheel_range:
             spec = dataclasses.replace(spec, gyro=dataclasses.replace(spec.gyro, range=WHEEL_GYRO_RANGE))
         t = sample_times(traj.duration - 0.5 if drive_s is None else min(traj.duration - 0.5, drive_s),
                          spec.rate_hz)
     else:
         raise UsageError(f"scenario must be 'static' or 'field', not {kind!r}")
-    m, prof = _mount_and_profile(kind, mount, traj, seed, traj.duration)
+    motor = STATIC_HZ if kind == "static" else PLATFORM_HZ
+    if rotation_hz is not None:
+        if mount not in MOTOR_MOUNTS[kind]:
+            raise UsageError(f"--rotation-hz is a motor-turned platform's rate ({kind}: "
+                             f"{', '.join(MOTOR_MOUNTS[kind])}), not the {mount} mount's")
+        motor = rotation_hz
+    m, prof = _mount_and_profile(kind, mount, traj, seed, traj.duration, motor)
     exact = simulate_imu(traj, m, prof, t)
     schedule, aux = (reorientation, exact) if mount == "reoriented" else (None, None)
     if schedule is not None:  # the main IMU turned by the servo; the auxiliary one reads the rotating frame
@@ -234,8 +248,9 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
                     gnss_until=gnss_until, gnss_lever_b=tuple(-np.asarray(m.axis_position_b)),
                     odometry_sigma=SIM_ODOMETRY_SIGMA if m.is_wheel else None,
                     gyro_noise=_sim_wheel_gyro_noise(spec) if m.is_wheel else None)
-    rate = None if not m.rotating or m.is_wheel else (STATIC_HZ if kind == "static" else PLATFORM_HZ)
-    return Scenario(f"{kind}-{mount}", traj, m, prof, samples, pulses, seed, spec.rate_hz,
+    rate = None if not m.rotating or m.is_wheel else motor
+    name = f"{kind}-{mount}" if route == "field" else f"{kind}-{route}-{mount}"
+    return Scenario(name, traj, m, prof, samples, pulses, seed, spec.rate_hz,
                     stall_timeout(rate) if m.rotating else FIXED_STEP_S, start_angle, nav, spec, rate,
                     schedule, aux)
 
@@ -267,16 +282,21 @@ class AxleScenario:
 
 
 def build_named(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps: int = 1,
-                duration: float | None = None) -> Scenario | AxleScenario:
+                duration: float | None = None, route: str = "field", rotation_hz: float | None = None
+                ) -> Scenario | AxleScenario:
     """:func:`build`, or for the ``rear-axle`` mount both wheels (:func:`build_axle`); ``duration``
-    (s) the static record's (300 s when None), or where the field drive is cut (None: its end)."""
+    (s) the static record's (300 s when None), or where the field drive is cut (None: its end);
+    ``route`` and ``rotation_hz`` as :func:`build` takes them."""
     if mount == AXLE_MOUNT:
-        if kind != "field":
-            raise UsageError("the rear-axle mount is a field scenario")
+        if kind != "field" or route != "field" or rotation_hz is not None:
+            raise UsageError("the rear-axle mount is a field scenario, on the field route, its wheels "
+                             "turned by the car")
         return AxleScenario(*build_axle(seed, preset_name, laps, drive_s=duration))
     if kind == "field":
-        return build(kind, mount, seed, preset_name, laps, drive_s=duration)
-    return build(kind, mount, seed, preset_name, laps, 300.0 if duration is None else duration)
+        return build(kind, mount, seed, preset_name, laps, drive_s=duration, route=route,
+                     rotation_hz=rotation_hz)
+    return build(kind, mount, seed, preset_name, laps, 300.0 if duration is None else duration,
+                 route=route, rotation_hz=rotation_hz)
 
 
 def stall_timeout(rev_s: float | None) -> float:

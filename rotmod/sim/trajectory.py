@@ -5,9 +5,10 @@ sequence of clothoid segments (curvature linear in arc length) and whose motion
 along it is a sequence of smooth speed ramps (continuous acceleration), so that
 position, velocity, attitude and their rates are known in closed form or to
 integrator precision at any instant; the constructors :func:`static`,
-:func:`straight`, :func:`circle`, :func:`figure_eight` and :func:`field_route`
-(the source paper's ~2 km route with curves, stops and a reversing manoeuvre);
-and :func:`simulate_gnss`.
+:func:`straight`, :func:`circle`, :func:`figure_eight`, :func:`field_route`
+(the source paper's ~2 km route with curves, stops and a reversing manoeuvre) and
+:func:`weave_route` (a sinusoidal weave faster than a slow platform's revolutions), the
+field routes by name in :data:`ROUTES`; and :func:`simulate_gnss`.
 
 The reference point is the centre of the rear axle at hub height; the body frame
 is FRD with zero roll and pitch (level road). Heading ``psi`` is from north,
@@ -25,6 +26,7 @@ from scipy.spatial.transform import Rotation
 
 from rotmod import earth
 from rotmod.frames import attitude_from_euler
+from rotmod.vocabulary import FIELD_ROUTES
 
 KMH = 1.0 / 3.6
 
@@ -266,6 +268,52 @@ def field_route(laps: int = 1, site: tuple[float, float, float] = DEFAULT_SITE) 
         p.to(b + hl + c2 - 100, vmax).to(b + hl + c2, vc).to(b + hl + c2 + cl + 20, vc)
         p.to(b + lap, 0.0).wait(10.0 if n == laps - 1 else 5.0)
     return GroundTrajectory(*site, np.pi / 2, half * 2 * laps, p.rows, name=f"field-{laps}lap")
+
+
+WEAVE_SPEED = 30 * KMH  #: m/s
+WEAVE_HZ = 0.5  #: weaves a second at that speed: one a revolution of the paper's 0.5 rev/s platform
+WEAVE_AMPLITUDE = 0.5  #: m, lateral: about 0.5 g at the weave's peaks
+WEAVES_PER_LAP = 30  #: a minute of weaving
+WEAVE_NODES = 16  #: curvature nodes a weave (the clothoids follow the sine between them)
+
+
+def _weave_curvature(weaves: int) -> list[tuple[float, float, float]]:
+    """Clothoid segments whose curvature follows ``-A k^2 sin(k s)`` (``k = 2 pi / wavelength``),
+    the curvature of a sine ``A`` wide, linearly between :data:`WEAVE_NODES` nodes a weave: half a
+    weave at half the curvature first (into the heading ``-A k``, where the full weaves start, so
+    that they swing the heading about the road's), ``weaves`` full ones, and half a weave out."""
+    wavelength = WEAVE_SPEED / WEAVE_HZ
+    k = 2.0 * np.pi / wavelength
+    peak = WEAVE_AMPLITUDE * k * k
+    step = wavelength / WEAVE_NODES
+    half = WEAVE_NODES // 2
+
+    def run(nodes: int, scale: float, phase: float) -> list[tuple[float, float, float]]:
+        kappa = -scale * peak * np.sin(phase + k * step * np.arange(nodes + 1))
+        kappa[np.abs(kappa) < 1e-12 * peak] = 0.0  # the sine's zeros: straight where a weave joins a road
+        return [(step, float(a), float(b)) for a, b in zip(kappa[:-1], kappa[1:])]
+
+    return run(half, 0.5, 0.0) + run(weaves * WEAVE_NODES, 1.0, np.pi) + run(half, 0.5, np.pi)
+
+
+def weave_route(laps: int = 1, site: tuple[float, float, float] = DEFAULT_SITE) -> GroundTrajectory:
+    """A level road at 30 km/h with a sinusoidal weave at 0.5 Hz, about 0.5 m to either side (about
+    0.5 g lateral at its peaks): a manoeuvre faster than a 0.5 rev/s module's revolutions.
+
+    From rest heading east: 100 m to reach the speed, :data:`WEAVES_PER_LAP` weaves a lap
+    (``laps`` of them, one after the other), 100 m to stop, and a stop where the first began.
+    """
+    lead = 100.0
+    weave = _weave_curvature(WEAVES_PER_LAP * laps)
+    segs = [(lead, 0.0, 0.0)] + weave + [(lead, 0.0, 0.0)]
+    total = sum(seg[0] for seg in segs)
+    p = _MotionPlanner().wait(10.0).to(lead - 20.0, WEAVE_SPEED).to(total - lead + 20.0, WEAVE_SPEED)
+    p.to(total, 0.0).wait(10.0)
+    return GroundTrajectory(*site, np.pi / 2, segs, p.rows, name=f"weave-{laps}lap")
+
+
+#: the field routes by name (``rotmod simulate field --route``)
+ROUTES = dict(zip(FIELD_ROUTES, (field_route, weave_route), strict=True))
 
 
 def simulate_gnss(traj: GroundTrajectory, rate_hz: float = 5.0, sigma_h: float = 0.5,

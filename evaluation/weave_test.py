@@ -1,0 +1,68 @@
+"""The weave route at the platform's revolution rate: what a per-revolution output cannot follow.
+
+Holds :func:`run_weave` (one seed: the vertical platform on the weave route of
+:func:`rotmod.sim.trajectory.weave_route`, turned at a given rate, navigated as ``rotmod navigate``
+does by default without GNSS, the ``constrained`` mode, scored against the axis point's truth) and
+:func:`weave_medians` (medians over seeds at each rate, with the preset's errors and error-free:
+the error-free figure is the aliasing alone). The source paper names the limitation: its output
+comes once a revolution, so a manoeuvre faster than half the revolution rate is not seen.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from evaluation.field_test import run_mount
+from rotmod.sim import imu_errors
+from rotmod.sim.scenario import build
+
+RATES = (0.5, 4.0)  #: rev/s: the paper's turntable rate (one revolution a weave), and its platform's
+FIGURES = ("max_m", "max_pct", "final_m", "records")
+
+
+def run_weave(seed: int, rotation_hz: float, error_free: bool = False, mode: str = "constrained") -> dict:
+    """One seed at ``rotation_hz`` (rev/s): the maximum and final horizontal error (m, % of the
+    distance) and the navigation records (one an increment)."""
+    spec = imu_errors.preset("mti1").perfect() if error_free else None
+    sc = build("field", "vertical", seed, route="weave", rotation_hz=rotation_hz, spec=spec,
+               closure=not error_free)
+    r = run_mount("vertical", mode, scenario=sc)
+    return {"max_m": r.figures["max_m"], "max_pct": r.figures["max_pct"], "final_m": r.figures["final_m"],
+            "records": len(r.nav.t) - 1}
+
+
+def weave_medians(seeds: int, rates: tuple[float, ...] = RATES,
+                  progress: Callable[[str], None] | None = None) -> dict:
+    """Medians over ``seeds`` of each figure, by rate (rev/s, as text) and by sensors (``mti1``,
+    ``error_free``)."""
+    out: dict = {}
+    for hz in rates:
+        out[f"{hz:g}"] = {}
+        for sensors, error_free in (("mti1", False), ("error_free", True)):
+            runs = [run_weave(seed, hz, error_free) for seed in range(seeds)]
+            out[f"{hz:g}"][sensors] = {f: float(np.median([r[f] for r in runs])) for f in FIGURES}
+            if progress:
+                progress(f"weave at {hz:g} rev/s, {sensors}: {seeds} seeds")
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m evaluation.weave_test OUT [SEEDS]``: :func:`weave_medians` into ``OUT/weave.json``."""
+    import sys
+
+    from host_stack.outputs import write_json
+
+    args = sys.argv[1:] if argv is None else argv
+    out = Path(args[0] if args else "out/weave")
+    seeds = int(args[1]) if len(args) > 1 else 10
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / "weave.json", {"seeds": seeds, "medians": weave_medians(seeds, progress=print)})
+    print(f"wrote {out / 'weave.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
