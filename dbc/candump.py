@@ -3,7 +3,7 @@
 Holds :func:`format_line` and :func:`parse_line` (the two directions of one line),
 :func:`write_log` (frames to a log, flushed line by line so that a crash leaves it
 valid up to the last frame) and :func:`read_lines` (a log's lines with their
-numbers, each parsed or its error given). Written here rather than with python-can's
+numbers, each parsed or its error given; :func:`parse_lines` the same of lines read elsewhere). Written here rather than with python-can's
 reader and writer: its writer appends a direction marker (`` R``/`` T``) that
 candump's own format does not have, and its reader stops at the first malformed
 line, where the host must report the line and go on.
@@ -63,11 +63,16 @@ def read_lines(path: str | Path) -> Iterator[tuple[int, str, can.Message | Value
     ``OSError`` from opening the file is the caller's to report.
     """
     with Path(path).open("r", errors="replace") as f:
-        for lineno, line in enumerate(f, start=1):
-            text = line.strip()
-            if not text or text.startswith("#"):
-                continue
-            try:
-                yield lineno, text, parse_line(text)
-            except ValueError as e:
-                yield lineno, text, e
+        yield from parse_lines(enumerate(f, start=1))
+
+
+def parse_lines(numbered: Iterable[tuple[int, str]]) -> Iterator[tuple[int, str, can.Message | ValueError]]:
+    """:func:`read_lines` over lines already read, each with its line number."""
+    for lineno, line in numbered:
+        text = line.strip()
+        if not text or text.startswith("#"):
+            continue
+        try:
+            yield lineno, text, parse_line(text)
+        except ValueError as e:
+            yield lineno, text, e

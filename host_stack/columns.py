@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dbc import candump
-from host_stack.receive import Unreadable, looks_binary, read_log
+from host_stack.receive import Unreadable, looks_binary, read_log, unreadable_line
 
 BLOCK_BYTES = 256 << 10  #: a candump log is read this many bytes at a time (memory flat, a worker streams)
 FIRST_BLOCK_BYTES = 16 << 10  #: ... after a first block this small, doubling: the first frames come at once
@@ -144,18 +144,15 @@ def _gathered(path: Path) -> Iterator[Block]:
 
 
 def _lines_one_by_one(path: Path, lines: Iterator[tuple[int, str]]) -> tuple[FrameColumns, list[Unreadable]]:
-    """Lines as :func:`dbc.candump.read_lines` and :func:`read_log` take them: blank and comment
+    """Lines as :func:`read_log` takes them (:func:`dbc.candump.parse_lines`): blank and comment
     lines skipped, the others parsed or reported."""
     msgs, numbers, bad = [], [], []
-    for lineno, line in lines:
-        text = line.strip()
-        if not text or text.startswith("#"):
-            continue
-        try:
-            msgs.append(candump.parse_line(text))
+    for lineno, text, frame in candump.parse_lines(lines):
+        if isinstance(frame, ValueError):
+            bad.append(unreadable_line(path, lineno, text, frame))
+        else:
+            msgs.append(frame)
             numbers.append(lineno)
-        except ValueError as e:
-            bad.append(Unreadable(f"{path}:{lineno}", f"unreadable line ({e}): {text[:60]!r}"))
     return FrameColumns.from_messages(msgs, numbers, f"{path}:"), bad
 
 

@@ -49,6 +49,11 @@ class Unreadable:
     reason: str
 
 
+def unreadable_line(path: str | Path, lineno: int, text: str, error: ValueError) -> Unreadable:
+    """A candump line that is no frame, named by its file and line, quoted (its first 60 characters)."""
+    return Unreadable(f"{path}:{lineno}", f"unreadable line ({error}): {text[:60]!r}")
+
+
 def read_log(path: str | Path) -> Iterator[Received | Unreadable]:
     """Frames of a log file, with every unreadable line reported in place."""
     path = Path(path)
@@ -59,7 +64,7 @@ def read_log(path: str | Path) -> Iterator[Received | Unreadable]:
         try:
             for lineno, text, frame in candump.read_lines(path):
                 if isinstance(frame, ValueError):
-                    yield Unreadable(f"{path}:{lineno}", f"unreadable line ({frame}): {text[:60]!r}")
+                    yield unreadable_line(path, lineno, text, frame)
                 else:
                     yield Received(frame, f"{path}:{lineno}")
         except OSError as e:
