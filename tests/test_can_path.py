@@ -204,6 +204,29 @@ def test_a_log_read_in_a_worker_process_navigates_exactly_as_in_one(tmp_path, wh
     assert (tmp_path / "a" / "nav.csv").read_text() == (tmp_path / "b" / "nav.csv").read_text()
 
 
+def test_the_worker_may_read_a_megabyte_ahead_where_the_kernel_allows():
+    """The pipe from the front-end worker is widened (Linux: up to /proc/sys/fs/pipe-max-size), so
+    that the worker is not held a block behind the navigation; elsewhere it keeps its default."""
+    import multiprocessing
+    from pathlib import Path
+
+    from host_stack import front_end
+
+    fcntl = pytest.importorskip("fcntl")
+    if not hasattr(fcntl, "F_GETPIPE_SZ"):
+        pytest.skip("no pipe sizes on this system")
+    limit = int(Path("/proc/sys/fs/pipe-max-size").read_text())
+    parent, child = multiprocessing.Pipe(duplex=False)
+    try:
+        before = fcntl.fcntl(parent.fileno(), fcntl.F_GETPIPE_SZ)
+        front_end._widen(parent)
+        after = fcntl.fcntl(child.fileno(), fcntl.F_GETPIPE_SZ)  # one pipe: either end says it
+    finally:
+        parent.close()
+        child.close()
+    assert after == (front_end.PIPE_BYTES if limit >= front_end.PIPE_BYTES else before)
+
+
 def test_a_failure_in_the_worker_process_is_raised_with_its_cause(tmp_path, wheel, monkeypatch):
     from host_stack import front_end
 
