@@ -3,10 +3,10 @@
 Holds :func:`format_line` and :func:`parse_line` (the two directions of one line),
 :func:`write_log` (frames to a log, flushed line by line so that a crash leaves it
 valid up to the last frame) and :func:`read_lines` (a log's lines with their
-numbers, each parsed or its error given; :func:`parse_lines` the same of lines read elsewhere). Written here rather than with python-can's
-reader and writer: its writer appends a direction marker (`` R``/`` T``) that
-candump's own format does not have, and its reader stops at the first malformed
-line, where the host must report the line and go on.
+numbers, each parsed or its error given; :func:`parse_lines` the same of lines read
+elsewhere). Written here rather than with python-can's reader and writer: its writer
+appends a direction marker (`` R``/`` T``) that candump's own format does not have, and
+its reader stops at the first malformed line, where the host must report the line and go on.
 """
 
 from __future__ import annotations
