@@ -300,8 +300,8 @@ def weave_route(laps: int = 1, site: tuple[float, float, float] = DEFAULT_SITE) 
     """A level road at 30 km/h with a sinusoidal weave at 0.5 Hz, about 0.5 m to either side (about
     0.5 g lateral at its peaks): a manoeuvre faster than a 0.5 rev/s module's revolutions.
 
-    From rest heading east: 100 m to reach the speed, :data:`WEAVES_PER_LAP` weaves a lap
-    (``laps`` of them, one after the other), 100 m to stop, and a stop where the first began.
+    10 s at rest heading east, 80 m to reach the speed and 20 m on, :data:`WEAVES_PER_LAP` weaves
+    a lap (``laps`` of them, one after the other), 20 m and 80 m to stop, and 10 s at rest.
     """
     lead = 100.0
     weave = _weave_curvature(WEAVES_PER_LAP * laps)
