@@ -4,9 +4,9 @@ Run through ``vcan_tests/guest.py`` (natively where the kernel has vcan, else in
 guest with Debian's kernel); ``make test`` does. Without vcan0 every test fails, saying
 so, unless ``ROTMOD_SKIP_VCAN=1`` (then they are skipped, with that reason).
 
-The traffic is the first 40 s of the simulated wheel drive (about 2,000 frames): the
-rest of the drive says nothing more about the bus, and Python runs 12 to 50 times
-slower under emulation.
+The traffic is the first 40 s of the simulated wheel drive (about 2,600 frames), the drive
+simulated only that far (and 5 s on, so that no cut before 40 s sees its end): the rest of the
+drive says nothing more about the bus, and Python runs 12 to 50 times slower under emulation.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="session")
 def drive():
-    sc = scenario.build("field", "wheel", seed=0)
+    sc = scenario.build("field", "wheel", seed=0, drive_s=SPAN_S + 5.0)
     frames = [m for m in ModuleEcu(EcuConfig.for_scenario(sc)).run(simulated(sc.samples, sc.pulses))
               if m.timestamp < SPAN_S]
     return sc, frames
