@@ -12,7 +12,6 @@ field test's (:data:`evaluation.field_test.MODE_UPDATES`, GNSS for the first
 from __future__ import annotations
 
 from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 
@@ -57,17 +56,9 @@ def axle_medians(seeds: int, modes: tuple[str, ...] = ("constrained", "aided"),
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m evaluation.axle_test OUT [SEEDS]``: :func:`axle_medians` into ``OUT/axle.json``."""
-    import sys
+    from evaluation.results import write_medians
 
-    from host_stack.outputs import write_json
-
-    args = sys.argv[1:] if argv is None else argv
-    out = Path(args[0])
-    seeds = int(args[1]) if len(args) > 1 else 10
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "axle.json", {"seeds": seeds, "medians": axle_medians(seeds, progress=print)})
-    print(f"wrote {out / 'axle.json'}")
-    return 0
+    return write_medians(argv, "axle.json", axle_medians)
 
 
 if __name__ == "__main__":

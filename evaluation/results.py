@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,22 @@ UNITS = {"e_deg": "attitude e, deg", "dV_mps": "velocity dV, m/s", "dS_km": "pos
 MOUNT_NAMES = {"chassis": "chassis", "vertical": "vertical platform", "longitudinal": "longitudinal platform",
                "reoriented": "reoriented longitudinal platform", "wheel": "wheel",
                "wheel-encoderless": "wheel, no index sensor", "rear-axle": "rear axle, both wheels fused"}
+
+
+def write_medians(argv: list[str] | None, name: str, medians: Callable[..., dict],
+                  default_out: str | None = None) -> int:
+    """A protocol's command, ``python -m evaluation.PROTOCOL OUT [SEEDS]`` (``OUT`` may be left out
+    where ``default_out`` is given): ``medians(seeds, progress=print)`` over ``SEEDS`` (10) into
+    ``OUT/name`` with the seed count, the file a section of this page reads."""
+    from host_stack.outputs import write_json
+
+    args = sys.argv[1:] if argv is None else argv
+    out = Path(args[0] if args or default_out is None else default_out)
+    seeds = int(args[1]) if len(args) > 1 else 10
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / name, {"seeds": seeds, "medians": medians(seeds, progress=print)})
+    print(f"wrote {out / name}")
+    return 0
 
 
 def _load(path: Path) -> dict | None:

@@ -11,7 +11,6 @@ comes once a revolution, so a manoeuvre faster than half the revolution rate is 
 from __future__ import annotations
 
 from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 
@@ -50,18 +49,11 @@ def weave_medians(seeds: int, rates: tuple[float, ...] = RATES,
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m evaluation.weave_test OUT [SEEDS]``: :func:`weave_medians` into ``OUT/weave.json``."""
-    import sys
+    """``python -m evaluation.weave_test [OUT [SEEDS]]``: :func:`weave_medians` into ``OUT/weave.json``
+    (``out/weave`` by default)."""
+    from evaluation.results import write_medians
 
-    from host_stack.outputs import write_json
-
-    args = sys.argv[1:] if argv is None else argv
-    out = Path(args[0] if args else "out/weave")
-    seeds = int(args[1]) if len(args) > 1 else 10
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "weave.json", {"seeds": seeds, "medians": weave_medians(seeds, progress=print)})
-    print(f"wrote {out / 'weave.json'}")
-    return 0
+    return write_medians(argv, "weave.json", weave_medians, default_out="out/weave")
 
 
 if __name__ == "__main__":

@@ -162,8 +162,7 @@ def sensor_sums(sums: NDArray, vehicle_m: NDArray, bias: NDArray, tilt: NDArray,
     H[0, b], H[0, b + 1], H[1, b], H[1, b + 1] = s00 * T, s01 * T, s01 * T, s11 * T
     H[0, m], H[0, m + 1], H[1, m], H[1, m + 1] = s00 * turn, s01 * turn, s01 * turn, s11 * turn
     sigma = s.sensor_sums + 0.1 * math.hypot(v0, v1)  # the mean-rotation model's error
-    return (np.array([predicted[0] - float(sums[0]), predicted[1] - float(sums[1])]), H,
-            np.array([[sigma * sigma, 0.0], [0.0, sigma * sigma]]))
+    return np.array([predicted[0] - float(sums[0]), predicted[1] - float(sums[1])]), H, EYE2 * sigma**2
 
 
 def position_fix(predicted_minus_fix_ned: NDArray, c_nb: NDArray, lever_b: NDArray, sigma_h: float,

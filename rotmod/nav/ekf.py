@@ -273,7 +273,8 @@ class ErrorStateFilter:
             F[2, 5] = T
             F[5, 6], F[5, 7] = -y, x
             F[VEL, BA] = a * -T
-        # ATT on BG..SPIN in one product: C_nm H [T I | 0 | turn e_z | 0 | turn e_x, e_y] (H e_z = e_z)
+        # ATT on BG..SPIN in one product, C_nm gyro_h [T I | 0 | turn e_z | 0 | turn e_x, e_y]
+        # (gyro_h's third column is e_z: the axis's own)
         K = self._K
         K[0, 0] = K[1, 1] = K[2, 2] = T
         K[2, SCALE - BG.start] = K[0, SPIN.start - BG.start] = K[1, SPIN.start + 1 - BG.start] = turn

@@ -372,17 +372,14 @@ class RevolutionNavigator:
         if not self._queued:
             return
         assert self.filter is not None
-        if len(self._queued) == 1:
-            r, H, R = self._queued[0]
-        else:
-            r = np.concatenate([q[0] for q in self._queued])
-            H = np.concatenate([q[1] for q in self._queued])
-            R = np.zeros((len(r), len(r)))  # block-diagonal: the updates' noises are independent
-            k = 0
-            for q in self._queued:
-                m = len(q[0])
-                R[k:k + m, k:k + m] = q[2]
-                k += m
+        r = np.concatenate([q[0] for q in self._queued])
+        H = np.concatenate([q[1] for q in self._queued])
+        R = np.zeros((len(r), len(r)))  # block-diagonal: the updates' noises are independent
+        k = 0
+        for q in self._queued:
+            m = len(q[0])
+            R[k:k + m, k:k + m] = q[2]
+            k += m
         self._queued.clear()
         self._apply(self.filter.update(r, H, R))
 

@@ -77,7 +77,7 @@ AXLE_NODES = (34, 33)  #: the rear axle's modules' node-ids, left and right (the
 TRACK_M = 1.5  #: m, the simulated car's rear track (:func:`rotmod.mount.wheel_mount`'s default)
 PLATFORM_HZ = 4.0  #: rev/s, as the paper's powered platform
 #: the mounts a motor turns, by scenario kind (``rotation_hz`` sets their rate)
-MOTOR_MOUNTS = {"static": ("vertical", "horizontal", "longitudinal"),
+MOTOR_MOUNTS = {"static": ("vertical", "horizontal"),
                 "field": ("vertical", "longitudinal", "reoriented")}
 STATIC_HZ = 0.5  #: rev/s, the paper's turntable
 ALIGN_S = 9.0  #: levelling period within the initial 10 s stop, s
