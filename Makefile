@@ -28,9 +28,17 @@ else
 	$(BIN)/rotmod demo --out out/demo
 endif
 
+# the SocketCAN suite (in its emulated guest, mostly waiting on emulation) beside the unit tests: the
+# machine's two cores both busy, and the run ten minutes shorter than one after the other
 test: setup lint
-	$(BIN)/python -m pytest -q
-	$(BIN)/python vcan_tests/guest.py -- $(BIN)/python -m pytest -q -p no:cacheprovider vcan_tests
+	@mkdir -p out
+	@$(BIN)/python vcan_tests/guest.py -- $(BIN)/python -m pytest -q -p no:cacheprovider vcan_tests \
+	  > out/vcan-tests.log 2>&1 & guest=$$!; \
+	$(BIN)/python -m pytest -q; unit=$$?; \
+	echo "waiting for the SocketCAN suite (vcan_tests/, its output in out/vcan-tests.log)"; \
+	wait $$guest; vcan=$$?; cat out/vcan-tests.log; \
+	echo "unit and evaluation tests: exit $$unit; SocketCAN suite: exit $$vcan"; \
+	test $$unit -eq 0 && test $$vcan -eq 0
 
 test-fast: setup lint
 	$(BIN)/python -m pytest -q -m "not evaluation and not slow"
@@ -54,6 +62,8 @@ bench: setup
 results: setup static-test field-test bench
 	$(BIN)/python -m evaluation.axle_test out/axle 10
 	$(BIN)/python -m evaluation.weave_test out/weave 10
+	$(BIN)/rotmod field-test --seeds 10 --sectors 8 --quiet --out out/field-test-sectors
+	$(BIN)/rotmod static-test --seeds 20 --sectors 8 --quiet --out out/static-test-sectors
 	for t in trial06 trial10; do $(BIN)/rotmod wid $(WID)/$$t --wheel rear-pair --out out/wid/$$t || exit 1; done
 	for t in trial06 trial10; do \
 	  $(BIN)/python -m evaluation.wid.damage $(WID)/$$t out/wid-damaged/input/$$t && \

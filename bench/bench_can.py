@@ -158,6 +158,15 @@ def main() -> None:
     load_max = max(bus_load(frames, a, a + 1.0) for a in t_fast[::200]) if len(fast) else float("nan")
     print(f"module bus load: {100 * load4:.2f} % of 500 kbit/s at 4 rev/s (platform); "
           f"{100 * load_max:.2f} % at the highest wheel speed (50 km/h, 7.4 rev/s)")
+    # with sectors: the vertical platform at 4 rev/s, 8 sectors a revolution, counted from its module.log
+    sec = scenario.build("field", "vertical", seed=0, drive_s=40.0, sectors=8)
+    with tempfile.TemporaryDirectory() as d:
+        log = Path(d) / "module.log"
+        simulation.write_frames(simulation.ecu_frames(sec), log)
+        logged = [r.msg for r in read_log(log) if hasattr(r, "msg")]
+    load8 = bus_load(logged, 10.0, 35.0)
+    print(f"module bus load with 8 sectors a revolution at 4 rev/s (platform, from its module.log): "
+          f"{100 * load8:.2f} % of 500 kbit/s (target 5 %), {load8 / load4:.2f} x one increment a revolution")
 
 
 if __name__ == "__main__":

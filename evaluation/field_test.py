@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 from evaluation.metrics import navigation_errors, path_length
 from evaluation.scoring import horizontal_figures
 from host_stack.outputs import write_json
+from module_fw.sources import Pulse, simulated
 from rotmod import earth
 from rotmod.mount import fixed_mount
 from rotmod.nav.axle import SIDES, AxleNavigator, AxleSettings
@@ -49,12 +50,14 @@ from rotmod.nav.policy import AIDING_MODES
 from rotmod.revolution.cuts import make_cuts
 from rotmod.revolution.demodulation import revolution_increments
 from rotmod.revolution.reoriented import increment_flags, rotor_samples
+from rotmod.revolution.sectors import mount_sector_angle
+from rotmod.revolution.stream import RevolutionStream
 from rotmod.sim.imu_errors import ImuSpec
 from rotmod.sim.imu_errors import preset as imu_preset
 from rotmod.sim.imu_sim import axis_point_truth
 from rotmod.sim.scenario import AUX_PRESET, FIELD_MOUNTS, Scenario, build, build_axle, gnss_fixes
 from rotmod.sim.trajectory import field_route
-from rotmod.types import Increments, NavState, NavTrack, PositionFix
+from rotmod.types import ImuSamples, Increment, Increments, NavState, NavTrack, PositionFix
 
 AXLE = "rear-axle"  #: the field test's row of both rear wheels fused
 MOUNTS = (*FIELD_MOUNTS, AXLE)
@@ -78,11 +81,30 @@ def scenario_increments(sc: Scenario, angle_quantum: float = 0.0) -> Increments:
     samples, tags = sc.samples, None
     if sc.reorientation is not None:
         samples, tags = rotor_samples(samples, sc.aux_samples, sc.pulses.t, sc.reorientation)
-    cuts = make_cuts(samples, sc.pulses, sc.mount.index_angle, sc.stall_timeout, start=start,
-                     angle_quantum=angle_quantum, rotating=sc.mount.rotating)
-    inc = revolution_increments(samples, cuts)
+    if sc.sectors > 1:
+        inc = streamed_increments(sc, samples, start, angle_quantum)
+    else:
+        cuts = make_cuts(samples, sc.pulses, sc.mount.index_angle, sc.stall_timeout, start=start,
+                         angle_quantum=angle_quantum, rotating=sc.mount.rotating)
+        inc = revolution_increments(samples, cuts)
     inc.position, inc.reoriented, inc.aux = increment_flags(samples.t, tags, inc.t0, inc.t1)
     return inc
+
+
+def streamed_increments(sc: Scenario, samples: ImuSamples, start: tuple[float, float] | None,
+                        angle_quantum: float) -> Increments:
+    """The increments, with their sectors, as the module's stream makes them sample by sample
+    (:class:`~rotmod.revolution.stream.RevolutionStream`: the same cuts as the batch schedule)."""
+    stream = RevolutionStream(1.0 / sc.sample_rate_hz, sc.mount.index_angle, sc.stall_timeout, start=start,
+                              angle_quantum=angle_quantum, rotating=sc.mount.rotating, sectors=sc.sectors,
+                              sector_angle=mount_sector_angle(sc.mount))
+    out: list[Increment] = []
+    for ev in simulated(samples, sc.pulses):
+        if isinstance(ev, Pulse):
+            stream.add_pulse(ev.t, ev.direction)
+        else:
+            out += stream.add_sample(ev.t0, ev.t1, ev.dtheta, ev.dv, ev.saturated)
+    return Increments.from_rows(out + stream.close())
 
 
 def core_navigation(sc: Scenario, angle_quantum: float = 0.0) -> NavTrack:
@@ -99,7 +121,8 @@ def core_navigation(sc: Scenario, angle_quantum: float = 0.0) -> NavTrack:
             nav.add_fix(fix)
     states = [s for x in inc for s in nav.add(x)] + nav.finish()
     track = NavTrack.from_states([states[0], *states])
-    track.t = np.concatenate([inc.t0[:1], inc.t1])
+    ends = np.array([s.t for s in states]) if sc.sectors > 1 else inc.t1  # sector ends: their own times
+    track.t = np.concatenate([inc.t0[:1], ends])
     return track
 
 
@@ -183,9 +206,10 @@ def _median(values: list) -> float | None:
 
 
 def run_field_test(seeds: int = 1, laps: int = 1, preset: str = "mti1",
-                   progress: Callable[[str], None] | None = None) -> dict:
+                   progress: Callable[[str], None] | None = None, sectors: int = 1) -> dict:
     """Every mount (and the rear axle) in every mode over ``seeds`` seeds; a JSON-able dict (tracks of
-    seed 0 kept apart)."""
+    seed 0 kept apart). ``sectors`` a revolution for the rotating mounts (the axle's two modules and
+    the chassis IMU one increment a revolution or step)."""
     per_seed: dict[str, dict[str, list[dict]]] = {m: {k: [] for k in MODES} for m in MOUNTS}
     tracks: dict[str, MountResult] = {}
     errors: dict[str, list[NDArray]] = {}
@@ -193,7 +217,10 @@ def run_field_test(seeds: int = 1, laps: int = 1, preset: str = "mti1",
         for name in MOUNTS:
             if progress:
                 progress(f"field test: seed {seed + 1}/{seeds}, {name}")
-            sc = build("field", name, seed, preset, laps) if name != AXLE else build_axle(seed, preset, laps)
+            if name == AXLE:
+                sc = build_axle(seed, preset, laps)
+            else:
+                sc = build("field", name, seed, preset, laps, sectors=1 if name == "chassis" else sectors)
             for mode in MODES:
                 r = run_mount(name, mode, scenario=sc) if name != AXLE else run_axle_mount(mode, scenarios=sc)
                 per_seed[name][mode].append({"seed": seed, **r.figures})
@@ -205,7 +232,8 @@ def run_field_test(seeds: int = 1, laps: int = 1, preset: str = "mti1",
                for m in MOUNTS}
     traj = field_route(laps)
     truth = traj.state(np.arange(0.0, traj.duration, 0.5))
-    return {"laps": laps, "preset": preset, "seeds": seeds, "gnss_s": GNSS_S, "duration_s": traj.duration,
+    return {"laps": laps, "preset": preset, "seeds": seeds, "sectors": sectors, "gnss_s": GNSS_S,
+            "duration_s": traj.duration,
             "route_length_m": traj.path_length, "medians": medians, "per_seed": per_seed,
             "_tracks": tracks, "_truth": truth,
             "_errors": {k: np.median([e[:min(map(len, v))] for e in v], axis=0) for k, v in errors.items()}}
@@ -328,10 +356,10 @@ def write_outputs(result: dict, out_dir: Path) -> list[Path]:
 
 
 def run(seeds: int, laps: int, preset: str, budget: int, out_dir: Path,
-        progress: Callable[[str], None] | None = None) -> str:
+        progress: Callable[[str], None] | None = None, sectors: int = 1) -> str:
     """The whole protocol (and the error budget over ``budget`` seeds, when not 0): run it, write its
     outputs into ``out_dir``; returns the table and what was written."""
-    result = run_field_test(seeds=seeds, laps=laps, preset=preset, progress=progress)
+    result = run_field_test(seeds=seeds, laps=laps, preset=preset, progress=progress, sectors=sectors)
     if budget:
         result["error_budget"] = error_budget(budget, preset=preset, progress=progress)
     return "\n".join([format_table(result), *(f"wrote {p}" for p in write_outputs(result, out_dir))])

@@ -111,6 +111,45 @@ def field_section(out: Path) -> list[str]:
     return lines + [""]
 
 
+def sectors_section(out: Path) -> list[str]:
+    """The rotating mounts with 8 sectors a revolution against one increment a revolution: the field
+    test (``rotmod field-test --sectors 8``) and the static test's attitude (``--sectors 8``)."""
+    lines = ["## Sector increments (`rotmod field-test --sectors 8`, `rotmod static-test --sectors 8`)", ""]
+    one = _load(out / "field-test" / "field_test.json")
+    eight = _load(out / "field-test-sectors" / "field_test.json")
+    if one is None or eight is None:
+        return lines + ["Not measured: run `make results`.", ""]
+    lines += [f"The field test's rotating mounts with 8 sectors a revolution (medians over {eight['seeds']} "
+              "seeds, max % of distance) beside one increment a revolution (the field table above), and the "
+              "median over seeds of each seed's maximum with sectors over its own without; the chassis IMU "
+              "and the rear axle are not cut.", "",
+              "| mount | mode | max %, 1 sector | max %, 8 sectors | each seed's ratio, median |",
+              "|---|---|---|---|---|"]
+    for mount, modes in eight["medians"].items():
+        if mount in ("chassis", "rear-axle"):
+            continue
+        for mode in FIELD_MODES:
+            if mode in modes:
+                was = one["medians"][mount][mode]["max_pct"]
+                ratio = np.median([b["max_pct"] / a["max_pct"] for a, b in
+                                   zip(one["per_seed"][mount][mode], eight["per_seed"][mount][mode])])
+                lines.append(f"| {MOUNT_NAMES.get(mount, mount)} | {mode} | {_num(was, '.3f')} | "
+                             f"{_num(modes[mode]['max_pct'], '.3f')} | {ratio:.3f} |")
+    st1 = _load(out / "static-test" / "static_test.json")
+    st8 = _load(out / "static-test-sectors" / "static_test.json")
+    if st1 is not None and st8 is not None:
+        lines += ["", "The static test's attitude figure e at 300 s (deg, `closure` mode, median over "
+                  f"{st8['seeds']} seeds) at the end of the record's last revolution, and with 8 sectors "
+                  "at the worst of its sector ends (the host's output between revolutions, the biases "
+                  "across the axis that the earlier revolutions' sums show taken off each sector):", "",
+                  "| config | axis | 1 sector | 8 sectors | ratio |", "|---|---|---|---|---|"]
+        for c in ("vertical", "horizontal"):
+            for axis in AXES:
+                a, b = st1["modes"]["closure"][c][axis]["e_deg"], st8["modes"]["closure"][c][axis]["e_deg"]
+                lines.append(f"| {c} | {axis.upper()} | {a:.3f} | {b:.3f} | {b / a:.2f} |")
+    return lines + [""]
+
+
 def axle_section(out: Path) -> list[str]:
     """Both rear wheels fused against each alone (``python -m evaluation.axle_test``)."""
     res = _load(out / "axle" / "axle.json")
@@ -139,13 +178,17 @@ def weave_section(out: Path) -> list[str]:
     lines += ["The vertical platform on the `weave` route (a straight road at 30 km/h weaving 0.5 m to "
               "either side at 0.5 Hz, about 0.5 g lateral), navigated as `rotmod navigate` does by default "
               "without GNSS (`constrained`: for a platform, the non-holonomic constraint), one increment a "
-              f"revolution; medians over {res['seeds']} seeds, with the MTi-1 model and with error-free "
-              "sensors (the aliasing alone).", "",
-              "| rev/s | sensors | max, m | max % | end, m | nav.csv records |", "|---|---|---|---|---|---|"]
+              "revolution and with sector increments (`--sectors 8`); medians over "
+              f"{res['seeds']} seeds, with the MTi-1 model and with error-free sensors (the aliasing alone). "
+              "`max / 1 sector`: the median over seeds of each seed's maximum error over its own with one "
+              "increment a revolution.", "",
+              "| rev/s | sensors | sectors | max, m | max % | end, m | max / 1 sector | nav.csv records |",
+              "|---|---|---|---|---|---|---|---|"]
     for hz, by in res["medians"].items():
-        for sensors, m in by.items():
-            lines.append(f"| {hz} | {sensors} | {m['max_m']:.2f} | {m['max_pct']:.2f} | {m['final_m']:.2f} | "
-                         f"{m['records']:.0f} |")
+        for sensors, per in by.items():
+            for n, m in per.items():
+                lines.append(f"| {hz} | {sensors} | {n} | {m['max_m']:.2f} | {m['max_pct']:.2f} | "
+                             f"{m['final_m']:.2f} | {m['ratio_max']:.3f} | {m['records']:.0f} |")
     return lines + [""]
 
 
@@ -279,8 +322,8 @@ def render(out: Path) -> str:
              "below wrote under `out/`; do not edit by hand. Simulated figures are medians over seeds. What "
              "the figures mean: [design.md](design.md), \"Evaluation\"; their history: "
              "[CHANGELOG.md](../CHANGELOG.md).", ""]
-    for section in (field_section, axle_section, weave_section, wid_section, damaged_section, static_section,
-                    bench_section):
+    for section in (field_section, axle_section, weave_section, sectors_section, wid_section, damaged_section,
+                    static_section, bench_section):
         lines += section(out)
     return "\n".join(lines)
 

@@ -53,6 +53,7 @@ from scipy.spatial.transform import Rotation
 from evaluation.metrics import asymptotic
 from host_stack.outputs import write_json
 from rotmod.mount import Mount
+from rotmod.nav.ekf import sensor_to_mount
 from rotmod.nav.navigator import RevolutionNavigator
 from rotmod.nav.policy import MountPolicy
 from rotmod.reorientation import Reorientation
@@ -65,12 +66,13 @@ from rotmod.sim.imu_sim import sample_times, simulate_imu
 from rotmod.sim.rotation import index_pulses
 from rotmod.sim.scenario import aux_imu_errors, run_servo, turntable
 from rotmod.sim.trajectory import static
-from rotmod.types import ImuSamples, Increments, NavState
+from rotmod.types import TWO_PI, ImuSamples, Increments, NavState
 
 CONFIGS = ("static", "vertical", "horizontal", "reoriented")
 AXES = ("x", "y", "z")
 FIGURES = ("e_deg", "dV_mps", "dS_km")
 MODES = ("integral", "point", "closure", "integral_white", "point_white")
+SECTOR_CONFIGS = ("vertical", "horizontal")  #: the turntable's runs that ``sectors`` applies to
 
 # docs/design.md, The source paper's system: the paper's figures at 300 s, signed, per configuration and axis
 PAPER: dict[str, dict[str, dict[str, float]]] = {
@@ -104,6 +106,7 @@ class StaticTestSettings:
     sequence: str = "four"  #: ``reoriented``: the position sequence (:data:`rotmod.reorientation.SEQUENCES`)
     aux_preset: str = "lsm9ds1-2000dps"  #: ``reoriented``: the auxiliary IMU standing in over the turns
     use_aux: bool = True  #: ``reoriented``: False maps the main IMU through the commanded servo angle
+    sectors: int = 1  #: the figures at the worst sector end within the last revolution (1: at its end)
 
     @property
     def schedule(self) -> Reorientation:
@@ -155,15 +158,51 @@ def simulate_run(config: str, seed: int, st: StaticTestSettings) -> Run:
                main_exact, schedule, pulses.t if mount.rotating else None)
 
 
-def _closure_axis(run: Run, inc: Increments) -> NDArray:
-    """The axis components as the host's closure corrects them, with its final estimate."""
+def _closure_estimate(run: Run, inc: Increments) -> NDArray:
+    """The host's closure estimates ``(scale, bias)`` at the end of the record, one row a position."""
     policy = MountPolicy.for_mount(Mount(kind=run.mount_kind), stationary=True)
     nav = RevolutionNavigator(run.start, run.c_bm, policy)
     for x in inc:
         nav.feed(x)
-    est = np.array(nav.closure_estimates())
+    return np.array(nav.closure_estimates())
+
+
+def _closure_axis(run: Run, inc: Increments, est: NDArray) -> NDArray:
+    """The axis components as the host's closure corrects them, with its final estimate ``est``."""
     scale, bias = est[inc.position, 0], est[inc.position, 1]
     return (inc.dtheta_m[:, 2] - bias * inc.duration) / (1.0 + scale)
+
+
+def _within_last_revolution(run: Run, meas: ImuSamples, inc: Increments, dth_m: NDArray, sectors: int,
+                            est: NDArray | None) -> tuple[NDArray, NDArray]:
+    """The residual rates (rad/s, m/s^2; rows) at the end of each sector of the record's last
+    revolution but its last, as the host navigating at the sector rate has them: the revolutions
+    before it, then its sectors (boundaries from the motor's period, :mod:`rotmod.revolution.sectors`)
+    with the sensor-frame biases across the axis that the earlier revolutions' sums show taken off
+    each (:func:`rotmod.nav.ekf.sensor_to_mount`), and closure's estimate ``est`` on the axis."""
+    truth = run.truth
+    a, span_before = len(inc) - 1, float(inc.t0[-1] - inc.t0[0])
+    err_th = (dth_m[:a] - truth.dtheta_m[:a]).sum(axis=0)
+    err_dv = (inc.dv_m[:a] - truth.dv_m[:a]).sum(axis=0)
+    period, t_a = float(inc.duration[-2]), float(inc.t0[-1])
+    k = np.arange(sectors)
+    t = t_a + k * period / sectors
+    t = t[t < inc.t1[-1] - 2.0 * float(np.max(meas.dt))]
+    angle = (inc.angle1[-1] - inc.turn[-1]) + np.sign(inc.turn[-1]) * k[:len(t)] * TWO_PI / sectors
+    cuts = Cuts(t, angle, np.arange(len(t)) == 0)
+    mine, true = revolution_increments(meas, cuts), revolution_increments(run.exact, cuts)
+    full = slice(0, a)
+    gyro_b = np.append(inc.sum_dtheta_s[full, :2].sum(axis=0) / inc.duration[full].sum(), 0.0)
+    accel_b = np.append(inc.sum_dv_s[full, :2].sum(axis=0) / inc.duration[full].sum(), 0.0)
+    maps = np.array([sensor_to_mount(a0, tau) for a0, tau in zip(mine.angle1 - mine.turn, mine.turn)])
+    th = mine.dtheta_m - (maps @ gyro_b) * mine.duration[:, None]
+    if est is not None:
+        th[:, 2] = _closure_axis(run, mine, est)
+    dv = mine.dv_m - (maps @ accel_b) * mine.duration[:, None]
+    span = span_before + np.cumsum(mine.duration)
+    dw = (err_th + np.cumsum(th - true.dtheta_m, axis=0)) / span[:, None]
+    da = (err_dv + np.cumsum(dv - true.dv_m, axis=0)) / span[:, None]
+    return dw, da
 
 
 def measured(run: Run, spec: ImuSpec, aux_spec: ImuSpec | None = None
@@ -181,9 +220,11 @@ def measured(run: Run, spec: ImuSpec, aux_spec: ImuSpec | None = None
     return rotor_samples(meas, ImuSamples(exact.t, *a), run.pulse_t, run.schedule)
 
 
-def run_residuals(run: Run, spec: ImuSpec, mode: str, aux_spec: ImuSpec | None = None
+def run_residuals(run: Run, spec: ImuSpec, mode: str, aux_spec: ImuSpec | None = None, sectors: int = 1
                   ) -> tuple[NDArray, NDArray]:
-    """Residual gyro (rad/s) and accelerometer (m/s^2) errors, mount frame, of one mode."""
+    """Residual gyro (rad/s) and accelerometer (m/s^2) errors, mount frame, of one mode; with
+    ``sectors`` above 1 the revolution-integral modes' worst (per axis) over the ends of the last
+    revolution's sectors and of the record (:func:`_within_last_revolution`)."""
     meas, tags = measured(run, spec, aux_spec)
     truth = run.truth
     if mode.startswith("point") and run.config != "static":
@@ -192,11 +233,18 @@ def run_residuals(run: Run, spec: ImuSpec, mode: str, aux_spec: ImuSpec | None =
         inc = revolution_increments(meas, run.cuts)
     inc.position, inc.reoriented, inc.aux = increment_flags(meas.t, tags, inc.t0, inc.t1)
     dth_m = inc.dtheta_m.copy()
+    est = None
     if mode == "closure" and run.config != "static":
-        dth_m[:, 2] = _closure_axis(run, inc)
+        est = _closure_estimate(run, inc)
+        dth_m[:, 2] = _closure_axis(run, inc, est)
     span = float(inc.t1[-1] - inc.t0[0])
     dw = (dth_m.sum(axis=0) - truth.dtheta_m.sum(axis=0)) / span
     da = (inc.dv_m.sum(axis=0) - truth.dv_m.sum(axis=0)) / span
+    if sectors > 1 and run.config in SECTOR_CONFIGS and not mode.startswith("point"):
+        w, a = _within_last_revolution(run, meas, inc, dth_m, sectors, est)
+        w, a = np.vstack([w, dw]), np.vstack([a, da])
+        cols = np.arange(3)
+        dw, da = w[np.abs(w).argmax(axis=0), cols], a[np.abs(a).argmax(axis=0), cols]
     return dw, da
 
 
@@ -213,7 +261,7 @@ def run_static_test(seeds: int, st: StaticTestSettings = StaticTestSettings(),
             run = simulate_run(config, seed, st)
             for mode in MODES:
                 w = mode.endswith("white")
-                dw, da = run_residuals(run, white if w else spec, mode, aux_white if w else aux)
+                dw, da = run_residuals(run, white if w else spec, mode, aux_white if w else aux, st.sectors)
                 fig = asymptotic(dw, da, st.duration_s)
                 per_seed[mode][config].append({
                     "seed": seed, "dw_dps": np.rad2deg(dw).tolist(), "da_mps2": da.tolist(),

@@ -1,9 +1,9 @@
 """Increments from the module's frames: assembly, ordering, differencing, resynchronisation.
 
 Holds :class:`IncrementAssembler`, which emits :class:`rotmod.types.Increment`
-records. The ten frames of an increment share a key (``RevSeq``, the sequence
-number's low 8 bits); the eight that carry the navigation (rotation and velocity
-totals, time, state) make it complete; the layout, wraps and differences are
+records, with their sectors (:mod:`host_stack.sectors`). The ten frames of an increment
+share a key (``RevSeq``, the sequence number's low 8 bits); the eight that carry the
+navigation (rotation and velocity totals, time, state) make it complete; the layout, wraps and differences are
 :class:`dbc.increment_codec.IncrementCodec`'s. Each increment is the difference of
 its running totals from the previous one used, so when increments are lost the next
 complete one spans them exactly: a merged increment, counted as a gap, whose
@@ -44,6 +44,7 @@ from dbc.increment_codec import (
     Totals,
 )
 from host_stack.decode import Decoded
+from host_stack.sectors import SECTOR_FRAMES, SectorCollector
 from rotmod.frames import cross3
 from rotmod.types import TWO_PI, Increment
 
@@ -78,9 +79,23 @@ class IncrementAssembler:
     _ready: list[tuple[Totals, float, int]] = field(default_factory=list)  # completed, waiting
     _last: _State | None = None
     _mean_duration: float = 0.0  #: s, of single increments (to count the lost ones of a long gap)
+    _sectors: SectorCollector | None = None
+    _sense: float = 1.0  #: the sense of the last increment's turn (a sector's, until its increment says)
+
+    def __post_init__(self) -> None:
+        self._sectors = SectorCollector(self.counts)
 
     def add(self, frame: Decoded) -> list[Increment]:
-        """Take one checked frame; returns the increments it released, in order (0 or more)."""
+        """Take one checked frame; returns the increments it released, in order (0 or more), or the
+        sector of the increment under way it made whole (``sector`` >= 0)."""
+        if frame.name in SECTOR_FRAMES:
+            part = self._sectors.add(frame)
+            last = self._last
+            if part is None or last is None:
+                return []
+            seq = (last.totals.seq + 1) % SEQ_MODULO
+            piece = self._sectors.piece(part, seq, last.t, last.angle, self._sense)
+            return [] if piece is None else [piece]
         if frame.name not in ESSENTIAL and frame.name not in OPTIONAL:
             return []
         key = frame.raw["RevSeq"]
@@ -198,6 +213,9 @@ class IncrementAssembler:
                         # a turn may hide in lost increments: a changed position across them says so
                         reoriented=bool(flags["Reorientation"]) or hidden_turn,
                         aux=bool(flags["AuxImu"]))
+        inc.sectors = self._sectors.take(inc, d)
+        if turn != 0.0:
+            self._sense = 1.0 if turn > 0.0 else -1.0
         self._last = _State(new, t1, last.angle + turn, rx)
         self.counts["increments"] += 1
         return [inc]

@@ -60,6 +60,10 @@ class _Wheel:
     def add(self, inc: Increment) -> list[NavState]:
         return self.axle.add(self.side, inc)
 
+    def sector_state(self, piece: Increment) -> None:
+        """A wheel's sectors are not written: the axle's records are its centre's."""
+        return None
+
     def add_fix(self, fix: PositionFix) -> bool:
         return self.axle.add_fix(fix, self.side)
 

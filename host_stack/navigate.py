@@ -66,10 +66,20 @@ class HostNavigator:
         self.coasted = {"gaps": 0, "seconds": 0.0}  #: stretches of unknown motion coasted across
         self._updates = cfg.policy.updates
         self.clock_shift = 0.0  #: s added to the module's times to put them on the fixes' timeline
+        self._sent: dict[int, int] = {}  #: records written as sectors came in, by increment
 
     def _records(self, states: list[NavState], node: int | None = None) -> Iterator[NavRecord]:
         for st in states:
+            if st.within and self._sent.get(self._pending[0].seq, 0) > 0:
+                self._sent[self._pending[0].seq] -= 1  # written as its sector came in
+                continue
+            if st.within:  # a sector's end: the increment it lies in is the next one pending
+                aiding = aiding_level(self.cfg, self._updates, st.t + self.clock_shift, self._fixes_used)
+                seq = self._pending[0].seq
+                yield NavRecord(st.t, st, "navigating", 1, seq, aiding, str(node) if node else "")
+                continue
             inc = self._pending.popleft()
+            self._sent.pop(inc.seq, None)
             # degraded: across lost increments, or after a stretch of unknown motion (a module restart)
             after_gap = self._t_end is not None and inc.t0 > self._t_end + self.cfg.restart_tolerance
             if after_gap:
@@ -82,7 +92,15 @@ class HostNavigator:
 
     def add(self, inc: Increment, node: int | None = None) -> Iterator[NavRecord]:
         """Take one increment (of the module ``node``, named in the records); yields the navigation
-        records it produces."""
+        records it produces. A sector of the increment under way (``inc.sector`` >= 0) yields the
+        record at its end at once; the increment's own records then skip it."""
+        if inc.sector >= 0:
+            st = self.nav.sector_state(inc)
+            if st is not None:
+                self._sent[inc.seq] = self._sent.get(inc.seq, 0) + 1
+                aiding = aiding_level(self.cfg, self._updates, st.t + self.clock_shift, self._fixes_used)
+                yield NavRecord(st.t, st, "navigating", 1, inc.seq, aiding, str(node) if node else "")
+            return
         while self._fixes and self._fixes[0].t <= inc.t1 + self.clock_shift:
             fix = self._fixes.popleft()
             if self.clock_shift:

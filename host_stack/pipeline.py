@@ -55,6 +55,9 @@ OUTPUTS = ("report.json", "nav.csv", "track.gpx", "nav.png")  #: what a run writ
 #: what the assembler counts and keeps out: increments (and repeated frames) it could not use
 INCREMENT_DROPS = ("duplicate_increment", "late_frame", "incomplete_increment", "implausible",
                    "duplicate_frame", "baseline_increment")
+#: what the sector collector counts (:mod:`host_stack.sectors`): increments navigated whole because their
+#: sectors were not all there or not usable, and sectors' frames left without their increment
+SECTOR_DROPS = ("sectors_dropped", "incomplete_sector")
 
 
 @dataclass
@@ -124,6 +127,9 @@ class HostRun:
             "modules": {str(n): int(k) for n, k in sorted(f.modules.items())},
             "module_navigated": f.node if not f.fuse else list(f.fuse),
         }
+        sector_drops = {k: int(counts[k]) for k in SECTOR_DROPS if counts.get(k)}
+        if sector_drops:
+            out["sectors_dropped"] = sector_drops
         if isinstance(self.navigator, AxleHostNavigator):
             out["fusion"] = self.navigator.report()
 

@@ -29,6 +29,7 @@ from rotmod.reorientation import Reorientation
 from rotmod.revolution.cuts import STANDSTILL_RATE
 from rotmod.revolution.encoderless_index import AxisGyroIndex
 from rotmod.revolution.reoriented import ReorientedStream, SampleTags, increment_flags
+from rotmod.revolution.sectors import mount_sector_angle
 from rotmod.revolution.stream import RevolutionStream
 from rotmod.sim.scenario import Scenario
 from rotmod.types import Increment
@@ -52,6 +53,9 @@ class EcuConfig:
     #: the two-position mechanism's schedule (None: the main IMU stays in position 0)
     reorientation: Reorientation | None = None
     node_id: int = layout.TEMPLATE_NODE  #: CANopen node-id; its frames' identifiers follow (dbc.layout)
+    sectors: int = 1  #: sectors per revolution (1: increments only), from the next revolution on
+    #: how a sector boundary's angle is found (:data:`rotmod.revolution.sectors.SECTOR_ANGLES`)
+    sector_angle: str = "gyro"
 
     def __post_init__(self) -> None:
         if self.index not in INDEX_MODES:
@@ -61,10 +65,11 @@ class EcuConfig:
 
     @classmethod
     def for_scenario(cls, sc: Scenario, **changes: object) -> EcuConfig:
-        """The module's configuration for a simulated scenario (its rate, stall timeout, start)."""
+        """The module's configuration for a simulated scenario (its rate, stall timeout, start, sectors)."""
         return replace(cls(sample_rate_hz=sc.sample_rate_hz, stall_timeout=sc.stall_timeout,
                            start_angle=sc.start_angle, rotating=sc.mount.rotating,
-                           reorientation=sc.reorientation), **changes)
+                           reorientation=sc.reorientation, sectors=sc.sectors,
+                           sector_angle=mount_sector_angle(sc.mount)), **changes)
 
 
 class ModuleEcu:
@@ -88,6 +93,8 @@ class ModuleEcu:
         self.saturations = 0
         self.stalls = 0
         self.corrupt_samples = 0
+        self._sectors: list[tuple[Increment, int]] = []  #: sectors ended (and their count), not yet sent
+        self._sector_start = 0.0  #: s, where the increment of the sectors being sent began
         self._opened = False
         sums = (dbc.database().get_message_by_name(n).frame_id for n in ("ROTMOD_SUM_ROT", "ROTMOD_SUM_VEL"))
         self._sum_ids = {layout.module_frame_id(config.node_id, fid) for fid in sums}
@@ -100,7 +107,8 @@ class ModuleEcu:
             start = (t0, self.cfg.start_angle)
         return RevolutionStream(1.0 / self.cfg.sample_rate_hz, self.cfg.index_angle,
                                 self.cfg.stall_timeout, self.cfg.standstill_rate, start,
-                                self.encoder.angle_quantum, self.cfg.rotating)
+                                self.encoder.angle_quantum, self.cfg.rotating, self.cfg.sectors,
+                                self.cfg.sector_angle)
 
     def apply(self, config: EcuConfig) -> None:
         """A new configuration while running: stall timeout, status period and output
@@ -115,6 +123,8 @@ class ModuleEcu:
         if config.index != self.cfg.index:
             start = self.stream.schedule.last.angle if self.stream and self.stream.schedule.last else 0.0
             self.indexer = AxisGyroIndex(start, config.index_angle) if config.index == "axis_gyro" else None
+        if self.stream is not None and config.sectors != self.cfg.sectors:
+            self.stream.set_sectors(config.sectors)
         if self.stream is not None and config.stall_timeout != self.cfg.stall_timeout:
             self.stream.set_stall_timeout(config.stall_timeout)
         if self._next_status is not None and config.status_period != self.cfg.status_period:
@@ -164,9 +174,21 @@ class ModuleEcu:
             if self.cfg.sensor_sums or msg.arbitration_id not in self._sum_ids:
                 yield msg
 
+    def _sector_frames(self, upto: float, t: float) -> Iterator[can.Message]:
+        """The frames of the sectors ended, of increments up to sequence number ``upto``."""
+        assert self.stream is not None
+        while self._sectors and self._sectors[0][0].seq <= upto:
+            piece, n = self._sectors.pop(0)
+            if piece.sector == 0:
+                self._sector_start = piece.t0
+            yield from self.encoder.sector(piece, n, self._sector_start, t)
+
     def _emit(self, new: list[Increment], t: float) -> Iterator[can.Message]:
-        """The frames of increments completed by module time ``t`` (s)."""
+        """The frames of increments completed by module time ``t`` (s), each after its sectors."""
+        if self.stream is not None:
+            self._sectors += self.stream.take_sectors()
         for inc in new:
+            yield from self._sector_frames(inc.seq, t)
             if self.indexer is not None and inc.stopped:
                 # the wheel stood still: what the axis gyro integrated meanwhile is its bias,
                 # not rotation, and must not bring the next index event forward
@@ -177,6 +199,7 @@ class ModuleEcu:
                 self._flag(inc)
             self.last = inc
             yield from self._increment_frames(inc, t)
+        yield from self._sector_frames(np.inf, t)
 
     def finish(self) -> Iterator[can.Message]:
         """The samples stop (the record ends, or a gap in it begins): the increments still due and

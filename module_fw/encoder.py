@@ -1,8 +1,8 @@
 """Increments, index pulses and status to CAN frames, through the DBC.
 
 Holds :class:`FrameEncoder`: the increment frames through :class:`dbc.increment_codec.IncrementCodec`
-(running totals, so a lost frame loses no increment), the index-pulse and status
-frames, every frame with its alive counter and CRC (AUTOSAR E2E profile 1,
+(running totals, so a lost frame loses no increment), a sector's three frames, the
+index-pulse and status frames, every frame with its alive counter and CRC (AUTOSAR E2E profile 1,
 :mod:`dbc`). Module states are named in :data:`STATE`, the DBC's value table of
 ``ROTMOD_STATUS.State``.
 """
@@ -13,7 +13,8 @@ import can
 import numpy as np
 
 import dbc
-from dbc.increment_codec import IncrementCodec, module_time_us
+from dbc.increment_codec import KEY_MODULO, IncrementCodec, module_time_us
+from rotmod.revolution.sectors import vehicle_rotation
 from rotmod.types import Increment
 
 
@@ -25,6 +26,12 @@ def _state_codes() -> dict[str, int]:
 STATE = _state_codes()  #: module state name -> code, from the DBC
 
 
+def _range(name: str, signal: str) -> tuple[float, float]:
+    """The range shared by the value signals of a sector frame (the DBC's, of ``signal``)."""
+    sig = dbc.database().get_message_by_name(name).get_signal_by_name(signal)
+    return float(sig.minimum), float(sig.maximum)
+
+
 class FrameEncoder:
     """Builds the module's frames; keeps the running totals and the alive counters."""
 
@@ -34,6 +41,8 @@ class FrameEncoder:
         self.codec = IncrementCodec()
         self._theta = np.zeros(3)  # exact running totals, rad and m/s
         self._vel = np.zeros(3)
+        self._sector_range = {"ROTMOD_SECTOR_ROT": _range("ROTMOD_SECTOR_ROT", "DThetaX"),
+                              "ROTMOD_SECTOR_VEL": _range("ROTMOD_SECTOR_VEL", "DvX")}
         self._period_max = dbc.database().get_message_by_name("ROTMOD_INDEX_PULSE") \
             .get_signal_by_name("Period").maximum
 
@@ -52,6 +61,19 @@ class FrameEncoder:
         self._vel += inc.dv_m
         return [self._frame(name, values, t_send, scaled)
                 for name, values, scaled in self.codec.encode(inc, self._theta, self._vel, self.boot)]
+
+    def sector(self, piece: Increment, sectors: int, start: float, t_send: float) -> list[can.Message]:
+        """The three frames of sector ``piece.sector`` (0 first) of the increment under way (sequence
+        number ``piece.seq``), which began at ``start`` (s, module time) with ``sectors`` per revolution
+        in force. A value beyond its frame's range is clipped, and the frames say so."""
+        rot = vehicle_rotation(piece.dtheta_m, piece.turn)
+        values = {"ROTMOD_SECTOR_ROT": dict(zip(("DThetaX", "DThetaY", "DThetaZ"), rot.tolist())),
+                  "ROTMOD_SECTOR_VEL": dict(zip(("DvX", "DvY", "DvZ"), np.asarray(piece.dv_m).tolist()))}
+        clipped = any(not self._sector_range[name][0] <= v <= self._sector_range[name][1]
+                      for name, vals in values.items() for v in vals.values())
+        values["ROTMOD_SECTOR_TIME"] = {"RevSeq": piece.seq % KEY_MODULO, "Sectors": sectors,
+                                        "EndOffset": round((piece.t1 - start) * 1e6), "Clipped": int(clipped)}
+        return [self._frame(name, {"Sector": piece.sector, **v}, t_send) for name, v in values.items()]
 
     def pulse(self, t: float, direction: int, period: float | None, from_gyro: bool) -> can.Message:
         """The index-pulse frame for a pulse at ``t`` (s)."""

@@ -93,6 +93,11 @@ class Increment:
     position: int = 0  #: the main IMU's position at t1, quarter turns (:mod:`rotmod.reorientation`)
     reoriented: bool = False  #: the main IMU was turned within it
     aux: bool = False  #: the auxiliary IMU stood in for part of it
+    #: -1: an increment; k >= 0: sector k of the increment under way, sent as it ended (the host's
+    #: output between revolutions; the increment that ends the revolution carries all its sectors)
+    sector: int = -1
+    #: the sectors it was cut into (:class:`rotmod.revolution.sectors.Sectors`), None: not cut
+    sectors: object = None
 
     @property
     def duration(self) -> float:
@@ -104,7 +109,8 @@ class Increment:
         return round(self.turn / TWO_PI) if self.full else 0
 
 
-INCREMENT_FIELDS = tuple(f.name for f in dataclasses.fields(Increment))
+#: the array form's columns: every field but the ragged ``sectors``
+INCREMENT_FIELDS = tuple(f.name for f in dataclasses.fields(Increment) if f.name != "sectors")
 
 
 @dataclass
@@ -129,6 +135,8 @@ class Increments:
     position: NDArray | None = None  #: zeros when not given (no reorientation)
     reoriented: NDArray | None = None
     aux: NDArray | None = None
+    sector: NDArray | None = None  #: -1 where not given (increments)
+    sectors: list | None = None  #: each increment's sectors (or None), a list; None: none cut
 
     def __post_init__(self) -> None:
         n = len(self.t0)
@@ -138,6 +146,8 @@ class Increments:
             self.reoriented = np.zeros(n, dtype=bool)
         if self.aux is None:
             self.aux = np.zeros(n, dtype=bool)
+        if self.sector is None:
+            self.sector = np.full(n, -1, dtype=int)
 
     def __len__(self) -> int:
         return len(self.t0)
@@ -152,7 +162,8 @@ class Increments:
             v = getattr(self, name)[j]
             return v.copy() if isinstance(v, np.ndarray) else v.item()
 
-        return Increment(**{name: scalar(name) for name in INCREMENT_FIELDS})
+        return Increment(**{name: scalar(name) for name in INCREMENT_FIELDS},
+                         sectors=None if self.sectors is None else self.sectors[j])
 
     def __iter__(self) -> Iterator[Increment]:
         """The increments in order, as :meth:`row` gives them: each column turned into Python
@@ -161,12 +172,15 @@ class Increments:
         for name in INCREMENT_FIELDS:
             c = getattr(self, name)
             columns.append(list(c.copy()) if c.ndim == 2 else c.tolist())  # rows of a copy, not the caller's
+        columns.append(self.sectors if self.sectors is not None else [None] * len(self))
         return (Increment(*values) for values in zip(*columns))
 
     @classmethod
     def from_rows(cls, rows: list[Increment]) -> Increments:
         """Stack increments into the array form."""
-        return cls(**{name: np.array([getattr(r, name) for r in rows]) for name in INCREMENT_FIELDS})
+        sectors = [r.sectors for r in rows]
+        return cls(**{name: np.array([getattr(r, name) for r in rows]) for name in INCREMENT_FIELDS},
+                   sectors=sectors if any(s is not None for s in sectors) else None)
 
 
 @dataclass(frozen=True)
@@ -193,6 +207,7 @@ class NavState:
     c_nb: Rotation
     #: covariance of the north and east position error, m^2 (2 x 2), when a filter estimates it
     p_horizontal: NDArray | None = None
+    within: bool = False  #: at a sector's end within an increment, not at the increment's end
 
     @property
     def sigma_h(self) -> float:

@@ -48,6 +48,9 @@ FIELD_ROUTES = ("field", "weave")
 #: rev/s, what a motor-turned platform's rate setpoint may be: the EDS's limits of object 0x2000
 #: (``tests/test_vocabulary.py`` holds them equal)
 PLATFORM_RATE_RANGE = (0.5, 5.0)
+#: sectors a revolution may be cut into (:mod:`rotmod.revolution.sectors`): the EDS's limit of object
+#: 0x2009, the frames' 4-bit sector number
+MAX_SECTORS = 16
 
 #: named sets of the aiding filter's updates: ``none`` the paper's SINS (no filter); ``unaided``
 #: the module's own data only (bias estimation, zero-velocity and zero-rate updates at stops);

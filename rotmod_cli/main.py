@@ -25,7 +25,7 @@ def _cmd_static_test(args: argparse.Namespace) -> int:
     st = static_test.StaticTestSettings(duration_s=args.duration, rotation_hz=args.rotation_hz,
                                         preset=args.preset, reorientation_s=args.reorientation_s,
                                         sequence=args.sequence, aux_preset=args.aux_preset,
-                                        use_aux=not args.no_aux)
+                                        use_aux=not args.no_aux, sectors=args.sectors)
     print(static_test.run(args.seeds, st, Path(args.out), None if args.quiet else _progress))
     return 0
 
@@ -34,7 +34,7 @@ def _cmd_field_test(args: argparse.Namespace) -> int:
     from evaluation import field_test
 
     print(field_test.run(args.seeds, args.laps, args.preset, args.budget, Path(args.out),
-                         None if args.quiet else _progress))
+                         None if args.quiet else _progress, args.sectors))
     return 0
 
 
@@ -43,7 +43,7 @@ def _scenario(args: argparse.Namespace):
 
     return scenario.build_named(args.scenario, args.mount, seed=args.seed, preset_name=args.preset,
                                 laps=args.laps, duration=args.duration, route=args.route,
-                                rotation_hz=args.rotation_hz)
+                                rotation_hz=args.rotation_hz, sectors=args.sectors)
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:

@@ -48,6 +48,7 @@ SEEDS, NODE_ID = number(int, 1, 10000), number(int, 1, 127)
 MODULE_NODE = number(int, 33, 38)  #: dbc.layout.MODULE_NODES (not imported: cantools is slow to load)
 ECU_NODE = lambda text: 255 if text.strip() == "255" else MODULE_NODE(text)  # noqa: E731 - 255: none
 AXLE = lambda t: tuple(map(MODULE_NODE, t.split(","))) if "," in t else MODULE_NODE("LEFT,RIGHT?")  # noqa: E731
+SECTORS = number(int, 1, vocab.MAX_SECTORS)
 LENGTH, DURATION = number(float, 0.05, 3.0), number(float, 20.0, 4 * 3600.0)  #: radius/track, m; record, s
 AIDING = list(vocab.AIDING_MODES)
 STRICT = "exit status 3 when any input was rejected or unreadable"
@@ -80,7 +81,8 @@ def _scenario(p: argparse.ArgumentParser, positional: bool = True) -> None:
          ("--duration", DURATION, None, "static: the record, s (300); field: the drive cut after, s"),
          ("--route", vocab.FIELD_ROUTES, "field", "field: the paper's 2 km loop, or a 0.5 Hz weave, 30 km/h"),
          ("--rotation-hz", number(float, *vocab.PLATFORM_RATE_RANGE), None,
-          "a motor-turned platform's rate, rev/s (static 0.5, field 4)"))
+          "a motor-turned platform's rate, rev/s (static 0.5, field 4)"),
+         ("--sectors", SECTORS, 1, "sectors a revolution is cut into, each sent as it ends (1: none)"))
 
 
 def _host(p: argparse.ArgumentParser) -> None:
@@ -167,6 +169,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add(p, ("--seeds", SEEDS, 20, "seeded runs; figures are medians over them"),
          ("--out", folder, "out/static-test", "output folder"), ("--duration", DURATION, 300.0, "record, s"),
          ("--rotation-hz", number(float, 0.0, 50.0, lo_open=True), 0.5, "rotation rate, rev/s"),
+         ("--sectors", SECTORS, 1, "figures at the worst sector end of the last revolution (1: its end)"),
          ("--preset", vocab.IMU_PRESETS, "mti1", "IMU preset"),
          ("--reorientation-s", number(float, 1.0, 3600.0), 20.0, "reoriented: seconds in each position"),
          ("--sequence", vocab.REORIENTATION_SEQUENCES, "four", "reoriented: 0/90 (two), 0/90/180/270 (four)"),
@@ -178,6 +181,7 @@ def build_parser() -> argparse.ArgumentParser:
          ("--laps", number(int, 1, 50), 1, "laps of the route"), ("--out", folder, "out/field-test", "to"),
          ("--preset", vocab.IMU_PRESETS, "mti1", "IMU preset"),
          ("--budget", number(int, 0, 10000), 0, "also the wheel's error by source, over this many seeds"),
+         ("--sectors", SECTORS, 1, "the rotating mounts' sectors a revolution (the axle's: 1)"),
          ("--quiet", bool, False, "no progress lines"))
     p = sub.add_parser("wid", help="a WID trial's wheel IMU through the module and the host, against GNSS")
     p.add_argument("trial", help="the trial's folder (IMUk.csv, GNSS.csv), e.g. ../shared/data/wid/trial06")

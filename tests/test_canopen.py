@@ -359,3 +359,46 @@ def test_nmt_to_every_node_starts_two_modules_in_one_frame_and_their_drives_with
             d.stop()
         for b in (*buses, spy):
             b.shutdown()
+
+
+def test_sectors_per_revolution_are_configured_over_canopen_and_change_at_the_next_revolution(link, capsys):
+    """0x2009 by SDO: the ECU cuts each revolution into that many sectors, each sent as three frames
+    (0x11B-0x11D) as it ends, its last one completed by the increment; a change takes effect from
+    the next revolution; 17 is beyond the EDS's limit."""
+    from dataclasses import replace
+
+    from module_fw.ecu import ModuleEcu
+    from module_fw.sources import simulated
+    from rotmod.sim import scenario
+
+    device, master, *_, channel, _ = link
+    master.set("Sectors per revolution", 8)
+    master.set("Stall timeout", 5000)  # the turntable's 2 s revolutions are no stall
+    cfg = device.ecu_config(sample_rate_hz=100.0)
+    assert cfg.sectors == 8
+    sc = scenario.build("static", "vertical", seed=0, duration=20.0)
+    ecu = ModuleEcu(cfg)
+    events = list(simulated(sc.samples, sc.pulses))
+    half = len(events) // 2
+    first = list(ecu.run(events[:half]))
+    ecu.apply(replace(cfg, sectors=4))
+    frames = first + list(ecu.run(events[half:])) + list(ecu.finish())
+    t_change = first[-1].timestamp
+
+    def sectors_per_increment(part):
+        counts, n = [], 0
+        for m in part:
+            if m.arbitration_id == 0x11D:
+                n += 1
+            elif m.arbitration_id == 0x11A:  # ROTMOD_REV_STATE: the increment's last frame
+                counts.append(n)
+                n = 0
+        return counts
+
+    before = sectors_per_increment(first)
+    after = sectors_per_increment([m for m in frames if m.timestamp > t_change + 2.5])  # a revolution on
+    assert before[2:] and set(before[2:]) == {7}
+    assert after[1:-1] and set(after[1:-1]) == {3}  # whole increments: the first is seen in part
+    args = ["--interface", "virtual", "--channel", channel]
+    assert main(["config", "set", "sectors per revolution", "17", *args]) == 1
+    assert "value too high" in capsys.readouterr().err

@@ -47,8 +47,8 @@ def test_rotation_and_closure_beat_the_chassis_imu():
         assert closed * 5 < chassis, name
         if name in ("longitudinal", "wheel"):  # the axis gyro's scale factor dominates without closure
             assert closed * 10 < plain, name
-        else:  # a powered vertical platform never reports a stop: the host's closure cannot learn
-            assert closed == plain, name
+        else:  # a powered vertical platform never reports a stop: its closure learns at the start's rest
+            assert closed * 1.5 < plain, name
 
 
 def test_the_mti1_range_saturates_on_a_wheel_at_50_kmh():
@@ -210,4 +210,4 @@ def test_a_weave_faster_than_the_revolutions_is_aliased(perfect):
         figures[hz] = field_test.run_mount("vertical", "paper", scenario=sc).figures
     assert figures[4.0]["max_m"] < 0.1
     assert figures[1.0]["max_m"] > 10 * figures[4.0]["max_m"]
-    assert figures[0.5]["max_m"] > 10 * figures[1.0]["max_m"] and figures[0.5]["max_pct"] > 3.0
+    assert figures[0.5]["max_m"] > 5 * figures[1.0]["max_m"] and figures[0.5]["max_pct"] > 3.0

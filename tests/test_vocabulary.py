@@ -17,6 +17,7 @@ from rotmod.vocabulary import (
     AIDING_MODES,
     FIELD_MOUNTS,
     IMU_PRESETS,
+    MAX_SECTORS,
     MOUNTS,
     PLATFORM_RATE_RANGE,
     REORIENTATION_SEQUENCES,
@@ -120,3 +121,20 @@ def test_the_hosts_imu_presets_name_the_simulators_and_set_the_filter():
     assert math.isclose(filter_settings(own).gyro_noise, 1e-3)
     with pytest.raises(ValueError, match="unknown IMU 'bmi'"):
         NavConfig(imu="bmi")
+
+
+def test_the_sectors_allowed_are_the_edss_and_the_frames():
+    """``--sectors`` takes what object 0x2009 takes (the EDS's limits), and the frames' sector number
+    and count hold every one of them."""
+    import configparser
+
+    import dbc
+    from module_fw.canopen import objects
+
+    eds = configparser.ConfigParser()
+    eds.read(dbc.EDS_PATH)
+    entry = eds[f"{objects.SECTORS:04X}"]
+    assert (int(entry["LowLimit"]), int(entry["HighLimit"])) == (1, MAX_SECTORS)
+    time = dbc.database().get_message_by_name("ROTMOD_SECTOR_TIME")
+    count, number = time.get_signal_by_name("Sectors"), time.get_signal_by_name("Sector")
+    assert (count.minimum, count.maximum) == (1, MAX_SECTORS) and number.maximum == MAX_SECTORS - 1

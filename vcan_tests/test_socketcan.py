@@ -4,9 +4,10 @@ Run through ``vcan_tests/guest.py`` (natively where the kernel has vcan, else in
 guest with Debian's kernel); ``make test`` does. Without vcan0 every test fails, saying
 so, unless ``ROTMOD_SKIP_VCAN=1`` (then they are skipped, with that reason).
 
-The traffic is the first 40 s of the simulated wheel drive (about 2,600 frames), the drive
-simulated only that far (and 5 s on, so that no cut before 40 s sees its end): the rest of the
-drive says nothing more about the bus, and Python runs 12 to 50 times slower under emulation.
+The traffic is the first 40 s of the simulated wheel drive, each revolution cut into
+:data:`SECTORS` sectors (about 3,100 frames, 500 of them the sectors'), the drive simulated only
+that far (and 5 s on, so that no cut before 40 s sees its end): the rest of the drive says nothing
+more about the bus, and Python runs 12 to 50 times slower under emulation.
 """
 
 from __future__ import annotations
@@ -32,12 +33,13 @@ from rotmod.sim import scenario
 
 CHANNEL = "vcan0"
 SPAN_S = 40.0
+SECTORS = 2  #: a revolution's sectors in the drive: their frames (0x11B-0x11D) cross the bus too
 REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="session")
 def drive():
-    sc = scenario.build("field", "wheel", seed=0, drive_s=SPAN_S + 5.0)
+    sc = scenario.build("field", "wheel", seed=0, drive_s=SPAN_S + 5.0, sectors=SECTORS)
     frames = [m for m in ModuleEcu(EcuConfig.for_scenario(sc)).run(simulated(sc.samples, sc.pulses))
               if m.timestamp < SPAN_S]
     return sc, frames
@@ -123,6 +125,7 @@ def test_a_candump_capture_decodes_with_cantools_every_frame(drive):
                          capture_output=True, text=True, check=True).stdout
     decoded = [ln for ln in out.splitlines() if "::" in ln]
     assert len(decoded) == len(frames) and "Unknown frame id" not in out
+    assert sum("ROTMOD_SECTOR_" in ln for ln in decoded) > 400  # the sectors' frames, decoded by name
 
 
 def test_a_canplayer_replay_navigates_as_the_log_does(drive):
@@ -185,7 +188,7 @@ def test_every_module_frame_arrives_while_cangen_floods_the_bus(drive):
 
 def test_canopen_over_vcan(tmp_path):
     """rotmod config against the module's CANopen node 33: scan, get, set with limits and abort
-    codes, save and restore, NMT, heartbeat supervision."""
+    codes (the sectors per revolution among them), save and restore, NMT, heartbeat supervision."""
     from host_stack.canopen_master import ConfigError, ModuleMaster
     from module_fw.canopen.device import ModuleDevice
 
@@ -201,6 +204,10 @@ def test_canopen_over_vcan(tmp_path):
         assert master.get("Stall timeout") == 800
         with pytest.raises(ConfigError, match="0x06090031"):
             master.set("Rotation rate setpoint", 20.0)
+        master.set("Sectors per revolution", 8)
+        assert master.get("Sectors per revolution") == 8 and device.ecu_config().sectors == 8
+        with pytest.raises(ConfigError, match="0x06090031"):
+            master.set("Sectors per revolution", 17)
         master.save()
         master.restore()
         master.nmt("start")

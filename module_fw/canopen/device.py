@@ -214,7 +214,7 @@ class ModuleDevice:
         return (self.node.sdo[index][sub] if sub else self.node.sdo[index]).raw
 
     def set_scenario_defaults(self, sc: Scenario) -> None:
-        """This build's defaults for a simulated scenario: its rate, mode and stall timeout.
+        """This build's defaults for a simulated scenario: its rate, mode, stall timeout and sectors.
 
         They stand where the EDS's would, at every reset; stored parameters still win.
         """
@@ -224,6 +224,7 @@ class ModuleDevice:
         d[(objects.OPERATING_MODE, 0)] = int(OperatingMode.INDEX_SENSOR if sc.mount.rotating
                                             else OperatingMode.FIXED)
         d[(objects.STALL_TIMEOUT_MS, 0)] = round(sc.stall_timeout * 1000)
+        d[(objects.SECTORS, 0)] = sc.sectors
         if sc.spec.name in objects.IMU_PRESETS:  # the IMU the scenario simulates
             d[(objects.IMU_PRESET, 0)] = objects.IMU_PRESETS.index(sc.spec.name)
         if sc.reorientation is not None:  # the record's own: a replay cannot change it
@@ -261,6 +262,7 @@ class ModuleDevice:
                       index="axis_gyro" if mode == OperatingMode.AXIS_GYRO else "sensor",
                       standstill_rate=STANDSTILL_SPEED / radius,
                       reorientation=self._running_reorientation(),
+                      sectors=int(self._raw(objects.SECTORS)),
                       node_id=self.node_id if self.configured else TEMPLATE_NODE)  # none: nothing sent
         return replace(cfg, **fixed)
 

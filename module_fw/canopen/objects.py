@@ -19,6 +19,7 @@ STALL_TIMEOUT_MS = 0x2003
 REORIENTATION_S = 0x2004  #: s in each position of the two-position mechanism, 0: none
 REORIENTATION_SEQUENCE = 0x2007  #: 0 ``two``, 1 ``four`` (:data:`REORIENTATION_SEQUENCES`)
 AUX_IMU = 0x2008  #: 1: the auxiliary IMU stands in over the turns
+SECTORS = 0x2009  #: sectors per revolution (:mod:`rotmod.revolution.sectors`), from the next revolution
 REORIENTATION_SEQUENCES = ("two", "four")
 #: changed only outside OPERATIONAL (a change restarts the module's revolution processing)
 NOT_WHILE_OPERATIONAL = (OPERATING_MODE, REORIENTATION_S, REORIENTATION_SEQUENCE, AUX_IMU)
@@ -33,7 +34,8 @@ SATURATIONS, STALLS, REJECTED = 1, 2, 3
 #: the parameters stored by "save": index -> sub-indices (0 for a plain variable)
 STORED = {HEARTBEAT_TIME: (0,), EMCY_INHIBIT: (0,), RATE_SETPOINT: (0,), OPERATING_MODE: (0,),
           OUTPUT_OPTIONS: (SENSOR_SUMS_ON, STATUS_PERIOD_MS), STALL_TIMEOUT_MS: (0,), REORIENTATION_S: (0,),
-          WHEEL_RADIUS_M: (0,), IMU_PRESET: (0,), REORIENTATION_SEQUENCE: (0,), AUX_IMU: (0,)}
+          WHEEL_RADIUS_M: (0,), IMU_PRESET: (0,), REORIENTATION_SEQUENCE: (0,), AUX_IMU: (0,),
+          SECTORS: (0,)}
 
 IMU_PRESETS = ("mti1", "lsm9ds1", "xsens-dot", "tactical")  #: codes of 0x2006
 

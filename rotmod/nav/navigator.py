@@ -56,8 +56,10 @@ from rotmod.nav.ekf import (
 from rotmod.nav.gnss_aiding import GnssAiding
 from rotmod.nav.imu_presets import preset_settings
 from rotmod.nav.policy import MountPolicy
+from rotmod.nav.sector_path import SectorPath, sector_path, sector_states
 from rotmod.nav.strapdown import Strapdown
 from rotmod.reorientation import SEQUENCES
+from rotmod.revolution.sectors import Sectors
 from rotmod.types import Increment, Increments, NavState, NavTrack, PositionFix
 
 DEFAULT_SETTINGS = FilterSettings()
@@ -123,6 +125,9 @@ class RevolutionNavigator:
         self._retro = self.closure is not None and not (self.filter is not None and policy.standstill_hold)
         self.position = 0  #: the main IMU's position (a reoriented module), the closure slot in use
         self.gnss = GnssAiding(self.cfg, self.settings, self._axle_b)
+        #: the states at the sector ends within the last increment fed (:mod:`rotmod.nav.sector_path`)
+        self.sector_states: list[NavState] = []
+        self._pieces: list[Increment] = []  # the sectors of the increment under way, as they came
 
     def frame_rotation_m(self, c_nm: NDArray | None = None) -> NDArray:
         """Rotation rate of the navigation frame (Earth + transport) in the mount frame, rad/s;
@@ -148,8 +153,10 @@ class RevolutionNavigator:
         cx, cy = float(dtheta_m[0]) - ax, float(dtheta_m[1]) - ay  # c's z does not enter (a x c)_z
         return az + 0.5 * (ax * cy - ay * cx)
 
-    def feed(self, inc: Increment) -> NavState:
+    def feed(self, inc: Increment, at_rest: bool = False) -> NavState:
         """One increment (mount frame, axis component holding the turn); returns the new state.
+        ``at_rest``: the vehicle is known to stand still over it (a levelling increment), so that a
+        vertical axis's closure may calibrate on it.
 
         Every increment's axis component is corrected, ``(raw - b T) / (1 + s)``, before
         the turn comes off: a chain of partial increments between two pulses then sums
@@ -178,7 +185,7 @@ class RevolutionNavigator:
             if self._retro:
                 self.chain.add_sums(self.position, self.sins.C @ self._axis_b, raw, duration, dtheta[2])
             self.chain.add(raw, turn, duration, self.expected_axis_rotation(duration, dtheta, turn, w_frame),
-                           self.policy.may_calibrate(inc))
+                           self.policy.may_calibrate(inc, at_rest))
         if kf is not None:
             # the biases over the duration, and the spin axis's tilt and the axis scale over the turn
             # (bias_h's third row and column are the axis's own: M m turn on x, y and s turn on z)
@@ -200,7 +207,14 @@ class RevolutionNavigator:
             dtheta[:2] = w_frame[:2] * duration
         v0 = self.sins.v.copy()
         lat0, lon0, c0 = self.sins.lat, self.sins.lon, self.sins.C
-        self.sins.step(duration, self._c_bm @ dtheta, self._c_bm @ dv)
+        scroll = None
+        self.sector_states, self._pieces = [], []
+        if inc.sectors is not None and not held and duration > 0.0:
+            path = self._sector_path(inc.sectors, inc.t0)
+            scroll = self._c_bm @ path.scroll
+            self.sector_states = sector_states(path, self.state(), c0, self._c_bm,
+                                               self.sins.vertical == "hold")
+        self.sins.step(duration, self._c_bm @ dtheta, self._c_bm @ dv, scroll)
         if duration > 0.0:
             self._last_step = (c0, self.sins.C, duration)  # references: the strapdown replaces its C
         if inc.merged > 1 and self.policy.rolled(inc):
@@ -211,6 +225,24 @@ class RevolutionNavigator:
         if self.closure is not None and inc.end_pulse:
             self._close_chain()
         return self.state()
+
+    def sector_state(self, piece: Increment) -> NavState:
+        """The state at the end of ``piece``, a sector of the increment under way sent as it ended
+        (``piece.sector`` its number, ``piece.seq`` the increment's), from the solution now and the
+        sectors of that increment so far: what :meth:`feed` will write there when the increment
+        comes (:mod:`rotmod.nav.sector_path`), flagged ``within``."""
+        if self._pieces and (self._pieces[-1].seq != piece.seq or self._pieces[-1].sector >= piece.sector):
+            self._pieces = []
+        self._pieces.append(piece)
+        path = self._sector_path(Sectors.from_pieces(self._pieces), self._pieces[0].t0)
+        return sector_states(path, self.state(), self.sins.C, self._c_bm, self.sins.vertical == "hold",
+                             last=True)[-1]
+
+    def _sector_path(self, sectors: Sectors, t0: float) -> SectorPath:
+        """:func:`sector_path` with the biases and closure's estimate as they stand."""
+        scale, bias = self.closure.of(self.position) if self.closure is not None else (0.0, 0.0)
+        per_turn = np.array([self.spin_tilt[0], self.spin_tilt[1], self.axis_scale]) if self.filter else None
+        return sector_path(sectors, t0, self.gyro_bias, self.accel_bias, scale, bias, per_turn)
 
     def state(self) -> NavState:
         """The solution now, with the filter's horizontal position covariance when it has one."""
@@ -473,7 +505,8 @@ class LevelledNavigator:
     """Levelling at rest, then :class:`RevolutionNavigator`, as a stream of increments.
 
     Levels on the increments of the first ``cfg.align_s`` seconds (the vehicle at
-    rest), heading given, then navigates every increment from the first one on. The
+    rest), heading given, then navigates every increment from the first one on, those it
+    levelled on as at rest (a vertical axis's closure calibrates on them). The
     host and the evaluation protocols both use it, so they level alike. ``add``
     returns the navigation states it produced: none while aligning.
     """
@@ -524,14 +557,23 @@ class LevelledNavigator:
         for fix in self._fixes:
             self.nav.add_fix(fix)
         self._fixes.clear()
-        out = [self.nav.feed(s) for s in self.buffer]
+        out = []
+        for i, s in enumerate(self.buffer):
+            st = self.nav.feed(s, at_rest=i < n)  # levelled on: the vehicle stood still
+            out += [*self.nav.sector_states, st]
         self.buffer.clear()
         return out
 
+    def sector_state(self, piece: Increment) -> NavState | None:
+        """A sector of the increment under way as it ended: its state (None while levelling)."""
+        return None if self.nav is None else self.nav.sector_state(piece)
+
     def add(self, inc: Increment) -> list[NavState]:
-        """Take one increment; returns the states it produced (several when levelling ends)."""
+        """Take one increment; returns the states it produced (several when levelling ends, or
+        when it has sectors: the states at their ends, flagged ``within``, before its own)."""
         if self.nav is not None:
-            return [self.nav.feed(inc)]
+            st = self.nav.feed(inc)
+            return [*self.nav.sector_states, st] if self.nav.sector_states else [st]
         self.buffer.append(inc)
         if sum(b.duration for b in self.buffer) < self.cfg.align_s - 1e-6:
             return []

@@ -9,8 +9,8 @@ and static protocols) asks it; nothing else restates these rules.
   known: true on average for a wheel axle (pitch) and a longitudinal platform axis
   (roll) on a road, and for any axis while the vehicle stands still; not for a
   vertical axis on the move, which calibrates only when the vehicle is known to be
-  at rest (``stationary``, a turntable test) or the module reports the rotation
-  stopped.
+  at rest (``stationary``, a turntable test; the levelling at the start, which assumes
+  it) or the module reports the rotation stopped.
 - An increment holding a saturated sample never calibrates, nor one in which the main
   IMU was turned through its own samples (a reoriented module without its auxiliary IMU:
   the axis component is then no one sensor's). With the auxiliary IMU, calibrated on the
@@ -77,11 +77,12 @@ class MountPolicy:
         without an index sensor, whose angle (its own gyro, integrated) drifts about the axle."""
         return self.standstill_hold and not self.index_sensor
 
-    def may_calibrate(self, inc: Increment) -> bool:
-        """True when ``inc`` may update the closure estimate."""
+    def may_calibrate(self, inc: Increment, at_rest: bool = False) -> bool:
+        """True when ``inc`` may update the closure estimate; ``at_rest``: the vehicle is known to
+        stand still over it (the levelling's increments)."""
         if not self.closure or inc.saturated or (inc.reoriented and not inc.aux):
             return False
-        return not self.calibrate_at_rest_only or self.stationary or inc.stopped
+        return not self.calibrate_at_rest_only or self.stationary or inc.stopped or at_rest
 
     def holds(self, inc: Increment) -> bool:
         """True when the cross-axis attitude is held over ``inc`` (a stopped wheel)."""

@@ -110,9 +110,13 @@ class Strapdown:
         self.C = rotvec_matrix(np.asarray(phi, dtype=float)) @ self.C
         self._accel_prev = None  # a corrected velocity is no acceleration
 
-    def step(self, dt: float, dtheta_b: ArrayLike, dv_b: ArrayLike) -> None:
+    def step(self, dt: float, dtheta_b: ArrayLike, dv_b: ArrayLike, scroll_b: ArrayLike | None = None
+             ) -> None:
         """Advance by ``dt`` s with increments over that step (rad, m/s, body frame).
 
+        ``scroll_b`` (m, body frame at the start), where the step's specific force is known within
+        it (sector increments, :mod:`rotmod.nav.sector_path`): its double integral less the
+        trapezoid's ``dv_b dt / 2``, added to the displacement in place of the jerk term's guess.
         The new solution is in :attr:`state` (built on demand: it costs more than the step).
         """
         dtheta_b = np.asarray(dtheta_b, dtype=float)
@@ -145,7 +149,10 @@ class Strapdown:
         h = 0.5 * dt
         dr = [h * (vx + nx), h * (vy + ny), h * (vz + nz)]
         accel = ((nx - vx) / dt, (ny - vy) / dt, (nz - vz) / dt)
-        if self._accel_prev is not None:
+        if scroll_b is not None:
+            sx, sy, sz = (self.C @ np.asarray(scroll_b, dtype=float)).tolist()
+            dr = [dr[0] + sx, dr[1] + sy, dr[2] + (0.0 if hold else sz)]
+        elif self._accel_prev is not None:
             # trapezoid plus the jerk term -j h^3/12 (exact for linear acceleration);
             # it matters for long per-revolution steps at low speed
             span, cube = 0.5 * (dt + self._dt_prev), dt**3 / 12.0

@@ -171,6 +171,20 @@ class CutSchedule:
         del self.t[:k], self._gyro[:k], self._force[:k]
         return k
 
+    def turned_since(self, t0: float, t1: float) -> tuple[NDArray, NDArray]:
+        """The boundaries held in ``(t0, t1]`` (s) and the axis angle turned since ``t0`` at each
+        (rad): the axis gyro normalised by the last full revolution, as stall cuts estimate it."""
+        t, g = np.array(self.t), np.array(self._gyro)
+        keep = (t > t0) & (t <= t1)
+        return t[keep], self._norm * (g[keep] - self._gyro_at(t0))
+
+    def ends_near(self, t: float) -> bool:
+        """True when the increment under way ends within ``min_gap`` of ``t`` (s): at a pulse
+        already held, or at its stall cut."""
+        if self.last is not None and self.last.t + self.stall_timeout - t <= self.min_gap:
+            return True
+        return any(tp - t <= self.min_gap for tp, _ in self._pulses)
+
     def _gyro_at(self, tq: float) -> float:
         return float(np.interp(tq, self.t, self._gyro))
 

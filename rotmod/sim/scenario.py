@@ -54,7 +54,7 @@ from rotmod.sim.rotation import (
 from rotmod.sim.servo import Servo
 from rotmod.sim.trajectory import ROUTES, GroundTrajectory, simulate_gnss, static
 from rotmod.types import ImuSamples, IndexPulses, PositionFix
-from rotmod.vocabulary import FIELD_MOUNTS, MOUNTS, UsageError
+from rotmod.vocabulary import FIELD_MOUNTS, MAX_SECTORS, MOUNTS, UsageError
 from rotmod.vocabulary import STATIC_MOUNTS as STATIC_MOUNT_NAMES
 
 #: the reoriented platform: the longitudinal one with the two-position mechanism and the auxiliary IMU
@@ -116,6 +116,7 @@ class Scenario:
     #: (rotating frame, the main IMU's instants); ``samples`` are then the main IMU's as it turns
     reorientation: Reorientation | None = None
     aux_samples: ImuSamples | None = None
+    sectors: int = 1  #: sectors per revolution the module cuts (:mod:`rotmod.revolution.sectors`)
 
     @property
     def stationary(self) -> bool:
@@ -174,7 +175,7 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
           updates: tuple[str, ...] = (), gnss_until: float = float("inf"), aux_preset: str = AUX_PRESET,
           reorientation: Reorientation = REORIENTED, spec: ImuSpec | None = None,
           aux_spec: ImuSpec | None = None, drive_s: float | None = None, route: str = "field",
-          rotation_hz: float | None = None) -> Scenario:
+          rotation_hz: float | None = None, sectors: int = 1) -> Scenario:
     """The ``static`` (``none|vertical|horizontal``) or ``field`` (``chassis|vertical|
     longitudinal|wheel``) scenario, seeded; ``duration`` (s) is the static record's length;
     ``wheel_range=False`` keeps the preset's own gyro range on the wheel; ``updates`` and
@@ -183,7 +184,8 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
     an IMU model in place of the preset's (an error budget's one source alone), ``aux_spec`` in place
     of the auxiliary one's; ``drive_s`` (s) where a field drive is cut (None: at its end); ``route``
     the field drive's (:data:`~rotmod.sim.trajectory.ROUTES`); ``rotation_hz`` (rev/s) a motor-turned
-    platform's rate (None: the turntable's :data:`STATIC_HZ`, a field platform's :data:`PLATFORM_HZ`).
+    platform's rate (None: the turntable's :data:`STATIC_HZ`, a field platform's :data:`PLATFORM_HZ`);
+    ``sectors`` per revolution the module cuts (1 to :data:`~rotmod.vocabulary.MAX_SECTORS`).
 
     Raises :class:`~rotmod.vocabulary.UsageError` (a ``ValueError``) for an unknown kind, mount or
     preset, or a length out of range.
@@ -220,6 +222,9 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
                              f"{', '.join(MOTOR_MOUNTS[kind])}), not the {mount} mount's")
         motor = rotation_hz
     m, prof = _mount_and_profile(kind, mount, traj, seed, traj.duration, motor)
+    if not 1 <= sectors <= MAX_SECTORS or (sectors > 1 and not m.rotating):
+        raise UsageError(f"--sectors must be 1 to {MAX_SECTORS}, and 1 for a mount that does not rotate "
+                         f"({mount}), not {sectors}")
     exact = simulate_imu(traj, m, prof, t)
     schedule, aux = (reorientation, exact) if mount == "reoriented" else (None, None)
     if schedule is not None:  # the main IMU turned by the servo; the auxiliary one reads the rotating frame
@@ -252,7 +257,7 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
     name = f"{kind}-{mount}" if route == "field" else f"{kind}-{route}-{mount}"
     return Scenario(name, traj, m, prof, samples, pulses, seed, spec.rate_hz,
                     stall_timeout(rate) if m.rotating else FIXED_STEP_S, start_angle, nav, spec, rate,
-                    schedule, aux)
+                    schedule, aux, sectors)
 
 
 def build_axle(seed: int = 0, preset_name: str = "mti1", laps: int = 1, updates: tuple[str, ...] = (),
@@ -282,21 +287,21 @@ class AxleScenario:
 
 
 def build_named(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps: int = 1,
-                duration: float | None = None, route: str = "field", rotation_hz: float | None = None
-                ) -> Scenario | AxleScenario:
+                duration: float | None = None, route: str = "field", rotation_hz: float | None = None,
+                sectors: int = 1) -> Scenario | AxleScenario:
     """:func:`build`, or for the ``rear-axle`` mount both wheels (:func:`build_axle`); ``duration``
     (s) the static record's (300 s when None), or where the field drive is cut (None: its end);
-    ``route`` and ``rotation_hz`` as :func:`build` takes them."""
+    ``route``, ``rotation_hz`` and ``sectors`` as :func:`build` takes them."""
     if mount == AXLE_MOUNT:
-        if kind != "field" or route != "field" or rotation_hz is not None:
+        if kind != "field" or route != "field" or rotation_hz is not None or sectors != 1:
             raise UsageError("the rear-axle mount is a field scenario, on the field route, its wheels "
-                             "turned by the car")
+                             "turned by the car, one increment a revolution")
         return AxleScenario(*build_axle(seed, preset_name, laps, drive_s=duration))
     if kind == "field":
         return build(kind, mount, seed, preset_name, laps, drive_s=duration, route=route,
-                     rotation_hz=rotation_hz)
+                     rotation_hz=rotation_hz, sectors=sectors)
     return build(kind, mount, seed, preset_name, laps, 300.0 if duration is None else duration,
-                 route=route, rotation_hz=rotation_hz)
+                 route=route, rotation_hz=rotation_hz, sectors=sectors)
 
 
 def stall_timeout(rev_s: float | None) -> float:

@@ -274,6 +274,9 @@ WEAVE_SPEED = 30 * KMH  #: m/s
 WEAVE_HZ = 0.5  #: weaves a second at that speed: one a revolution of the paper's 0.5 rev/s platform
 WEAVE_AMPLITUDE = 0.5  #: m, lateral: about 0.5 g at the weave's peaks
 WEAVES_PER_LAP = 30  #: a minute of weaving
+#: s at rest before the drive: the levelling's 9 s (:data:`rotmod.sim.scenario.ALIGN_S`) after a
+#: 0.5 rev/s platform's first index pulse, in whole revolutions, with no motion in them
+WEAVE_REST_S = 14.0
 WEAVE_NODES = 16  #: curvature nodes a weave (the clothoids follow the sine between them)
 
 
@@ -300,14 +303,15 @@ def weave_route(laps: int = 1, site: tuple[float, float, float] = DEFAULT_SITE) 
     """A level road at 30 km/h with a sinusoidal weave at 0.5 Hz, about 0.5 m to either side (about
     0.5 g lateral at its peaks): a manoeuvre faster than a 0.5 rev/s module's revolutions.
 
-    10 s at rest heading east, 80 m to reach the speed and 20 m on, :data:`WEAVES_PER_LAP` weaves
-    a lap (``laps`` of them, one after the other), 20 m and 80 m to stop, and 10 s at rest.
+    :data:`WEAVE_REST_S` at rest heading east, 80 m to reach the speed and 20 m on,
+    :data:`WEAVES_PER_LAP` weaves a lap (``laps`` of them, one after the other), 20 m and 80 m to
+    stop, and 10 s at rest.
     """
     lead = 100.0
     weave = _weave_curvature(WEAVES_PER_LAP * laps)
     segs = [(lead, 0.0, 0.0)] + weave + [(lead, 0.0, 0.0)]
     total = sum(seg[0] for seg in segs)
-    p = _MotionPlanner().wait(10.0).to(lead - 20.0, WEAVE_SPEED).to(total - lead + 20.0, WEAVE_SPEED)
+    p = _MotionPlanner().wait(WEAVE_REST_S).to(lead - 20.0, WEAVE_SPEED).to(total - lead + 20.0, WEAVE_SPEED)
     p.to(total, 0.0).wait(10.0)
     return GroundTrajectory(*site, np.pi / 2, segs, p.rows, name=f"weave-{laps}lap")
 
