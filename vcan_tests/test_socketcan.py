@@ -125,7 +125,8 @@ def test_a_candump_capture_decodes_with_cantools_every_frame(drive):
                          capture_output=True, text=True, check=True).stdout
     decoded = [ln for ln in out.splitlines() if "::" in ln]
     assert len(decoded) == len(frames) and "Unknown frame id" not in out
-    assert sum("ROTMOD_SECTOR_" in ln for ln in decoded) > 400  # the sectors' frames, decoded by name
+    names = [ln.rstrip("(") for ln in out.splitlines() if ln.endswith("(")]  # each frame's message name
+    assert len(names) == len(frames) and sum(n.startswith("ROTMOD_SECTOR_") for n in names) > 400
 
 
 def test_a_canplayer_replay_navigates_as_the_log_does(drive):
