@@ -21,14 +21,21 @@ from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
+from dbc.increment_codec import KEY_MODULO
 from host_stack.decode import Decoded
-from rotmod.revolution.sectors import Sectors, vehicle_rotation
+from rotmod.revolution.sectors import Sectors, compose_sectors, vehicle_rotation
 from rotmod.types import TWO_PI, Increment
 
 SECTOR_FRAMES = ("ROTMOD_SECTOR_ROT", "ROTMOD_SECTOR_VEL", "ROTMOD_SECTOR_TIME")
-KEY_MODULO = 256
+
+
+def _values(part: dict[str, Decoded]) -> tuple[NDArray, NDArray]:
+    """A sector's rotation (rad, its turn off) and velocity increment (m/s), mount frame at its start."""
+    return (np.array([part["ROTMOD_SECTOR_ROT"].value(f"DTheta{a}") for a in "XYZ"]),
+            np.array([part["ROTMOD_SECTOR_VEL"].value(f"Dv{a}") for a in "XYZ"]))
 
 
 @dataclass
@@ -70,11 +77,10 @@ class SectorCollector:
             return None
         self._live = {seq: (number, end)}
         turn = sense * TWO_PI / n
-        rot = [part["ROTMOD_SECTOR_ROT"].value(f"DTheta{a}") for a in "XYZ"]
+        rot, dv = _values(part)
+        rot[2] += turn
         return Increment(seq=seq, t0=start, t1=end, turn=turn, angle1=angle0 + (number + 1) * turn,
-                         dtheta_m=np.array([rot[0], rot[1], rot[2] + turn]),
-                         dv_m=np.array([part["ROTMOD_SECTOR_VEL"].value(f"Dv{a}") for a in "XYZ"]),
-                         sector=number)
+                         dtheta_m=rot, dv_m=dv, sector=number)
 
     def take(self, inc: Increment, merged: int) -> Sectors | None:
         """The sectors of ``inc`` (just assembled, ``merged`` increments spanned), or None."""
@@ -107,25 +113,23 @@ class SectorCollector:
                 or any(int(t.raw["Clipped"]) or int(t.value("Sectors")) != n for t in times)
                 or np.any(np.diff(offsets) <= 0.0) or offsets[0] <= 0.0 or offsets[-1] >= inc.duration):
             return None
-        rot = np.array([[p["ROTMOD_SECTOR_ROT"].value(f"DTheta{a}") for a in "XYZ"] for p in parts])
-        dv = np.array([[p["ROTMOD_SECTOR_VEL"].value(f"Dv{a}") for a in "XYZ"] for p in parts])
+        rot, dv = (np.array(v) for v in zip(*map(_values, parts)))
         sense = 1.0 if inc.turn >= 0.0 else -1.0
         turn = np.full(len(parts), sense * TWO_PI / n)
-        # the last sector: what the increment's exact totals leave after the others
-        prefix = Rotation.identity()
-        v = np.zeros(3)
-        for r, d in zip(rot, dv):
-            v += prefix.apply(d)
-            prefix = prefix * Rotation.from_rotvec(r)
-        whole = Rotation.from_rotvec(vehicle_rotation(inc.dtheta_m, inc.turn))
-        last_rot = (prefix.inv() * whole).as_rotvec()
-        last_dv = prefix.inv().apply(np.asarray(inc.dv_m) - v)
-        turn = np.append(turn, inc.turn - turn.sum())
-        t1 = np.append(inc.t0 + offsets, inc.t1)
-        angle0 = inc.angle1 - inc.turn
-        rot = np.vstack([rot, last_rot])
         rot[:, 2] += turn
-        return Sectors(np.concatenate([[inc.t0], t1[:-1]]), t1, turn, angle0 + np.cumsum(turn), rot,
+        t1 = inc.t0 + offsets
+        angle0 = inc.angle1 - inc.turn
+        first = Sectors(np.concatenate([[inc.t0], t1[:-1]]), t1, turn, angle0 + np.cumsum(turn), rot, dv)
+        # the last sector: what the increment's exact totals leave after the others
+        before_th, before_dv = compose_sectors(first)
+        before = Rotation.from_rotvec(vehicle_rotation(before_th, turn.sum()))
+        whole = Rotation.from_rotvec(vehicle_rotation(inc.dtheta_m, inc.turn))
+        last_turn = inc.turn - turn.sum()
+        last_rot = (before.inv() * whole).as_rotvec()
+        last_rot[2] += last_turn
+        last_dv = before.inv().apply(np.asarray(inc.dv_m) - before_dv)
+        return Sectors(np.append(first.t0, t1[-1]), np.append(t1, inc.t1), np.append(turn, last_turn),
+                       np.append(first.angle1, inc.angle1), np.vstack([rot, last_rot]),
                        np.vstack([dv, last_dv]))
 
 
