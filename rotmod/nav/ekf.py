@@ -202,6 +202,7 @@ class ErrorStateFilter:
         self._P = np.diag(sig**2)
         self._F = np.eye(N)
         self._K = np.zeros((3, N - BG.start))  #: the attitude rows' factor in :meth:`predict`
+        self._velocity_h = False  #: whether ``_F``'s velocity rows hold a gyro error's map
         q = np.zeros(N)
         q[VEL], q[ATT] = s.accel_noise**2, s.gyro_noise**2
         q[BG], q[BA] = s.gyro_bias_walk**2, s.accel_bias_walk**2
@@ -251,14 +252,18 @@ class ErrorStateFilter:
             P[k, k] = sd * sd
 
     def predict(self, duration: float, dv_n: NDArray, c_nm: NDArray, gyro_h: NDArray, accel_h: NDArray,
-                turn: float, on_wheel: bool) -> None:
+                turn: float, on_wheel: bool, turn_h: NDArray | None = None,
+                velocity_h: tuple[NDArray, NDArray] | None = None) -> None:
         """Propagate over one increment.
 
         ``dv_n`` the increment's velocity change from specific force, NED (m/s);
         ``c_nm`` mount to NED; ``gyro_h``, ``accel_h`` the 3 x 3 maps of sensor-frame
         biases to the mount-frame increment per second (``blockdiag(M, 1)``; the gyro's
         cross-axis rows zero where the attitude was held); ``turn`` (rad);
-        ``on_wheel`` keeps the radius state (it only drifts otherwise).
+        ``on_wheel`` keeps the radius state (it only drifts otherwise); ``turn_h`` the map of the
+        per-turn errors (spin tilt, axis scale) where it is not ``gyro_h``, ``velocity_h`` the maps of
+        the rate and the per-turn errors to the velocity change where they reach it
+        (:class:`rotmod.nav.sector_path.ErrorMaps`).
         """
         T = duration
         F = self._F
@@ -279,6 +284,20 @@ class ErrorStateFilter:
         K[0, 0] = K[1, 1] = K[2, 2] = T
         K[2, SCALE - BG.start] = K[0, SPIN.start - BG.start] = K[1, SPIN.start + 1 - BG.start] = turn
         F[ATT, BG.start:] = c_nm @ (gyro_h @ K)
+        if turn_h is not None:
+            F[ATT, SCALE] = c_nm @ turn_h[:, 2] * turn
+            F[ATT, SPIN] = c_nm @ turn_h[:, :2] * turn
+        if velocity_h is not None:  # a velocity error: -C_nm times the map (its pinned row zero)
+            rate, per_turn = velocity_h
+            k = 2 if self.hold else 3
+            F[3:3 + k, BG] = -(c_nm @ rate)[:k]
+            per_turn = -(c_nm @ per_turn)[:k]
+            F[3:3 + k, SCALE] = per_turn[:, 2]
+            F[3:3 + k, SPIN] = per_turn[:, :2]
+            self._velocity_h = True
+        elif self._velocity_h:  # these entries are zero otherwise
+            F[VEL, BG] = F[VEL, SCALE] = F[VEL, SPIN] = 0.0
+            self._velocity_h = False
         q = self._q_rate * T if on_wheel else self._q_rate_fixed * T
         if self.joint is not None:  # the cross-covariance with the other filters: F on this block's rows
             J, b = self.joint.P, self.block

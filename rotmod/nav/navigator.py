@@ -56,7 +56,15 @@ from rotmod.nav.ekf import (
 from rotmod.nav.gnss_aiding import GnssAiding
 from rotmod.nav.imu_presets import preset_settings
 from rotmod.nav.policy import MountPolicy
-from rotmod.nav.sector_path import SectorPath, sector_path, sector_states
+from rotmod.nav.sector_path import (
+    ErrorMaps,
+    SectorPath,
+    error_maps,
+    increment_maps,
+    levelling_increments,
+    sector_path,
+    sector_states,
+)
 from rotmod.nav.strapdown import Strapdown
 from rotmod.reorientation import SEQUENCES
 from rotmod.revolution.sectors import Sectors
@@ -176,8 +184,17 @@ class RevolutionNavigator:
         held = self.policy.holds(inc)
         c_nm = self.sins.C @ self._c_bm
         w_frame = self.frame_rotation_m(c_nm)  # the navigation frame's rotation, mount axes, rad/s
+        maps = None
         if kf is not None:
-            bias_h = sensor_to_mount(inc.angle1 - turn, turn)
+            bias_h = turn_h = sensor_to_mount(inc.angle1 - turn, turn)
+            per_turn = np.array([self.spin_tilt[0], self.spin_tilt[1], self.axis_scale])
+            if duration > 0.0 and self.policy.platform:
+                if inc.sectors is not None:  # the mount's rotation within it too
+                    maps = error_maps(inc.sectors)
+                    bias_h, turn_h = maps.rotation, maps.rotation_turn
+                else:
+                    maps = increment_maps(inc.angle1 - turn, turn, duration, dv, bias_h)
+                dv -= maps.velocity @ self.gyro_bias + maps.velocity_turn @ per_turn
             dv -= bias_h @ self.accel_bias * duration
         if self.closure is not None:
             raw = float(dtheta[2])
@@ -189,8 +206,10 @@ class RevolutionNavigator:
         if kf is not None:
             # the biases over the duration, and the spin axis's tilt and the axis scale over the turn
             # (bias_h's third row and column are the axis's own: M m turn on x, y and s turn on z)
-            per_turn = np.array([self.spin_tilt[0], self.spin_tilt[1], self.axis_scale])
-            dtheta -= bias_h @ (self.gyro_bias * duration + per_turn * turn)
+            if turn_h is bias_h:
+                dtheta -= bias_h @ (self.gyro_bias * duration + per_turn * turn)
+            else:  # from the sectors: a rate and an error per turn of the sensor about its axis differ
+                dtheta -= bias_h @ (self.gyro_bias * duration) + turn_h @ (per_turn * turn)
             vehicle_xy = dtheta[:2].copy()  # the vehicle's cross-axis rotation, biases taken off
             still_residual = dtheta - w_frame * duration
             still_residual[2] -= turn
@@ -220,7 +239,7 @@ class RevolutionNavigator:
         if inc.merged > 1 and self.policy.rolled(inc):
             self._span_rolled(lat0, lon0, c0, turn)
         if kf is not None:
-            self._predict(inc, c_nm, dv, bias_h, held)
+            self._predict(inc, c_nm, dv, bias_h, held, turn_h, maps)
             self._aid(inc, bias_h, still_residual, v0, vehicle_xy)
         if self.closure is not None and inc.end_pulse:
             self._close_chain()
@@ -251,9 +270,12 @@ class RevolutionNavigator:
             state.p_horizontal = self.filter.P[:2, :2].copy()
         return state
 
-    def _predict(self, inc: Increment, c_nm: NDArray, dv: NDArray, bias_h: NDArray, held: bool) -> None:
+    def _predict(self, inc: Increment, c_nm: NDArray, dv: NDArray, bias_h: NDArray, held: bool,
+                 turn_h: NDArray, maps: ErrorMaps | None) -> None:
         """The filter over ``inc``: ``dv`` its velocity increment (mount frame, biases off),
-        ``bias_h`` the sensor-to-mount bias map, ``held`` the cross-axis attitude held."""
+        ``bias_h`` and ``turn_h`` the sensor-to-mount maps of a rate and of a per-turn error,
+        ``maps`` all of them on a motor-turned platform (:class:`rotmod.nav.sector_path.ErrorMaps`),
+        ``held`` the cross-axis attitude held."""
         kf, duration, turn = self.filter, inc.duration, inc.turn
         assert kf is not None
         if inc.end_pulse and not self._pulse_seen:
@@ -264,10 +286,12 @@ class RevolutionNavigator:
                 axle_n = c_nm[:, 2]
                 kf.P[ATT, ATT] += np.outer(axle_n, axle_n) * self.settings.start_angle**2
         gyro_h = bias_h
-        if held:
+        if held:  # a wheel's (whose per-turn map is its rate's)
             gyro_h = bias_h.copy()
             gyro_h[:2] = 0.0  # the held attitude was not integrated
-        kf.predict(duration, c_nm @ dv, c_nm, gyro_h, bias_h, turn, self.policy.standstill_hold)
+        velocity_h = None if maps is None else (maps.velocity, maps.velocity_turn)
+        kf.predict(duration, c_nm @ dv, c_nm, gyro_h, bias_h, turn, self.policy.standstill_hold,
+                   None if turn_h is bias_h else turn_h, velocity_h)
         if inc.merged > 1:
             # composed to first order only, and without its sensor-frame sums: the tilt, which
             # gravity shows to the odometry and the NHC, may be off by more (not the heading,
@@ -549,7 +573,11 @@ class LevelledNavigator:
         cfg = self.cfg
         n = self._levelling_count()
         th = np.array([s.dtheta_m - np.array([0.0, 0.0, s.turn]) for s in self.buffer[:n]])
-        dv = np.array([s.dv_m for s in self.buffer[:n]])
+        levelled = self.buffer[:n]
+        # where the filter corrects each velocity change for the gyros' biases (a motor-turned platform's)
+        # it is levelled on so; elsewhere the levelling's tilt takes up what they make of it at rest
+        corrected = cfg.policy.filtering and cfg.policy.platform
+        dv = levelling_increments(levelled) if corrected else np.array([s.dv_m for s in levelled])
         c_nb = align(self.c_bm.apply(th), self.c_bm.apply(dv), cfg.heading)
         st = NavState(self.buffer[0].t0, cfg.lat, cfg.lon, cfg.alt, np.zeros(3), c_nb)
         self.nav = RevolutionNavigator(st, self.c_bm, cfg.policy, cfg.vertical, cfg=cfg,

@@ -53,6 +53,9 @@ class MountPolicy:
     stationary: bool = False  #: the vehicle never moves (a turntable test)
     updates: frozenset[str] = frozenset()  #: the filter's updates this mount can take
     index_sensor: bool = True  #: revolutions end at an index sensor's pulses (False: encoder-less)
+    #: a motor-turned platform: its gyros' cross-axis errors are taken off its velocity changes too
+    #: (:class:`rotmod.nav.sector_path.ErrorMaps`)
+    platform: bool = False
 
     @classmethod
     def for_mount(cls, mount: Mount, closure: bool = True, stationary: bool = False,
@@ -64,7 +67,8 @@ class MountPolicy:
             allowed -= {"odometry", "zupt"}
         return cls(closure=closure and mount.rotating and index_sensor, standstill_hold=mount.is_wheel,
                    calibrate_at_rest_only=mount.kind == "vertical", stationary=stationary,
-                   updates=frozenset(allowed), index_sensor=index_sensor)
+                   updates=frozenset(allowed), index_sensor=index_sensor,
+                   platform=mount.rotating and not mount.is_wheel)
 
     @property
     def filtering(self) -> bool:

@@ -2,7 +2,9 @@
 
 Holds :class:`SectorPath` (the mount's rotation, velocity change and displacement at each sector's
 end, in the mount frame at the increment's start) and :func:`sector_states` (the navigation states
-at those ends from the state at the start).
+at those ends from the state at the start); and :class:`ErrorMaps`, how constant sensor-frame gyro
+errors reach a motor-turned platform's increment (:func:`increment_maps` from the whole increment,
+:func:`error_maps` from its sectors, :func:`levelling_increments` the velocity changes to level on).
 
 Over a whole revolution the increment itself is exact and its errors fixed in the sensor frame
 cancel; within it they do not: a constant sensor-frame bias ``b`` reaches a piece that turned from
@@ -24,13 +26,14 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation
 
 from rotmod import earth
 from rotmod.frames import cumulative_product
 from rotmod.nav.ekf import sensor_to_mount
 from rotmod.revolution.sectors import Sectors, vehicle_rotation
-from rotmod.types import NavState
+from rotmod.types import Increment, NavState
 
 
 @dataclass
@@ -48,6 +51,175 @@ class SectorPath:
     def scroll(self) -> NDArray:
         """The increment's double integral less its trapezoid ``v T / 2`` (m, mount frame at the start)."""
         return self.displacement[-1] - 0.5 * self.velocity[-1] * self.t[-1]
+
+
+SUBSTEPS = 8  #: steps a piece is divided into where :func:`error_maps` follows the mount's turn within it
+
+
+def _turn_maps(angle0: NDArray, turn: NDArray) -> NDArray:
+    """:func:`rotmod.nav.ekf.sensor_to_mount` of many pieces at once, (..., 3, 3)."""
+    a1 = angle0 + turn
+    small = np.abs(turn) < 1e-9
+    safe = np.where(small, 1.0, turn)
+    ds = np.where(small, np.cos(angle0), (np.sin(a1) - np.sin(angle0)) / safe)
+    dc = np.where(small, -np.sin(angle0), (np.cos(a1) - np.cos(angle0)) / safe)
+    out = np.zeros((*np.shape(angle0), 3, 3))
+    out[..., 0, 0] = out[..., 1, 1] = ds
+    out[..., 0, 1], out[..., 1, 0] = dc, -dc
+    out[..., 2, 2] = 1.0
+    return out
+
+
+def mean_wobble(angle0: NDArray, turn: NDArray, duration: NDArray) -> NDArray:
+    """The mean over a piece of how far a constant sensor-frame rate has turned the frame so far:
+    ``(1/T) int_0^T int_0^t Rz(phi(s)) ds dt`` (s; (..., 3, 3), the piece's start frame), ``phi``
+    turning uniformly from ``angle0`` by ``turn`` (rad) over ``duration`` ``T`` (s): the tilt a
+    rate ``b`` gives on average to the frame the piece's velocity change is summed in, per unit
+    ``b`` (:func:`error_maps`). Arrays of pieces at once."""
+    angle0, turn, duration = np.broadcast_arrays(*(np.asarray(x, dtype=float)
+                                                   for x in (angle0, turn, duration)))
+    small = np.abs(turn) < 1e-4
+    safe = np.where(small, 1.0, turn)
+    c0, s0, c1, s1 = np.cos(angle0), np.sin(angle0), np.cos(angle0 + turn), np.sin(angle0 + turn)
+    k = duration / safe
+    # (T / tau) [(C(phi_1) - C(phi_0)) / tau - S(phi_0)]: S = [[sin, cos], [-cos, sin]] integrates
+    # Rz, C = [[-cos, sin], [-sin, -cos]] integrates S; for a small turn (T / 2) Rz(phi_0 + tau / 3)
+    a = np.where(small, 0.5 * duration * np.cos(angle0 + turn / 3.0), k * ((c0 - c1) / safe - s0))
+    b = np.where(small, -0.5 * duration * np.sin(angle0 + turn / 3.0), k * ((s1 - s0) / safe - c0))
+    out = np.zeros((*angle0.shape, 3, 3))
+    out[..., 0, 0] = out[..., 1, 1] = a
+    out[..., 0, 1], out[..., 1, 0] = b, -b
+    out[..., 2, 2] = 0.5 * duration
+    return out
+
+
+@dataclass(frozen=True)
+class ErrorMaps:
+    """How constant sensor-frame gyro errors reach an increment, mount frame at its start.
+
+    A rate ``b`` (rad/s) adds ``rotation b T`` to its rotation (``T`` its duration) and
+    ``velocity b`` to its velocity change; a spin tilt and axis scale ``m`` (rad/rad) add
+    ``rotation_turn m turn`` and ``velocity_turn m``. The velocity change is summed in the frame
+    the gyros integrate, which such an error turns on its way round: over a revolution turned
+    uniformly the frame's mean tilt is ``b`` over the rate, fixed in the mount frame (at rest, a
+    tilt the levelling would take for the vehicle's: :func:`levelling_increments`).
+    :func:`increment_maps` gives them for a whole increment, :func:`error_maps` from its pieces."""
+
+    rotation: NDArray  #: 3 x 3, per second of a sensor-frame rate
+    rotation_turn: NDArray  #: 3 x 3, per rad of turn of a per-turn error
+    velocity: NDArray  #: 3 x 3, m/s per rad/s
+    velocity_turn: NDArray  #: 3 x 3, m/s per rad/rad
+
+
+def increment_maps(angle0: float, turn: float, duration: float, dv_m: NDArray,
+                   rotation: NDArray | None = None) -> ErrorMaps:
+    """:class:`ErrorMaps` of an increment turned uniformly from ``angle0`` by ``turn`` (rad) over
+    ``duration`` (s), its velocity change ``dv_m`` (m/s) taken as uniform over it; ``rotation`` its
+    :func:`rotmod.nav.ekf.sensor_to_mount` where the caller has it. In scalars: every increment."""
+    if abs(turn) < 1e-4:
+        a = 0.5 * duration * math.cos(angle0 + turn / 3.0)
+        b = -0.5 * duration * math.sin(angle0 + turn / 3.0)
+    else:  # mean_wobble's
+        c0, s0, a1 = math.cos(angle0), math.sin(angle0), angle0 + turn
+        k = duration / turn
+        a = k * ((c0 - math.cos(a1)) / turn - s0)
+        b = k * ((math.sin(a1) - s0) / turn - c0)
+    x, y, z = float(dv_m[0]), float(dv_m[1]), float(dv_m[2])
+    # -[dv x] W with W = [[a, b, 0], [-b, a, 0], 0] (the axis's own column zero: _cross_axes)
+    velocity = np.array([[-z * b, z * a, 0.0], [-z * a, -z * b, 0.0], [y * a + x * b, y * b - x * a, 0.0]])
+    if rotation is None:
+        rotation = sensor_to_mount(angle0, turn)
+    return ErrorMaps(rotation, rotation, velocity, velocity * (turn / duration))
+
+
+def _cross_axes(velocity_map: NDArray) -> NDArray:
+    """A velocity map with the axis's own column zero: the axis gyro's error is closure's (not a
+    filter state), and turns the frame about the axis by ``b T / 2`` on average, fixed in the mount
+    frame: a tilt the levelling takes up, as it did before."""
+    velocity_map[:, 2] = 0.0
+    return velocity_map
+
+
+def maps_of(inc: Increment) -> ErrorMaps:
+    """:class:`ErrorMaps` of an increment: from its sectors where it has them, else as a whole."""
+    if inc.sectors is not None:
+        return error_maps(inc.sectors)
+    return increment_maps(inc.angle1 - inc.turn, inc.turn, inc.duration, inc.dv_m)
+
+
+def levelling_increments(incs: list[Increment]) -> NDArray:
+    """The velocity changes (m/s, (n, 3), mount frame) of increments at rest to level on, each less
+    what the gyros' cross-axis bias made of it (:class:`ErrorMaps`): that bias from the increments'
+    own sensor-frame sums, over those that turned whole revolutions (there the modulation takes
+    the vehicle's rotation out of the sums, and the spin tilt acts as a bias would). Without such
+    increments, or without sums, as they are."""
+    dv = np.array([x.dv_m for x in incs], dtype=float)
+    whole = [k for k, x in enumerate(incs) if abs(x.turn) >= 2.0 * math.pi - 1e-6 and x.duration > 0.0
+             and np.isfinite(x.sum_dtheta_s[:2]).all()]
+    if not whole:
+        return dv
+    b = np.zeros(3)
+    b[:2] = sum(np.asarray(incs[k].sum_dtheta_s[:2], dtype=float) for k in whole) / sum(incs[k].duration
+                                                                                         for k in whole)
+    for k, x in enumerate(incs):
+        if x.duration > 0.0:
+            dv[k] -= maps_of(x).velocity @ b
+    return dv
+
+
+def error_maps(s: Sectors) -> ErrorMaps:
+    """:class:`ErrorMaps` of the pieces ``s``.
+
+    Over a revolution the modulation cancels a constant sensor-frame error only where the mount
+    did not rotate meanwhile: a vehicle that yaws at the revolution's own frequency (a weave, one a
+    revolution) rectifies it, which the whole increment's ``M`` cannot show. Here the sensor's
+    angle in the frame at the start is its turn (uniform within a piece) plus the mount's own
+    rotation about the axis, interpolated between the pieces' ends by a cubic spline, in
+    :data:`SUBSTEPS` steps a piece; the mount's rotation across the axis is carried halfway
+    through each piece. In the velocity change the frame's tilt so far meets each step's share of
+    its piece's velocity change (``-[dv x] W``)."""
+    dt = np.asarray(s.t1 - s.t0, dtype=float)
+    turn = np.asarray(s.turn, dtype=float)
+    angle0 = np.asarray(s.angle1, dtype=float) - turn
+    own = vehicle_rotation(s.dtheta_m, turn)
+    prefix = cumulative_product(Rotation.from_rotvec(own))
+    start = Rotation.concatenate([Rotation.identity(), prefix])[:-1]
+    before = start.as_matrix().reshape(-1, 3, 3)
+    across = own.copy()
+    across[:, 2] = 0.0
+    halfway = (start * Rotation.from_rotvec(0.5 * across)).as_matrix().reshape(-1, 3, 3)
+    ends = np.concatenate([[0.0], np.cumsum(dt)])
+    about_axis = np.concatenate([[0.0], np.cumsum(own[:, 2])])
+    spline = CubicSpline(ends, about_axis) if len(dt) > 2 else None
+    frac = np.arange(SUBSTEPS + 1) / SUBSTEPS
+    t = ends[:-1, None] + dt[:, None] * frac
+    yaw = (spline(t) if spline is not None else np.interp(t, ends, about_axis)) - about_axis[:-1, None]
+    angle = angle0[:, None] + turn[:, None] * frac + yaw  # the sensor's, in the piece's start frame
+    a0, swept = angle[:, :-1], np.diff(angle, axis=1)
+    step = np.repeat(dt[:, None] / SUBSTEPS, SUBSTEPS, axis=1)
+    carried = (halfway[:, None] @ _turn_maps(a0, swept)).reshape(-1, 3, 3)
+    local = (halfway[:, None] @ mean_wobble(a0, swept, step)).reshape(-1, 3, 3)
+    step, swept = step.ravel(), swept.ravel()
+    dv0 = np.einsum("kij,kj->ki", before, np.asarray(s.dv_m, dtype=float))  # in the frame at the start
+    dv_step = np.repeat(dv0 / SUBSTEPS, SUBSTEPS, axis=0)
+    T, whole = float(dt.sum()), float(turn.sum())
+    out = []
+    for weight in (step, swept):  # a rate, and an error per turn of the sensor about its axis
+        share = carried * weight[:, None, None]
+        wobble = np.cumsum(share, axis=0) - share + local * (weight / step)[:, None, None]  # each step's mean
+        out.append(-np.einsum("kij,kjl->il", _skew_stack(dv_step), wobble))
+    velocity, velocity_turn = _cross_axes(out[0]), _cross_axes(out[1])
+    return ErrorMaps(np.einsum("kij,k->ij", carried, step) / T,
+                     np.einsum("kij,k->ij", carried, swept) / whole if abs(whole) > 1e-9 else carried[0],
+                     velocity, velocity_turn)
+
+
+def _skew_stack(v: NDArray) -> NDArray:
+    """``[v x]`` of each row of ``v`` (n, 3): (n, 3, 3)."""
+    out = np.zeros((len(v), 3, 3))
+    out[:, 0, 1], out[:, 0, 2], out[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
+    out[:, 1, 0], out[:, 2, 0], out[:, 2, 1] = v[:, 2], -v[:, 1], v[:, 0]
+    return out
 
 
 def sector_path(s: Sectors, t0: float, gyro_bias: NDArray, accel_bias: NDArray,
