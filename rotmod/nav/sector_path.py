@@ -26,7 +26,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation
 
 from rotmod import earth
@@ -174,7 +173,7 @@ def error_maps(s: Sectors) -> ErrorMaps:
     did not rotate meanwhile: a vehicle that yaws at the revolution's own frequency (a weave, one a
     revolution) rectifies it, which the whole increment's ``M`` cannot show. Here the sensor's
     angle in the frame at the start is its turn (uniform within a piece) plus the mount's own
-    rotation about the axis, interpolated between the pieces' ends by a cubic spline, in
+    rotation about the axis, its rate interpolated between the pieces (:func:`_within`), in
     :data:`SUBSTEPS` steps a piece; the mount's rotation across the axis is carried halfway
     through each piece. In the velocity change the frame's tilt so far meets each step's share of
     its piece's velocity change (``-[dv x] W``)."""
@@ -182,23 +181,21 @@ def error_maps(s: Sectors) -> ErrorMaps:
     turn = np.asarray(s.turn, dtype=float)
     angle0 = np.asarray(s.angle1, dtype=float) - turn
     own = vehicle_rotation(s.dtheta_m, turn)
-    prefix = cumulative_product(Rotation.from_rotvec(own))
-    start = Rotation.concatenate([Rotation.identity(), prefix])[:-1]
-    before = start.as_matrix().reshape(-1, 3, 3)
     across = own.copy()
     across[:, 2] = 0.0
-    halfway = (start * Rotation.from_rotvec(0.5 * across)).as_matrix().reshape(-1, 3, 3)
-    ends = np.concatenate([[0.0], np.cumsum(dt)])
-    about_axis = np.concatenate([[0.0], np.cumsum(own[:, 2])])
-    spline = CubicSpline(ends, about_axis) if len(dt) > 2 else None
+    each = Rotation.from_rotvec(np.concatenate([own, 0.5 * across])).as_matrix().reshape(2, -1, 3, 3)
+    before = np.empty_like(each[0])  # the mount frame at each piece's start (a few pieces: products in turn)
+    before[0] = np.eye(3)
+    for k in range(1, len(dt)):
+        before[k] = before[k - 1] @ each[0, k - 1]
+    halfway = before @ each[1]
     frac = np.arange(SUBSTEPS + 1) / SUBSTEPS
-    t = ends[:-1, None] + dt[:, None] * frac
-    yaw = (spline(t) if spline is not None else np.interp(t, ends, about_axis)) - about_axis[:-1, None]
-    angle = angle0[:, None] + turn[:, None] * frac + yaw  # the sensor's, in the piece's start frame
+    angle = angle0[:, None] + turn[:, None] * frac + _within(own[:, 2], dt, frac)  # the sensor's, in the
+    # piece's start frame
     a0, swept = angle[:, :-1], np.diff(angle, axis=1)
     step = np.repeat(dt[:, None] / SUBSTEPS, SUBSTEPS, axis=1)
-    carried = (halfway[:, None] @ _turn_maps(a0, swept)).reshape(-1, 3, 3)
-    local = (halfway[:, None] @ mean_wobble(a0, swept, step)).reshape(-1, 3, 3)
+    carried = np.einsum("kij,knjl->knil", halfway, _turn_maps(a0, swept)).reshape(-1, 3, 3)
+    local = np.einsum("kij,knjl->knil", halfway, mean_wobble(a0, swept, step)).reshape(-1, 3, 3)
     step, swept = step.ravel(), swept.ravel()
     dv0 = np.einsum("kij,kj->ki", before, np.asarray(s.dv_m, dtype=float))  # in the frame at the start
     dv_step = np.repeat(dv0 / SUBSTEPS, SUBSTEPS, axis=0)
@@ -212,6 +209,24 @@ def error_maps(s: Sectors) -> ErrorMaps:
     return ErrorMaps(np.einsum("kij,k->ij", carried, step) / T,
                      np.einsum("kij,k->ij", carried, swept) / whole if abs(whole) > 1e-9 else carried[0],
                      velocity, velocity_turn)
+
+
+def _within(about: NDArray, dt: NDArray, frac: NDArray) -> NDArray:
+    """The mount's rotation about the axis within each piece at fractions ``frac`` of it (rad,
+    (m, len(frac))), from each piece's whole ``about`` (rad) over ``dt`` (s): a cubic in each piece
+    that keeps its whole exact and takes at either end the rate there, interpolated to fourth order
+    from the pieces' mean rates (``(7 (r_k + r_k+1) - r_k-1 - r_k+2) / 12``, the pieces beyond the
+    ends extrapolated linearly)."""
+    rate = about / dt
+    if len(rate) < 2:
+        return about[:, None] * frac
+    d0, d1 = rate[1] - rate[0], rate[-1] - rate[-2]
+    r = np.concatenate([[rate[0] - 2.0 * d0, rate[0] - d0], rate, [rate[-1] + d1, rate[-1] + 2.0 * d1]])
+    ends = (7.0 * (r[1:-2] + r[2:-1]) - r[:-3] - r[3:]) / 12.0  # at the pieces' m + 1 ends
+    s0, s1 = ends[:-1] * dt, ends[1:] * dt  # rad per piece: the slopes in f
+    a, c = 0.5 * (s0 - s1), about - 0.5 * (s0 + s1)
+    f = frac[None, :]
+    return about[:, None] * f + a[:, None] * f * (1.0 - f) + c[:, None] * f * (1.0 - f) * (2.0 * f - 1.0)
 
 
 def _skew_stack(v: NDArray) -> NDArray:
