@@ -190,8 +190,10 @@ def error_maps(s: Sectors) -> ErrorMaps:
         before[k] = before[k - 1] @ each[0, k - 1]
     halfway = before @ each[1]
     frac = np.arange(SUBSTEPS + 1) / SUBSTEPS
-    angle = angle0[:, None] + turn[:, None] * frac + _within(own[:, 2], dt, frac)  # the sensor's, in the
-    # piece's start frame
+    # the sensor's angle in each piece's start frame: its rotation about the axis there is the turn and
+    # the mount's own, smooth in time where each alone is not (a sector's angles are estimates, which
+    # share a revolution's turn out among its sectors unevenly)
+    angle = angle0[:, None] + _within(turn + own[:, 2], dt, frac)
     a0, swept = angle[:, :-1], np.diff(angle, axis=1)
     step = np.repeat(dt[:, None] / SUBSTEPS, SUBSTEPS, axis=1)
     carried = np.einsum("kij,knjl->knil", halfway, _turn_maps(a0, swept)).reshape(-1, 3, 3)
