@@ -172,8 +172,8 @@ def error_maps(s: Sectors) -> ErrorMaps:
     Over a revolution the modulation cancels a constant sensor-frame error only where the mount
     did not rotate meanwhile: a vehicle that yaws at the revolution's own frequency (a weave, one a
     revolution) rectifies it, which the whole increment's ``M`` cannot show. Here the sensor's
-    angle in the frame at the start is its turn (uniform within a piece) plus the mount's own
-    rotation about the axis, its rate interpolated between the pieces (:func:`_within`), in
+    angle in each piece's start frame follows its whole rotation about the axis there (the turn
+    and the mount's own), its rate interpolated between the pieces (:func:`_within`), in
     :data:`SUBSTEPS` steps a piece; the mount's rotation across the axis is carried halfway
     through each piece. In the velocity change the frame's tilt so far meets each step's share of
     its piece's velocity change (``-[dv x] W``)."""
@@ -214,7 +214,7 @@ def error_maps(s: Sectors) -> ErrorMaps:
 
 
 def _within(about: NDArray, dt: NDArray, frac: NDArray) -> NDArray:
-    """The mount's rotation about the axis within each piece at fractions ``frac`` of it (rad,
+    """A rotation about the axis within each piece at fractions ``frac`` of it (rad,
     (m, len(frac))), from each piece's whole ``about`` (rad) over ``dt`` (s): a cubic in each piece
     that keeps its whole exact and takes at either end the rate there, interpolated to fourth order
     from the pieces' mean rates (``(7 (r_k + r_k+1) - r_k-1 - r_k+2) / 12``, the pieces beyond the
