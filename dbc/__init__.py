@@ -85,6 +85,10 @@ class E2EEncoder:
                              for m in layout.template_messages()})
         self._counter: dict[int, int] = {}
 
+    def frame_id(self, name: str) -> int:
+        """The identifier message ``name`` goes out under."""
+        return self._id[name]
+
     def encode(self, name: str, values: dict, scaling: bool = True) -> tuple[int, bytearray]:
         """``(frame_id, data)`` of message ``name`` with the next alive counter and its CRC."""
         msg, frame_id = self._msg[name], self._id[name]

@@ -1,6 +1,6 @@
 """Bus layouts: several modules on one bus, each module's frames derived from its node-id.
 
-The shipped ``rotmod.dbc`` is the template: the one-module layout, node 33. A module's fifteen
+The shipped ``rotmod.dbc`` is the template: the one-module layout, node 33. A module's sixteen
 frames sit in a block of sixteen identifiers whose base follows from its node-id, as CANopen
 derives a COB-ID from one (docs/network.md, "Several modules on one bus"):
 

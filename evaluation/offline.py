@@ -30,14 +30,16 @@ def host_setup(log: Path | None, say: Callable[[str], None], gnss: str | None = 
 
 
 def navigate_log(log: str | Path, out: str | Path, say: Callable[[str], None] = lambda _line: None,
-                 workers: int | None = None, **options) -> tuple[HostRun, Reference | None]:
+                 workers: int | None = None, key: bytes | None = None, **options
+                 ) -> tuple[HostRun, Reference | None]:
     """Navigate the log file ``log`` into the folder ``out`` (``report.json``, ``nav.csv``,
     ``track.gpx``, ``nav.png``); returns the run and the reference it was scored against.
 
-    ``options`` are :func:`host_setup`'s; ``workers`` :func:`run_host`'s (1: the front end in this
+    ``options`` are :func:`host_setup`'s; ``workers`` and ``key`` (the modules' 128-bit key: only
+    authenticated increments navigated) :func:`run_host`'s (``workers`` 1: the front end in this
     process, as a task of a process pool must). Ctrl-C ends the run with its outputs valid."""
     log_file = LogFile(Path(log))  # a missing file or an unknown format named before anything runs
     cfg, ref, fixes, axle = host_setup(log_file.path, say, **options)
     run = run_host(log_file, cfg, out, ref, fixes=fixes, keep_records=False, stop_on_interrupt=True,
-                   node=options.get("node"), axle=axle, workers=workers)
+                   node=options.get("node"), axle=axle, workers=workers, key=key)
     return run, ref

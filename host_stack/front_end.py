@@ -1,7 +1,8 @@
 """The host's front end: received frames in, checked increments out, everything counted.
 
 Holds :class:`FrontEnd` (decode and check each frame, count the unreadable lines, the
-index pulses and the status frames, assemble each module's increments), :class:`LogFile` (a log
+index pulses and the status frames, given the modules' key pass on only the frames it
+authenticates (:mod:`host_stack.authenticate`), assemble each module's increments), :class:`LogFile` (a log
 file as the input of a run, which can be read in another process) and
 :func:`worker_batches` (the front end over a log in a worker process, its increments
 handed over in batches). The front end is half the host's work on a log; on a machine
@@ -21,7 +22,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import dbc
+from dbc import layout
 from host_stack.assemble import IncrementAssembler
+from host_stack.authenticate import IncrementVerifier
 from host_stack.columns import FrameColumns, read_columns
 from host_stack.decode import Decoded, FrameDecoder
 from host_stack.receive import LOG_FORMATS, Received, Unreadable, read_log
@@ -47,9 +50,11 @@ Tagged = tuple[int, Increment, float]
 class FrontEnd:
     """Decoder, one assembler a module navigated, and the counters of what was not a navigation frame.
 
-    One module is navigated (``node``; None: the first heard) unless ``fuse`` names several: then
-    their increments come out together, each on its module's clock. Other modules' frames are
-    counted, not assembled.
+    One module is navigated (``node``; None: the first heard, with a ``key`` the first
+    authenticated) unless ``fuse`` names several: then their increments come out together, each on
+    its module's clock. Other modules' frames are counted, not assembled. With ``key`` (the
+    modules' 128-bit key) a module's increment and sector frames are assembled only once
+    authenticated.
     """
 
     decoder: FrameDecoder = field(default_factory=lambda: FrameDecoder(list(MODULE_FRAMES)))
@@ -61,11 +66,16 @@ class FrontEnd:
     fuse: tuple[int, ...] = ()  #: the modules navigated together, by node-id (empty: one, ``node``)
     modules: Counter[int] = field(default_factory=Counter)  #: frames accepted, by module node-id
     assemblers: dict[int, IncrementAssembler] = field(default_factory=dict)  #: by node-id
+    key: bytes | None = None  #: the modules' key (None: frames taken unauthenticated)
+    verifiers: dict[int, IncrementVerifier] = field(default_factory=dict)  #: by node-id, with a key
+    auth_counts: dict[int, Counter[str]] = field(default_factory=dict)  #: by node-id: what they rejected
 
     @property
     def counts(self) -> Counter[str]:
-        """What the assemblers counted, summed over the modules navigated."""
-        return sum((a.counts for a in self.assemblers.values()), Counter())
+        """What the assemblers counted, summed over the modules navigated, and their verifiers."""
+        navigated = self.fuse or ((self.node,) if self.node is not None else tuple(self.auth_counts))
+        return sum((a.counts for a in self.assemblers.values()), Counter()) + \
+            sum((self.auth_counts[n] for n in navigated if n in self.auth_counts), Counter())
 
     def take(self, item: Received | Unreadable) -> list[Tagged]:
         """One received item; the increments it completes (in order, often none), with their module."""
@@ -99,21 +109,36 @@ class FrontEnd:
         elif node != self.node:
             if self.node is not None:
                 return []
-            self.node = node
+            if self.key is None:
+                self.node = node
         if frame.name == "ROTMOD_STATUS":
             self.status_frames += 1
             return []
         if frame.name == "ROTMOD_INDEX_PULSE":
             self.pulses += 1
             return []
+        frames = [frame] if self.key is None else self._verifier(node).add(frame)
+        if not frames:
+            return []
+        if self.node is None and not self.fuse:
+            self.node = node  # the first module whose frames are authenticated
         assembler = self.assemblers.get(node)
         if assembler is None:
             assembler = self.assemblers[node] = IncrementAssembler()
-        incs = assembler.add(frame)
-        return [(node, inc, frame.t) for inc in incs]
+        return [(node, inc, f.t) for f in frames for inc in assembler.add(f)]
+
+    def _verifier(self, node: int) -> IncrementVerifier:
+        v = self.verifiers.get(node)
+        if v is None:
+            counts = self.auth_counts.setdefault(node, Counter())
+            auth_id = layout.module_frame_id(node, dbc.database().get_message_by_name("ROTMOD_AUTH").frame_id)
+            v = self.verifiers[node] = IncrementVerifier(self.key, auth_id, self.decoder.pack, counts)
+        return v
 
     def finish(self) -> list[Tagged]:
         """The increments still held at the end of the input."""
+        for v in self.verifiers.values():
+            v.finish()
         return [(node, inc, math.inf) for node, a in self.assemblers.items() for inc in a.finish()]
 
     def counters(self) -> dict:
@@ -123,7 +148,7 @@ class FrontEnd:
                 "examples": d.examples, "counts": {n: a.counts for n, a in self.assemblers.items()},
                 "unreadable": self.unreadable, "unreadable_count": self.unreadable_count,
                 "status_frames": self.status_frames, "pulses": self.pulses, "node": self.node,
-                "modules": self.modules}
+                "modules": self.modules, "auth_counts": self.auth_counts}
 
     def take_counters(self, c: dict) -> None:
         """Another front end's :meth:`counters` as this one's (the worker's, in the parent)."""
@@ -133,7 +158,7 @@ class FrontEnd:
         self.assemblers = {n: IncrementAssembler(counts=k) for n, k in c["counts"].items()}
         self.unreadable, self.unreadable_count = c["unreadable"], c["unreadable_count"]
         self.status_frames, self.pulses = c["status_frames"], c["pulses"]
-        self.node, self.modules = c["node"], c["modules"]
+        self.node, self.modules, self.auth_counts = c["node"], c["modules"], c["auth_counts"]
 
     def batches(self, items: Iterable[Received | Unreadable]) -> Iterator[list[Tagged]]:
         """``items`` through the front end, in this process: each item's increments, then the rest."""
@@ -184,11 +209,11 @@ def _unwire(nodes: list[int], incs: Increments, rx: list[float]) -> list[Tagged]
     return list(zip(nodes, incs, rx))
 
 
-def _worker(path: Path, conn, batch: int, node: int | None, fuse: tuple[int, ...]) -> None:
+def _worker(path: Path, conn, batch: int, node: int | None, fuse: tuple[int, ...], key: bytes | None) -> None:
     """The front end over the log at ``path``: ``(increments, counters)`` down ``conn`` per batch
     (:meth:`FrontEnd.counters`, for the report), then None; ``("error", text)`` on a failure."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to act on: it ends this
-    front = FrontEnd(node=node, fuse=fuse)
+    front = FrontEnd(node=node, fuse=fuse, key=key)
     try:
         buf: list[Tagged] = []
         size = min(16, batch)  # the first batches small: the navigation starts at once
@@ -215,10 +240,11 @@ def _widen(conn, size: int = PIPE_BYTES) -> None:
             fcntl.fcntl(conn.fileno(), fcntl.F_SETPIPE_SZ, size)
 
 
-def worker_batches(log: LogFile, batch: int = BATCH, node: int | None = None,
-                   fuse: tuple[int, ...] = ()) -> Iterator[tuple[list[Tagged], dict]]:
-    """The front end over ``log`` (module ``node``'s frames, or ``fuse``'s, as :class:`FrontEnd`
-    takes them) in a worker process: ``(increments, its counters so far)`` per batch.
+def worker_batches(log: LogFile, batch: int = BATCH, node: int | None = None, fuse: tuple[int, ...] = (),
+                   key: bytes | None = None) -> Iterator[tuple[list[Tagged], dict]]:
+    """The front end over ``log`` (module ``node``'s frames, or ``fuse``'s, authenticated under
+    ``key`` when given, as :class:`FrontEnd` takes them) in a worker process: ``(increments, its
+    counters so far)`` per batch.
 
     The worker reads ahead while the caller navigates. A failure in it is raised here as
     ``RuntimeError`` with its traceback; closing the generator early (an interrupt) ends it.
@@ -227,7 +253,7 @@ def worker_batches(log: LogFile, batch: int = BATCH, node: int | None = None,
     ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
     parent, child = ctx.Pipe(duplex=False)
     _widen(parent)
-    proc = ctx.Process(target=_worker, args=(log.path, child, batch, node, fuse), daemon=True)
+    proc = ctx.Process(target=_worker, args=(log.path, child, batch, node, fuse, key), daemon=True)
     proc.start()
     child.close()
     try:

@@ -23,6 +23,7 @@ import numpy as np
 
 import dbc
 from dbc import layout
+from host_stack.authenticate import REASONS as AUTH_REJECTIONS
 from host_stack.axle_host import AxleHostNavigator, AxleModules
 from host_stack.front_end import MODULE_FRAMES, FrontEnd, LogFile, worker_batches
 from host_stack.navigate import HostNavigator, NavRecord
@@ -58,6 +59,7 @@ INCREMENT_DROPS = ("duplicate_increment", "late_frame", "incomplete_increment", 
 #: what the sector collector counts (:mod:`host_stack.sectors`): increments navigated whole because their
 #: sectors were not all there or not usable, and sectors' frames left without their increment
 SECTOR_DROPS = ("sectors_dropped", "incomplete_sector")
+UNAUTHENTICATED_NOTE = "increments not authenticated (no --key): any node on the bus could have sent them"
 
 
 @dataclass
@@ -88,7 +90,8 @@ class HostRun:
             if self.front.unreadable_count:  # the first unreadable line says why, with its place
                 return 1, f"{self.front.unreadable[0]}; no usable increment found"
             return 1, f"{source}: no usable increment found"
-        rejected = int(sum(self.front.decoder.rejected.values()))
+        rejected = int(sum(self.front.decoder.rejected.values())) + \
+            sum(self.front.counts.get(r, 0) for r in AUTH_REJECTIONS)
         if strict and (rejected or self.front.unreadable_count):
             return 3, (f"strict: {source}: {rejected} frame(s) rejected, {self.front.unreadable_count} "
                        "unreadable line(s) or record(s) (report.json counts them by reason)")
@@ -126,6 +129,10 @@ class HostRun:
             # frames accepted by module node-id, and the module navigated
             "modules": {str(n): int(k) for n, k in sorted(f.modules.items())},
             "module_navigated": f.node if not f.fuse else list(f.fuse),
+            # SecOC: with a key, frames rejected after the decoder's checks, by reason
+            "authentication": {"authenticated": True,
+                               "frames_rejected": {r: int(counts.get(r, 0)) for r in AUTH_REJECTIONS}}
+            if f.key is not None else {"authenticated": False, "note": UNAUTHENTICATED_NOTE},
         }
         sector_drops = {k: int(counts[k]) for k in SECTOR_DROPS if counts.get(k)}
         if sector_drops:
@@ -152,7 +159,7 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
              report_every: int = 200, on_record: Callable[[NavRecord], None] | None = None,
              fixes: Iterable[PositionFix] = (), keep_records: bool = True, stop_on_interrupt: bool = False,
              live: dict | None = None, workers: int | None = None, node: int | None = None,
-             axle: AxleModules | None = None) -> HostRun:
+             axle: AxleModules | None = None, key: bytes | None = None) -> HostRun:
     """Decode, check, assemble and navigate ``items``; write the outputs as it goes.
 
     ``fixes`` are GNSS positions (module time), used while ``cfg`` says (``gnss`` among
@@ -165,16 +172,18 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
     the machine has two cores) its front end runs in a worker process; 1 keeps it in this one.
     ``node`` the module navigated (its node-id; None: the first heard), the others' frames counted;
     ``axle`` two modules navigated as the wheels of one axle instead (:mod:`host_stack.axle_host`;
-    ``cfg`` then unused).
+    ``cfg`` then unused). ``key`` the modules' 128-bit key: their increments are navigated only
+    once authenticated (:mod:`host_stack.authenticate`; None: not authenticated, and the report says so).
     """
     navigator = HostNavigator(cfg, fixes) if axle is None else AxleHostNavigator(axle, fixes)
     fuse = axle.fuse if axle is not None else ()
-    run = HostRun(FrontEnd(node=node, fuse=fuse), navigator=navigator, live=live if live is not None else {})
+    run = HostRun(FrontEnd(node=node, fuse=fuse, key=key), navigator=navigator,
+                  live=live if live is not None else {})
     if workers is None:
         workers = 2 if (os.cpu_count() or 1) >= 2 else 1
     if isinstance(items, LogFile) and workers > 1:
         def batches() -> Iterator[list]:
-            for incs, counters in worker_batches(items, node=node, fuse=fuse):
+            for incs, counters in worker_batches(items, node=node, fuse=fuse, key=key):
                 run.front.take_counters(counters)
                 yield incs
         source: Iterator[list] = batches()

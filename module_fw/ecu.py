@@ -10,6 +10,9 @@ integrated axis gyro completes a turn (:class:`rotmod.revolution.encoderless_ind
 the WID recordings need it. Stall: without a pulse for ``stall_timeout`` s flagged
 partial increments go out every ``stall_timeout`` s, marked ``Stopped`` when the
 module holds the angle (standstill), and the status says ``stalled`` or ``stopped``.
+
+Given a key (:mod:`dbc.secoc`), each increment's frames and each sector's are followed by their
+authenticator frame (``ROTMOD_AUTH``), over the frames as sent (the sums' only when sent).
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ import numpy as np
 
 import dbc
 from dbc import layout
+from dbc.secoc import INCREMENT_PART
 from module_fw.encoder import FrameEncoder
 from module_fw.sources import Event, Pulse
 from rotmod.reorientation import Reorientation
@@ -75,9 +79,12 @@ class EcuConfig:
 class ModuleEcu:
     """Turns sample and pulse events into the module's CAN frames."""
 
-    def __init__(self, config: EcuConfig = EcuConfig(), boot: int = 0) -> None:
+    def __init__(self, config: EcuConfig = EcuConfig(), boot: int = 0, key: bytes | None = None,
+                 key_boot: int = 0) -> None:
+        """``boot`` is the module's boot count; ``key`` its 128-bit key (None: frames not
+        authenticated) and ``key_boot`` its boots since that key was provisioned."""
         self.cfg = config
-        self.encoder = FrameEncoder(boot, config.node_id)
+        self.encoder = FrameEncoder(boot, config.node_id, key, key_boot)
         self.stream: RevolutionStream | None = None
         #: the main IMU into the rotating frame across its turns (a reoriented module)
         self.front = None if config.reorientation is None else ReorientedStream(config.reorientation)
@@ -170,9 +177,15 @@ class ModuleEcu:
             tg.pop(0)
 
     def _increment_frames(self, inc: Increment, t: float) -> Iterator[can.Message]:
-        for msg in self.encoder.increment(inc, t):
-            if self.cfg.sensor_sums or msg.arbitration_id not in self._sum_ids:
-                yield msg
+        frames = [m for m in self.encoder.increment(inc, t)
+                  if self.cfg.sensor_sums or m.arbitration_id not in self._sum_ids]
+        yield from self._authenticated(frames, inc.seq, INCREMENT_PART, t)
+
+    def _authenticated(self, frames: list[can.Message], seq: int, part: int, t: float) -> list[can.Message]:
+        """``frames`` and, given a key, their authenticator after them."""
+        if self.encoder.auth is not None:
+            frames.append(self.encoder.authenticate(frames, seq, part, t))
+        return frames
 
     def _sector_frames(self, upto: float, t: float) -> Iterator[can.Message]:
         """The frames of the sectors ended, of increments up to sequence number ``upto``."""
@@ -181,7 +194,8 @@ class ModuleEcu:
             piece, n = self._sectors.pop(0)
             if piece.sector == 0:
                 self._sector_start = piece.t0
-            yield from self.encoder.sector(piece, n, self._sector_start, t)
+            yield from self._authenticated(self.encoder.sector(piece, n, self._sector_start, t),
+                                           piece.seq, piece.sector, t)
 
     def _emit(self, new: list[Increment], t: float) -> Iterator[can.Message]:
         """The frames of increments completed by module time ``t`` (s), each after its sectors."""

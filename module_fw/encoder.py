@@ -3,7 +3,8 @@
 Holds :class:`FrameEncoder`: the increment frames through :class:`dbc.increment_codec.IncrementCodec`
 (running totals, so a lost frame loses no increment), a sector's three frames, the
 index-pulse and status frames, every frame with its alive counter and CRC (AUTOSAR E2E profile 1,
-:mod:`dbc`). Module states are named in :data:`STATE`, the DBC's value table of
+:mod:`dbc`), and given a key the authenticator of an increment's or a sector's frames
+(:mod:`dbc.secoc`). Module states are named in :data:`STATE`, the DBC's value table of
 ``ROTMOD_STATUS.State``.
 """
 
@@ -14,6 +15,7 @@ import numpy as np
 
 import dbc
 from dbc.increment_codec import KEY_MODULO, IncrementCodec, module_time_us
+from dbc.secoc import Authenticator, Freshness
 from rotmod.revolution.sectors import vehicle_rotation
 from rotmod.types import Increment
 
@@ -35,8 +37,12 @@ def _range(name: str, signal: str) -> tuple[float, float]:
 class FrameEncoder:
     """Builds the module's frames; keeps the running totals and the alive counters."""
 
-    def __init__(self, boot: int = 0, node: int | None = None) -> None:
+    def __init__(self, boot: int = 0, node: int | None = None, key: bytes | None = None,
+                 key_boot: int = 0) -> None:
         self.boot = boot  #: the module's boot count: the increment frames carry it (modulo 8)
+        #: the authenticator under the module's key (None: no key, no authenticator frames)
+        self.auth = None if key is None else Authenticator(key)
+        self.key_boot = key_boot  #: boots since the key was provisioned: the freshness value's high part
         self._e2e = dbc.E2EEncoder(node)  #: node-id: the identifiers its frames go under
         self.codec = IncrementCodec()
         self._theta = np.zeros(3)  # exact running totals, rad and m/s
@@ -74,6 +80,15 @@ class FrameEncoder:
         values["ROTMOD_SECTOR_TIME"] = {"RevSeq": piece.seq % KEY_MODULO, "Sectors": sectors,
                                         "EndOffset": round((piece.t1 - start) * 1e6), "Clipped": int(clipped)}
         return [self._frame(name, {"Sector": piece.sector, **v}, t_send) for name, v in values.items()]
+
+    def authenticate(self, frames: list[can.Message], seq: int, part: int, t_send: float) -> can.Message:
+        """The ``ROTMOD_AUTH`` frame of ``frames`` (an increment's as sent, ``part``
+        :data:`dbc.secoc.INCREMENT_PART`, or sector ``part``'s), of increment ``seq``."""
+        fv = Freshness(self.key_boot, seq, part)
+        covered = ((m.arbitration_id, bytes(m.data)) for m in frames)
+        mac = self.auth.mac(self._e2e.frame_id("ROTMOD_AUTH"), fv, covered)
+        return self._frame("ROTMOD_AUTH", {"Part": part, "RevSeq": seq % KEY_MODULO,
+                                           "FreshnessBoot": self.key_boot, "Mac": mac}, t_send, False)
 
     def pulse(self, t: float, direction: int, period: float | None, from_gyro: bool) -> can.Message:
         """The index-pulse frame for a pulse at ``t`` (s)."""

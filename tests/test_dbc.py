@@ -15,7 +15,7 @@ CANOPEN_FUNCTIONS = (0x080, 0x180, 0x200, 0x280, 0x300, 0x380, 0x400, 0x480, 0x5
 
 def test_loads_strictly_in_cantools_and_in_canmatrix():
     db = cantools.database.load_file(str(dbc.DBC_PATH), strict=True)
-    assert len(db.messages) == 21
+    assert len(db.messages) == 22
     import canmatrix.formats
 
     cm = canmatrix.formats.loadp_flat(str(dbc.DBC_PATH))

@@ -39,7 +39,7 @@ def test_every_layout_is_clear_of_canopen_and_unique_in_identifiers_and_data_ids
     db = cantools.database.load_string(layout.dbc_text(nodes), strict=True)
     ids = [m.frame_id for m in db.messages]
     data_ids = [int(m.dbc.attributes["E2EDataId"].value) for m in db.messages]
-    assert len(set(ids)) == len(ids) == 15 * len(nodes) + 6
+    assert len(set(ids)) == len(ids) == 16 * len(nodes) + 6
     assert len(set(data_ids)) == len(data_ids)
     assert not set(ids) & CANOPEN_RESERVED
     assert all(not m.is_extended_frame and m.length == 8 for m in db.messages)
