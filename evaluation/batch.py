@@ -15,6 +15,7 @@ task runs: a separate cluster's workers must see the same paths.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import os
 import time
@@ -41,6 +42,7 @@ class LogTask:
     log: Path  #: absolute
     name: str  #: its path relative to its input (a file given itself: its name)
     out: Path  #: ``DIR/<name>``
+    key: bytes | None = None  #: the modules' key: only authenticated increments navigated (``--key``)
 
 
 def _is_log(path: Path) -> bool:
@@ -113,7 +115,7 @@ def navigate_one(task: LogTask) -> dict:
     task.out.mkdir(parents=True, exist_ok=True)
     (task.out / ROW_FILE).unlink(missing_ok=True)
     try:
-        run, ref = navigate_log(task.log, task.out, workers=1)  # a Dask worker has no children
+        run, ref = navigate_log(task.log, task.out, workers=1, key=task.key)  # a Dask worker has no children
     except Exception as e:  # the log's own problem (bad file, no scenario): its row says what
         text = " ".join(str(e).split()) or type(e).__name__
         row = _row(task, None, "failed", text, time.perf_counter() - t0)
@@ -121,7 +123,8 @@ def navigate_one(task: LogTask) -> dict:
         report = run.report(ref)
         navigated = float(path_length(*run.track.arrays()[1:])[-1]) if len(run.track) else None
         code, line = run.outcome(str(task.log))
-        status = "failed" if code else ("damaged" if report["frames_rejected_total"] else "ok")
+        refused = sum(report["authentication"].get("frames_rejected", {}).values())
+        status = "failed" if code else ("damaged" if report["frames_rejected_total"] or refused else "ok")
         row = _row(task, report, status, line if code else "", time.perf_counter() - t0, navigated)
     write_json(task.out / ROW_FILE, {"row": row, "log": _stamp(task.log)})
     return row
@@ -184,17 +187,18 @@ def progress_bar(done: int, total: int, failed: int, elapsed: float, width: int 
 
 def run_batch(inputs: Sequence[str | Path], out: str | Path, workers: int | None = None,
               scheduler: str | None = None, force: bool = False,
-              progress: Callable[[str], None] | None = None) -> list[dict]:
+              progress: Callable[[str], None] | None = None, key: bytes | None = None) -> list[dict]:
     """Navigate every log of ``inputs`` on Dask; returns the summary's rows (sorted by path).
 
     ``scheduler`` an existing cluster's address (``tcp://HOST:PORT``); else a ``LocalCluster`` of
     ``workers`` processes (one per core by default), one thread each. ``force`` runs logs whose
-    outputs are complete again. ``progress`` hears the progress bar's line as it changes."""
+    outputs are complete again. ``progress`` hears the progress bar's line as it changes. ``key``
+    the modules' key (``--key``): each log's increments navigated only once authenticated."""
     from dask.distributed import Client, LocalCluster, as_completed
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    tasks = find_logs(inputs, out)
+    tasks = [dataclasses.replace(t, key=key) for t in find_logs(inputs, out)]
     if not tasks:
         raise ValueError(f"no log in {', '.join(map(str, inputs))} (suffixes {', '.join(SUFFIXES)})")
     summary = SummaryWriter(out)

@@ -120,6 +120,12 @@ class ModuleMaster:
 
         self._sdo(write, f"set {var.name!r} to {value}")
 
+    def provision_key(self, key: bytes) -> None:
+        """Write the 128-bit authentication key (0x200A; the module takes it in PRE-OPERATIONAL only,
+        stores it and never gives it back)."""
+        var = self.variable("Authentication key")
+        self._sdo(lambda: self.node.sdo.download(var.index, var.subindex, bytes(key)), "provision the key")
+
     def save(self) -> None:
         self._sdo(lambda: setattr(self.node.sdo[0x1010][1], "raw", Signature.SAVE), "save")
 
@@ -172,7 +178,7 @@ class ModuleMaster:
         return events
 
 
-ACTIONS = ("scan", "get", "set", "save", "restore", "nmt", "watch", "lss")  #: what ``rotmod config`` does
+ACTIONS = ("scan", "get", "set", "save", "restore", "nmt", "watch", "lss", "key")  #: ``rotmod config``'s
 #: what ``get`` shows when no parameter is named
 DEFAULT_GET = ("Rotation rate setpoint", "Operating mode", "Stall timeout", "Producer heartbeat time",
                "Measured rotation rate", "Revolution count", "Module state")
@@ -205,6 +211,18 @@ def run_action(master: ModuleMaster, action: str, names: list[str], duration: fl
         period = master.get("Producer heartbeat time") / 1000.0
         return [f"{t:7.2f} s heartbeat {ev}" + (f" (over {3 * period:.2f} s)" if ev == "missing" else "")
                 for t, ev in master.watch_heartbeat(duration, period)], True
+    if action == "key":
+        from dbc.secoc import load_key
+
+        if len(names) != 1:
+            raise ConfigError("key needs the key file (32 hex digits)")
+        try:
+            key = load_key(names[0])
+        except (OSError, ValueError) as e:
+            raise ConfigError(str(e)) from None
+        master.provision_key(key)
+        return [f"key provisioned; Authentication state = {master.get('Authentication state')} "
+                "(1: authenticated from the next start)"], True
     if action == "lss":
         from host_stack.lss_master import LssRequestError, lss_action
 

@@ -55,14 +55,15 @@ class RecordedDrive:
                 f"{self.defects.summary()}", f"wrote {self.log}", f"wrote {self.scenario}"]
 
 
-def write_recorded_drive(rec: Recording, out: str | Path, wheel_radius: float = 0.3, imu: str | None = None
-                         ) -> RecordedDrive:
+def write_recorded_drive(rec: Recording, out: str | Path, wheel_radius: float = 0.3, imu: str | None = None,
+                         key: bytes | None = None) -> RecordedDrive:
     """``rec`` as ``out/module.log`` (candump) and ``out/scenario.json``; ``wheel_radius`` (m) and
-    ``imu`` (a :data:`rotmod.nav.imu_presets.HOST_PRESETS` name) go to the host's configuration."""
+    ``imu`` (a :data:`rotmod.nav.imu_presets.HOST_PRESETS` name) go to the host's configuration;
+    ``key`` the module's (its frames then authenticated)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     side = wheel_side(rec)
-    frames = recorded_traffic(rec, Mount(kind=side))
+    frames = recorded_traffic(rec, Mount(kind=side), key=key)
     n = candump.write_log(frames, out / "module.log")
     cfg = NavConfig(mount=side, index_sensor=False, align_s=levelling_period(rec), wheel_radius=wheel_radius,
                     imu=imu)
@@ -93,11 +94,13 @@ def _on_the_bus(frames: Iterator[can.Message], shift: float) -> Iterator[can.Mes
 
 def write_recorded_axle(recs: list[Recording], out: str | Path, wheel_radius: float = 0.3,
                         imu: str | None = None, nodes: tuple[int, int] = (34, 33), track: float = 1.5,
-                        bus_shift: tuple[float, float] = (0.0, 0.0)) -> RecordedAxle:
+                        bus_shift: tuple[float, float] = (0.0, 0.0), key: bytes | None = None
+                        ) -> RecordedAxle:
     """Two wheel recordings of one axle (their sides found from the data: one left, one right) as
     two encoder-less modules on one bus, ``nodes`` (left, right): ``out/module.log`` with both
     modules' frames, each stamped on the bus's clock (its module time plus its ``bus_shift``, s:
-    where its clock stood against the bus's), and ``out/scenario.json`` with the axle (``track``, m)."""
+    where its clock stood against the bus's), and ``out/scenario.json`` with the axle (``track``, m);
+    ``key`` the modules' (their frames then authenticated)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     by_side = {wheel_side(r).removeprefix("wheel-"): r for r in recs}
@@ -106,7 +109,7 @@ def write_recorded_axle(recs: list[Recording], out: str | Path, wheel_radius: fl
                          "one way)")
     sides = ("left", "right")
     node = dict(zip(sides, nodes, strict=True))
-    streams = [_on_the_bus(recorded_traffic(by_side[s], Mount(kind=f"wheel-{s}"), node[s]), shift)
+    streams = [_on_the_bus(recorded_traffic(by_side[s], Mount(kind=f"wheel-{s}"), node[s], key), shift)
                for s, shift in zip(sides, bus_shift, strict=True)]
     n = candump.write_log(heapq.merge(*streams, key=lambda m: m.timestamp), out / "module.log")
     cfgs = {s: NavConfig(mount=f"wheel-{s}", index_sensor=False, align_s=levelling_period(by_side[s]),

@@ -99,9 +99,10 @@ def wheel_side(rec: Recording) -> str:
     return "wheel-right" if turned < 0 else "wheel-left"
 
 
-def recorded_traffic(rec: Recording, mount: Mount, node_id: int = TEMPLATE_NODE) -> Iterator[can.Message]:
+def recorded_traffic(rec: Recording, mount: Mount, node_id: int = TEMPLATE_NODE, key: bytes | None = None
+                     ) -> Iterator[can.Message]:
     """The module's frames for a wheel recording, stamped in module time, under ``node_id``'s
-    identifiers.
+    identifiers (authenticated under ``key`` when given).
 
     Each piece (the record cut at a gap or a changed rate) is what a module whose samples stopped
     would send: its increments up to the last sample, then a restart (the next boot count) with
@@ -121,12 +122,13 @@ def recorded_traffic(rec: Recording, mount: Mount, node_id: int = TEMPLATE_NODE)
         cfg = EcuConfig(sample_rate_hz=rec.piece_rate(a, b), index="axis_gyro", stall_timeout=STALL_S,
                         start_angle=angle, node_id=node_id)
         pieces.append((samples, cfg, boot))
-    return _pieces_frames(pieces)
+    return _pieces_frames(pieces, key)
 
 
-def _pieces_frames(pieces: list[tuple[list[Sample], EcuConfig, int]]) -> Iterator[can.Message]:
+def _pieces_frames(pieces: list[tuple[list[Sample], EcuConfig, int]], key: bytes | None
+                   ) -> Iterator[can.Message]:
     for samples, cfg, boot in pieces:
-        ecu = ModuleEcu(cfg, boot)
+        ecu = ModuleEcu(cfg, boot, key, key_boot=boot)
         yield from ecu.run(iter(samples))
         if boot < len(pieces) - 1:  # the samples stop here: what the module has goes out
             yield from ecu.finish()

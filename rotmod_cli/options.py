@@ -104,6 +104,12 @@ def _host(p: argparse.ArgumentParser) -> None:
          ("--node", MODULE_NODE, None, "the one module navigated, its node-id (default: the first heard)"),
          ("--axle", AXLE, None, "LEFT,RIGHT: one axle's two modules fused (default: a scenario file's)"),
          ("--track", LENGTH, None, "the axle's track, m"), ("--strict", bool, False, STRICT))
+    _key(p, "only increments authenticated under it are navigated")
+
+
+def _key(p: argparse.ArgumentParser, what: str) -> None:
+    p.add_argument("--key", default=None, metavar="FILE",
+                   help=f"the modules' 128-bit key, a file of 32 hex digits: {what} (docs/network.md)")
 
 
 def _bus(p: argparse.ArgumentParser) -> None:
@@ -125,6 +131,7 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario(p)
     _add(p, ("--out", folder, "out/simulate", "output folder"),
          ("--log-format", vocab.LOG_FORMATS, "log", "the module log's format: candump, asc, blf, mf4, ..."))
+    _key(p, "the module authenticates its increments under it")
     p = sub.add_parser("record", help="a wheel IMU file (a CSV through a layout, or WID's) as a module log")
     p.add_argument("file")
     _add(p, ("--format", ("csv", "wid"), "csv", "csv: through --layout; wid: a WID IMUk.csv"),
@@ -141,6 +148,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add(p, ("--out", folder, "out/batch", "output folder"), ("--scheduler", str, None, "tcp://HOST:PORT"),
          ("--workers", number(int, 1, 512), None, "local worker processes (default: one per core)"),
          ("--force", bool, False, "run again logs with complete outputs"), ("--strict", bool, False, STRICT))
+    _key(p, "only increments authenticated under it are navigated")
     p = sub.add_parser("ecu", help="the module ECU live on a bus, a CANopen node")
     _scenario(p)
     _bus(p)
@@ -148,6 +156,7 @@ def build_parser() -> argparse.ArgumentParser:
          ("--node-id", ECU_NODE, None, "CANopen node-id, 33 to 38 (default 33; 255: none, LSS gives one)"),
          ("--store", str, "out/ecu/parameters.json", "file 'rotmod config save' stores to"),
          ("--wait-for-nmt", bool, False, "pre-operational until NMT start"))
+    _key(p, "provisioned into the module's store (replacing one stored), its increments authenticated")
     p = sub.add_parser("host", help="the host live on a bus")
     _host(p)
     _bus(p)
@@ -158,9 +167,10 @@ def build_parser() -> argparse.ArgumentParser:
               "module node-ids, comma-separated (33 to 38)"),
          ("--out", str, None, "DBC file to write (default: standard output)"))
     p = sub.add_parser("config", help="CANopen configuration of the module (scan, get, set, save, ...)")
-    p.add_argument("action", choices=["scan", "get", "set", "save", "restore", "nmt", "watch", "lss"])
+    p.add_argument("action", choices=["scan", "get", "set", "save", "restore", "nmt", "watch", "lss", "key"])
     p.add_argument("names", nargs="*", help="get: names; set: name value; nmt: start|stop|preop|reset [all]; "
-                   "lss: SERIAL NODE-ID (none: the modules without a node-id)")
+                   "lss: SERIAL NODE-ID (none: the modules without a node-id); key: FILE (32 hex digits, "
+                   "in PRE-OPERATIONAL)")
     _bus(p)
     _add(p, ("--node-id", NODE_ID, None, "default: the DBC's CANopenNodeId"),
          ("--timeout", number(float, 0.0, 60.0, lo_open=True), 0.5, "SDO and LSS answer timeout, s"),
@@ -193,6 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
          ("--clock-offset", number(float, -1e6, 1e6), None, "the IMU/GNSS clock offset when known, s"),
          ("--imu", vocab.IMU_PRESETS, "xsens-dot", "filter preset"), ("--strict", bool, False, STRICT),
          ("--out", folder, "out/wid", "output folder"))
+    _key(p, "the recorded modules authenticate their increments, the host verifies them")
     return parser
 
 

@@ -402,3 +402,93 @@ def test_sectors_per_revolution_are_configured_over_canopen_and_change_at_the_ne
     args = ["--interface", "virtual", "--channel", channel]
     assert main(["config", "set", "sectors per revolution", "17", *args]) == 1
     assert "value too high" in capsys.readouterr().err
+
+
+def test_the_key_is_provisioned_in_pre_operational_only_never_read_back_and_authenticates(tmp_path):
+    """0x200A in PRE-OPERATIONAL: stored, write-only (0x06010001 on a read), refused once
+    OPERATIONAL (0x08000022); the module then restarts under it, its increments authenticated (the
+    host's verifier takes every one); the same key stored again keeps its boots (fresh values)."""
+    from dbc.secoc import load_key
+    from host_stack.front_end import FrontEnd
+    from host_stack.receive import Received
+
+    channel = "co-key"
+    dev_bus, host_bus, spy = (can.Bus(interface="virtual", channel=channel) for _ in range(3))
+    master = ModuleMaster(host_bus)
+    device = ModuleDevice(dev_bus, tmp_path / "store.json", realtime=False)  # stepped here, no loop
+    key_file = tmp_path / "module.key"
+    key_file.write_text("000102030405060708090a0b0c0d0e0f\n")
+    try:
+        device.boot()
+        device.step(0.5)
+        assert master.get("Authentication state") == 0
+        assert main(["config", "key", str(key_file), "--interface", "virtual", "--channel", channel]) == 0
+        with pytest.raises(ConfigError, match="0x06010001"):
+            master.get("Authentication key")
+        master.nmt("start")
+        time.sleep(0.3)
+        for t in np.arange(1.0, 12.0, 0.5):
+            device.step(float(t))
+        assert master.get("Authentication state") == 1
+        with pytest.raises(ConfigError, match="0x08000022"):
+            master.provision_key(bytes(16))
+        front = FrontEnd(key=load_key(key_file))
+        incs = [i for m in _frames(spy, 0.3) for i in front.take(Received(m, "spy"))]
+        assert len(incs) >= 3 and front.counts["unauthenticated"] == 0
+        assert front.verifiers[33].last.boot == 0
+    finally:
+        device.network.notifier.stop()
+        device.node.nmt.stop_heartbeat()
+        master.close()
+        for b in (dev_bus, host_bus, spy):
+            b.shutdown()
+    again = ModuleDevice(can.Bus(interface="virtual", channel="co-key-2"), tmp_path / "store.json",
+                         realtime=False, key=load_key(key_file))
+    try:
+        again.boot()
+        again.step(0.5)
+        assert again.ecu.encoder.key_boot == 1 and again.auth_state == 1  # one boot on: never a repeat
+    finally:
+        again.network.notifier.stop()
+        again.node.nmt.stop_heartbeat()
+        again.bus.shutdown()
+
+
+def test_what_changes_the_navigation_is_refused_while_the_wheel_turns(tmp_path):
+    """A wheel's module replaying its drive, OPERATIONAL: the radius is taken while the car stands
+    before it drives off; the radius, the sectors, the stall timeout and the output options are
+    refused while the wheel turns (0x08000022)."""
+    from module_fw.sources import replay_source
+    from rotmod.sim import scenario
+
+    sc = scenario.build_named("field", "wheel", seed=0, duration=60.0)
+    channel = "co-driving"
+    dev_bus, host_bus = (can.Bus(interface="virtual", channel=channel) for _ in range(2))
+    master = ModuleMaster(host_bus)
+    device = ModuleDevice(dev_bus, tmp_path / "store.json", source=replay_source(sc), realtime=False,
+                          self_start=True)
+    try:
+        device.boot()
+        t = 0.5
+        while device.ecu.state != "stopped":  # standing before the drive
+            device.step(t)
+            t += 0.5
+        assert device.nmt.operational and device.standstill
+        master.set("Wheel radius", 0.31)
+        assert abs(master.get("Wheel radius") - 0.31) < 1e-6
+        while device.ecu.state != "rotating" and t < 60.0:
+            device.step(t)
+            t += 0.5
+        assert not device.standstill
+        for name, value in (("Wheel radius", 0.4), ("Sectors per revolution", 4), ("Stall timeout", 800),
+                            ("Output options.Sensor sums on", 0)):
+            with pytest.raises(ConfigError, match="0x08000022"):
+                master.set(name, value)
+        assert abs(master.get("Wheel radius") - 0.31) < 1e-6
+        master.set("Producer heartbeat time", 200)  # what does not change the navigation goes on
+    finally:
+        device.network.notifier.stop()
+        device.node.nmt.stop_heartbeat()
+        master.close()
+        for b in (dev_bus, host_bus):
+            b.shutdown()

@@ -55,6 +55,7 @@ class WidOptions:
     clock_align: str = "fit"  #: :data:`evaluation.wid.reference.CLOCK_ALIGNMENTS`
     clock_offset: float | None = None  #: s, the IMU-to-GNSS clock offset when known
     imu: str = "xsens-dot"  #: the host's filter preset (:data:`rotmod.nav.imu_presets.HOST_PRESETS`)
+    key: bytes | None = None  #: the modules' key (``--key``): their frames authenticated, and verified
 
 
 class WidError(ValueError):
@@ -85,19 +86,21 @@ def run_wheel(trial: str | Path, wheel: str, out: str | Path, opts: WidOptions =
     rolled = wheel_distance(rec, opts.wheel_radius)
     ref = WidReference.load(trial / "GNSS.csv", rec.t, rolled, opts.gnss_sigma, opts.clock_align,
                             opts.clock_offset)
-    drive = write_recorded_drive(rec, out, opts.wheel_radius, opts.imu)  # the path of 'rotmod record'
+    drive = write_recorded_drive(rec, out, opts.wheel_radius, opts.imu, opts.key)  # 'rotmod record's path
     side, n = drive.cfg.mount, drive.frames
     if rec.defects.total:
         say(f"{trial.name} {wheel}: recording defects: {rec.defects.summary()}")
     cfg = ref.nav_config(drive.cfg, opts.aiding, opts.gnss_sigma)
     if opts.gnss_whole_drive:
         cfg = dataclasses.replace(cfg, gnss_until=math.inf)
-    run = run_host(LogFile(out / "module.log"), cfg, out / "host", fixes=ref.fixes, keep_records=False)
+    run = run_host(LogFile(out / "module.log"), cfg, out / "host", fixes=ref.fixes, keep_records=False,
+                   key=opts.key)
     if not run.navigated:
         raise WidError(f"{path}: nothing navigated")
     figures, hz = ref.score(run.track)
     report = {"trial": trial.name, "wheel": wheel, "mount": side, "frames": n, "aiding": opts.aiding,
-              "imu": opts.imu, **figures, **run.navigator.wheel_estimates, **drive.report()}
+              "imu": opts.imu, **figures, **run.navigator.wheel_estimates, **drive.report(),
+              "authentication": run.report()["authentication"]}
     chassis = chassis if chassis is not None else trial_chassis_yaw(trial)
     if chassis is not None:  # the chassis IMU, on the wheels' clock: does this wheel steer?
         departure = steering_departure(run.track, *chassis, cfg.gnss_until)
@@ -169,7 +172,7 @@ def run_pair(trial: str | Path, out: str | Path, opts: WidOptions = WidOptions()
     shift = wheel_clock_offset(left, right)  # s: the left wheel's clock onto the right's (the bus's)
     pair = out / PAIR
     axle = write_recorded_axle([left, right], pair, opts.wheel_radius, opts.imu, track=WID_AXLE.track,
-                               bus_shift=(shift, 0.0))
+                               bus_shift=(shift, 0.0), key=opts.key)
     rolled = wheel_distance(right, opts.wheel_radius)
     ref = WidReference.load(trial / "GNSS.csv", right.t, rolled, opts.gnss_sigma, opts.clock_align,
                             opts.clock_offset)
@@ -181,11 +184,12 @@ def run_pair(trial: str | Path, out: str | Path, opts: WidOptions = WidOptions()
                                       else cfg.gnss_until)
     modules = AxleModules(axle.nodes, cfgs, WID_AXLE)
     run = run_host(LogFile(axle.log), cfgs["right"], pair / "host", fixes=ref.fixes, keep_records=False,
-                   axle=modules)
+                   axle=modules, key=opts.key)
     if not run.navigated:
         raise WidError(f"{trial}: the rear pair: nothing navigated")
     figures, hz = ref.score(run.track)
-    fusion = run.report()["fusion"]
+    host_report = run.report()
+    fusion = host_report["fusion"]
     by_wheel = {wheel[s]: fusion["wheels"][str(axle.nodes[s])] for s in SIDES}
     recordings = {wheel[s]: axle.recordings[s] for s in SIDES}
     defects = {k: sum(r["recording_defects"].get(k, 0) for r in recordings.values())
@@ -196,6 +200,7 @@ def run_pair(trial: str | Path, out: str | Path, opts: WidOptions = WidOptions()
                       for k in ("recording_defects_first", "recording_pieces")})
     report = {"trial": trial.name, "wheel": PAIR, "wheels": [wheel[s] for s in SIDES], "mount": "rear-axle",
               "frames": axle.frames, "aiding": opts.aiding, "imu": opts.imu, **figures, **per_wheel,
+              "authentication": host_report["authentication"],
               "recording_defects": defects, "wheel_clock_offset_s": shift, "fusion": fusion}
     f = figures
     return _written(pair, report, ref, run.track, hz, say,

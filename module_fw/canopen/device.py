@@ -25,7 +25,15 @@ chunks of samples):
   (:mod:`rotmod.reorientation`), with an index sensor only; a new schedule restarts the
   module (a new boot count; on a live platform the servo homes and follows it, a
   replayed record keeps its own);
+- 0x200A the authentication key (:mod:`dbc.secoc`; only in PRE-OPERATIONAL, write-only, stored at
+  once beside the parameters, never restored to a default): the module restarts with it, its
+  increments followed by their authenticators; 0x200B says whether it authenticates;
 - 0x1017 heartbeat period (canopen's own handler); 0x1010/0x1011 store and restore.
+
+What changes the navigation (0x2000, 0x2002, 0x2003, 0x2005, 0x2009:
+:data:`objects.NOT_WHILE_DRIVING`) is refused in OPERATIONAL (0x08000022) unless the module stands
+still (:attr:`ModuleDevice.standstill`): a wrong radius or rate written at speed would go straight
+into the host's navigation.
 
 Limits come from the EDS (:mod:`module_fw.canopen.limits`), the highest setpoint from the
 IMU's gyro range; EMCY (:mod:`module_fw.canopen.emcy`) is sent when a stall, saturated or
@@ -44,21 +52,24 @@ from pathlib import Path
 
 import can
 import canopen
+import numpy as np
 from canopen.sdo.exceptions import SdoAbortedError
 
 import dbc
 from dbc.cia301 import Lss, SdoAbort, Signature
 from dbc.layout import TEMPLATE_NODE
+from dbc.secoc import BOOT_LIMIT, KEY_BYTES
 from module_fw.canopen import limits, objects
 from module_fw.canopen.emcy import CLEAR_AFTER_S, EmcyCode, ErrorHistory
 from module_fw.canopen.lss import LssSlave
 from module_fw.canopen.nmt import NmtSlaveService
-from module_fw.canopen.objects import OperatingMode
+from module_fw.canopen.objects import AuthState, OperatingMode
 from module_fw.canopen.sdo_server import Cia301SdoServer
 from module_fw.canopen.storage import COMMUNICATION_END, DeviceMemory, ParameterStore
 from module_fw.ecu import EcuConfig, ModuleEcu
 from module_fw.encoder import STATE
 from module_fw.sources import LiveSource, PlatformSource, ReplaySource, schedule_key
+from rotmod.earth import G0
 from rotmod.mount import platform_mount
 from rotmod.reorientation import Reorientation
 from rotmod.sim.imu_errors import ImuErrorState, preset
@@ -70,6 +81,9 @@ from rotmod.types import TWO_PI
 from rotmod.vocabulary import UsageError
 
 STANDSTILL_SPEED = 0.3 * TWO_PI / 360.0 * 0.3  #: m/s: 0.3 deg/s on a 0.3 m wheel
+#: a platform's vehicle stands still: over the last increment no rotation (rad/s) and no acceleration
+#: (m/s^2, the specific force's magnitude off gravity's) beyond these
+STILL_RATE, STILL_ACCELERATION = np.deg2rad(1.0), 0.2
 FAST_CHUNK_S = 1.0  #: module time per loop pass when running as fast as possible
 DEFAULT_DAY = 24 * 3600.0  #: how long the default turntable runs, s
 
@@ -91,14 +105,19 @@ class ModuleDevice:
     default: :func:`default_source`); ``base`` the ECU settings the dictionary does
     not hold (sample rate, start angle, index angle); ``realtime`` paces the module
     clock by the wall clock, else it runs as fast as it can; ``self_start`` enters
-    OPERATIONAL after boot without waiting for the master's NMT start.
+    OPERATIONAL after boot without waiting for the master's NMT start; ``key`` a 128-bit key
+    provisioned into the store before it boots (as 0x200A does).
     """
 
     def __init__(self, bus: can.BusABC, store: str | Path, node_id: int | None = None,
                  source: LiveSource | None = None, base: EcuConfig | None = None, realtime: bool = True,
-                 self_start: bool = False, tick: float = 0.02, serial: int | None = None) -> None:
+                 self_start: bool = False, tick: float = 0.02, serial: int | None = None,
+                 key: bytes | None = None) -> None:
         self.store = Path(store)
         self.memory = DeviceMemory(self.store)
+        if key is not None:
+            self.memory.store_key(key)
+        self.auth_state = AuthState.NONE  #: 0x200B, set at each boot
         if serial is not None:
             self.memory.set_serial(serial)
         self.serial = self.memory.serial()  #: 0x1018:4, the device's own (its LSS address's last part)
@@ -287,6 +306,8 @@ class ModuleDevice:
                     objects.REJECTED: self.rejected}.get(subindex)
         if index == objects.ERROR_HISTORY:
             return self.errors.read(subindex)
+        if index == objects.AUTH_STATE:
+            return int(self.auth_state)
         return None
 
     def _on_write(self, index: int, subindex: int, od, data: bytes, **kwargs) -> None:
@@ -298,6 +319,10 @@ class ModuleDevice:
             self._check_rate(index, value)
             if index in objects.NOT_WHILE_OPERATIONAL and self.nmt.operational:
                 raise SdoAbortedError(SdoAbort.NOT_IN_THIS_STATE)
+            if index in objects.NOT_WHILE_DRIVING and self.nmt.operational and not self.standstill:
+                raise SdoAbortedError(SdoAbort.NOT_IN_THIS_STATE)
+            if index == objects.AUTH_KEY and len(data) != KEY_BYTES:
+                raise SdoAbortedError(SdoAbort.WRONG_LENGTH)
         except SdoAbortedError:
             self.rejected += 1
             self.errors.raise_error(EmcyCode.PARAMETER)
@@ -312,6 +337,9 @@ class ModuleDevice:
             if value != Signature.LOAD:
                 raise SdoAbortedError(SdoAbort.WRONG_SIGNATURE)
             self.storage.forget()
+        elif index == objects.AUTH_KEY:
+            self.memory.store_key(bytes(data))
+            self._reboot = True  # the module starts again under the key (it sends nothing until started)
         # the value itself is stored by the LocalNode after this returns: the loop applies it
         self._dirty = True
 
@@ -331,6 +359,22 @@ class ModuleDevice:
             self.node.sdo.on_request(can_id, data, timestamp)
 
     # -- state -----------------------------------------------------------------------
+    @property
+    def standstill(self) -> bool:
+        """The module stands still: it has sent nothing yet, or its last increment says stopped (a
+        wheel that stopped turning); a motor-turned platform's when that increment shows its vehicle
+        neither rotating nor accelerating (:data:`STILL_RATE`, :data:`STILL_ACCELERATION`: the
+        modulation cancels the gyro biases over the revolution). A platform cruising on a perfectly
+        smooth straight road cannot tell itself from one at rest."""
+        last = self.ecu.last
+        if last is None or self.ecu.state == "stopped":
+            return True
+        if not isinstance(self.source, PlatformSource) or last.duration <= 0.0:
+            return False
+        rotation = np.hypot(np.hypot(last.dtheta_m[0], last.dtheta_m[1]), last.dtheta_m[2] - last.turn)
+        force = float(np.linalg.norm(last.dv_m)) / last.duration
+        return rotation / last.duration < STILL_RATE and abs(force - G0) < STILL_ACCELERATION
+
     @property
     def state_code(self) -> int:
         """0x2102: the module state (``preoperational`` outside OPERATIONAL)."""
@@ -403,7 +447,12 @@ class ModuleDevice:
         """A new ECU on the dictionary's configuration and the pending schedule: a new boot count."""
         self._reboot = False
         with self._lock:
-            self.ecu = ModuleEcu(self.ecu_config(reorientation=self._schedule), self.memory.count_boot())
+            boot = self.memory.count_boot()
+            keyed = self.memory.count_key_boot()
+            key, key_boot = keyed if keyed is not None and keyed[1] < BOOT_LIMIT else (None, 0)
+            self.auth_state = AuthState.NONE if keyed is None else \
+                AuthState.AUTHENTICATED if key is not None else AuthState.USED_UP
+            self.ecu = ModuleEcu(self.ecu_config(reorientation=self._schedule), boot, key, key_boot)
             self._flags.update(saturation=0, corrupt=0)  # the new ECU counts from zero
 
     def step(self, t: float) -> int:
@@ -466,10 +515,12 @@ class ModuleDevice:
 
 
 def run_device(bus: can.BusABC, sc: Scenario, store: Path, node_id: int | None = None, realtime: bool = True,
-               self_start: bool = True, progress: Callable[[str], None] | None = None) -> int:
+               self_start: bool = True, progress: Callable[[str], None] | None = None,
+               key: bytes | None = None) -> int:
     """The module live on ``bus`` until the scenario ends (or Ctrl-C): the CANopen node wrapped round
     the running ECU, a platform simulated as it runs (its motor following the setpoint), a wheel or
-    chassis scenario replayed; returns the frames it sent. ``store`` holds what ``save`` stores."""
+    chassis scenario replayed; returns the frames it sent. ``store`` holds what ``save`` stores;
+    ``key`` is provisioned into it first (its increments then authenticated)."""
     from module_fw.sources import platform_source, replay_source
 
     if isinstance(sc, AxleScenario):
@@ -480,7 +531,7 @@ def run_device(bus: can.BusABC, sc: Scenario, store: Path, node_id: int | None =
         replay_source(sc, wait=not self_start)
     store.parent.mkdir(parents=True, exist_ok=True)
     dev = ModuleDevice(bus, store, node_id=node_id, source=source, base=EcuConfig.for_scenario(sc),
-                       realtime=realtime, self_start=self_start)
+                       realtime=realtime, self_start=self_start, key=key)
     dev.set_scenario_defaults(sc)
     if progress:
         node = f"CANopen node {dev.node_id}" if dev.configured else "no node-id yet (LSS gives one)"

@@ -20,10 +20,14 @@ REORIENTATION_S = 0x2004  #: s in each position of the two-position mechanism, 0
 REORIENTATION_SEQUENCE = 0x2007  #: 0 ``two``, 1 ``four`` (:data:`REORIENTATION_SEQUENCES`)
 AUX_IMU = 0x2008  #: 1: the auxiliary IMU stands in over the turns
 SECTORS = 0x2009  #: sectors per revolution (:mod:`rotmod.revolution.sectors`), from the next revolution
+AUTH_KEY = 0x200A  #: the 128-bit key (:mod:`dbc.secoc`): write-only, in PRE-OPERATIONAL only, stored
+AUTH_STATE = 0x200B  #: :class:`AuthState`
 REORIENTATION_SEQUENCES = ("two", "four")
 #: changed only outside OPERATIONAL (a change restarts the module's revolution processing)
-NOT_WHILE_OPERATIONAL = (OPERATING_MODE, REORIENTATION_S, REORIENTATION_SEQUENCE, AUX_IMU)
+NOT_WHILE_OPERATIONAL = (OPERATING_MODE, REORIENTATION_S, REORIENTATION_SEQUENCE, AUX_IMU, AUTH_KEY)
 WHEEL_RADIUS_M = 0x2005
+#: what changes the navigation: refused in OPERATIONAL unless the module stands still (docs/network.md)
+NOT_WHILE_DRIVING = (RATE_SETPOINT, OUTPUT_OPTIONS, STALL_TIMEOUT_MS, WHEEL_RADIUS_M, SECTORS)
 IMU_PRESET = 0x2006  #: index into :data:`IMU_PRESETS`
 MEASURED_RATE = 0x2100  #: rev/s
 REVOLUTION_COUNT = 0x2101
@@ -38,6 +42,14 @@ STORED = {HEARTBEAT_TIME: (0,), EMCY_INHIBIT: (0,), RATE_SETPOINT: (0,), OPERATI
           SECTORS: (0,)}
 
 IMU_PRESETS = ("mti1", "lsm9ds1", "xsens-dot", "tactical")  #: codes of 0x2006
+
+
+class AuthState(IntEnum):
+    """Codes of 0x200B."""
+
+    NONE = 0  #: no key: increments not authenticated
+    AUTHENTICATED = 1  #: a key stored: every increment and sector followed by its authenticator
+    USED_UP = 2  #: the key has served :data:`dbc.secoc.BOOT_LIMIT` boots: not used; a new key is needed
 
 
 class OperatingMode(IntEnum):

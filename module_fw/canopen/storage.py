@@ -2,8 +2,8 @@
 
 The stored set is a JSON file that survives a restart; "load" forgets it, so the
 EDS defaults come back at the next reset (CiA 301: restore takes effect after reset).
-Beside it (never restored to a default): the device's serial number, its boot counter and
-its node-id as LSS stored it (:class:`DeviceMemory`).
+Beside it (never restored to a default): the device's serial number, its boot counter, its
+node-id as LSS stored it and its authentication key with the boots made under it (:class:`DeviceMemory`).
 """
 
 from __future__ import annotations
@@ -55,6 +55,23 @@ class DeviceMemory:
         mem["boots"] = int(mem.get("boots", -1)) + 1
         _write_atomically(self.path, json.dumps(mem))
         return mem["boots"]
+
+    def store_key(self, key: bytes) -> None:
+        """Keep ``key`` (the 0x200A write, or ``rotmod ecu --key``). A new key starts its boots from
+        zero; the key already stored keeps its count, so that no freshness value repeats under it."""
+        mem = self._read()
+        if mem.get("key") != key.hex():
+            mem.update(key=key.hex(), key_boots=-1)
+            _write_atomically(self.path, json.dumps(mem))
+
+    def count_key_boot(self) -> tuple[bytes, int] | None:
+        """One more boot under the stored key: ``(key, boots before this one)``; None without a key."""
+        mem = self._read()
+        if "key" not in mem:
+            return None
+        mem["key_boots"] = int(mem.get("key_boots", -1)) + 1
+        _write_atomically(self.path, json.dumps(mem))
+        return bytes.fromhex(mem["key"]), mem["key_boots"]
 
     def set_serial(self, serial: int) -> None:
         _write_atomically(self.path, json.dumps({**self._read(), "serial": int(serial)}))
