@@ -12,7 +12,11 @@ Prints:
   output, median and p99, on python-can's virtual bus with the ECU paced in real
   time;
 - the module's bus load at 4 rev/s and at the highest wheel speed, as a share of
-  500 kbit/s (8-byte frames with 11-bit identifiers, worst-case bit stuffing: 135 bits).
+  500 kbit/s (8-byte frames with 11-bit identifiers, worst-case bit stuffing: 135 bits);
+- authenticated increments (:mod:`dbc.secoc`): the front end (read, decode, verify, assemble) and
+  the whole navigation of the hour's log with its authenticators and the key, against the same
+  drive's log without them, in the same run (target: within 1.5 times), and the authenticated
+  module's bus load.
 """
 
 from __future__ import annotations
@@ -29,7 +33,7 @@ import numpy as np
 import dbc
 from dbc import candump
 from dbc.bus import bus_load
-from host_stack.front_end import LogFile
+from host_stack.front_end import FrontEnd, LogFile
 from host_stack.pipeline import module_frame_ids, run_host
 from host_stack.receive import from_bus, read_log
 from module_fw import simulation
@@ -167,6 +171,45 @@ def main() -> None:
     load8 = bus_load(logged, 10.0, 35.0)
     print(f"module bus load with 8 sectors a revolution at 4 rev/s (platform, from its module.log): "
           f"{100 * load8:.2f} % of 500 kbit/s (target 5 %), {load8 / load4:.2f} x one increment a revolution")
+    authenticated(sc, tmp, span, load4, load_max, load8)
+
+
+KEY = bytes.fromhex("000102030405060708090a0b0c0d0e0f")  #: any key: the cost does not depend on it
+
+
+def authenticated(sc, tmp: Path, span: float, load4: float, load_max: float, load8: float) -> None:
+    """The hour's drive with its authenticators, verified, against the same drive without them."""
+    plain, signed = tmp / "hour.log", tmp / "hour-authenticated.log"
+    frames = list(simulation.ecu_frames(sc, KEY))
+    candump.write_log(frames, signed)
+
+    def front(log: Path, key: bytes | None) -> None:
+        for _ in FrontEnd(key=key).log_batches(log):
+            pass
+
+    def host(log: Path, key: bytes | None, workers: int) -> None:
+        run_host(LogFile(log), sc.nav, None, keep_records=False, workers=workers, key=key)
+
+    f0, f1 = best_of(lambda: front(plain, None), 2), best_of(lambda: front(signed, KEY), 2)
+    n0, n1 = best_of(lambda: host(plain, None, 2), 2), best_of(lambda: host(signed, KEY, 2), 2)
+    o0, o1 = best_of(lambda: host(plain, None, 1), 1), best_of(lambda: host(signed, KEY, 1), 1)
+    print(f"authenticated increments, the hour's log ({len(frames)} frames with their authenticators): "
+          f"front end (read, decode, verify, assemble) {span / f1:.0f}x real time against {span / f0:.0f}x "
+          f"without, ratio {f1 / f0:.2f}; navigate {span / n1:.0f}x against {span / n0:.0f}x, ratio "
+          f"{n1 / n0:.2f}; in one process {span / o1:.0f}x against {span / o0:.0f}x, ratio {o1 / o0:.2f} "
+          f"(target 1.5)")
+    pl = scenario.build("static", "vertical", seed=0, duration=30.0)
+    pl.pulses = rotation.index_pulses(rotation.constant_rate(4.0, 40.0), pl.samples.t[-1])
+    auth4 = bus_load(list(simulation.ecu_frames(pl, KEY)), 5.0, 25.0)
+    speed = np.abs(sc.traj.motion(np.array([m.timestamp for m in frames]))[1])
+    t_fast = np.array([m.timestamp for m, v in zip(frames, speed) if v > 13.5])
+    auth_max = max(bus_load(frames, a, a + 1.0) for a in t_fast[::220]) if len(t_fast) else float("nan")
+    sec = scenario.build("field", "vertical", seed=0, drive_s=40.0, sectors=8)
+    auth8 = bus_load(list(simulation.ecu_frames(sec, KEY)), 10.0, 35.0)
+    print(f"authenticated module bus load: {100 * auth4:.2f} % of 500 kbit/s at 4 rev/s "
+          f"({auth4 / load4:.2f} x without); {100 * auth_max:.2f} % at 50 km/h on a wheel "
+          f"({auth_max / load_max:.2f} x); with 8 sectors at 4 rev/s "
+          f"{100 * auth8:.2f} % ({auth8 / load8:.2f} x)")
 
 
 if __name__ == "__main__":

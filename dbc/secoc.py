@@ -78,9 +78,8 @@ class Authenticator:
         """The MAC (its leading :data:`MAC_BITS` bits, an integer) of the ``(identifier, 8 data bytes)``
         ``frames`` under the authenticator identifier ``auth_id`` and freshness ``fv``."""
         c = CMAC(self._cipher)
-        c.update(struct.pack(">H", auth_id) + fv.to_bytes())
-        for frame_id, data in sorted(frames):
-            c.update(struct.pack(">H", frame_id) + bytes(data).ljust(8, b"\0"))
+        c.update(b"".join([struct.pack(">H", auth_id), fv.to_bytes(),
+                           *(struct.pack(">H", i) + bytes(d).ljust(8, b"\0") for i, d in sorted(frames))]))
         return int.from_bytes(c.finalize()[: MAC_BITS // 8], "big")
 
 

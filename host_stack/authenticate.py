@@ -172,6 +172,13 @@ class IncrementVerifier:
         frames of an increment (or a sector) together, each identifier once, so their alive
         counters are equal: candidates are combined only within one counter value (the sums' own),
         those received nearest the authenticator first."""
+        optional = [n for n in OPTIONAL if n in group.frames] if not group.sector else []
+        if all(len(c) == 1 for c in group.frames.values()):  # the usual case: one frame of each name
+            main = [group.frames[n][0] for n in needed]
+            if len(optional) == len(OPTIONAL):
+                yield main + [group.frames[n][0] for n in optional]
+            yield main
+            return
         near = {n: sorted(c, key=lambda f: abs(f.t - auth.t)) for n, c in group.frames.items()}
 
         def alike(names: list[str]) -> Iterator[tuple[Decoded, ...]]:
@@ -179,7 +186,6 @@ class IncrementVerifier:
             for c in values:
                 yield from itertools.product(*([f for f in near[n] if f.raw["Counter"] == c] for n in names))
 
-        optional = [n for n in OPTIONAL if n in near] if not group.sector else []
         if len(optional) == len(OPTIONAL):
             for main in alike(list(needed)):
                 for sums in alike(optional):
