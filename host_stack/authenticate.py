@@ -35,6 +35,7 @@ from host_stack.sectors import SECTOR_FRAMES
 
 MAX_GROUPS = 32  #: groups of frames waiting for their authenticator, at most
 STALE_GROUP_S = 1.0  #: s: a group's frames left unverified this long after its first are given up
+EXPIRY_STEP_S = 0.1  #: s of receive time between looks for expired groups (given up that much late at most)
 MACS_PER_ATTEMPT = 4096  #: MACs one verification may compute (a flood of look-alike frames is bounded)
 REASONS = ("unauthenticated", "stale_freshness")
 
@@ -77,13 +78,16 @@ class IncrementVerifier:
     _auths: dict[tuple[int, int], list[Decoded]] = field(default_factory=dict)
     _order: dict[int, int] = field(default_factory=dict)  #: id() of a waiting frame: its arrival number
     _arrivals: int = 0
+    _next_expiry: float = float("-inf")
 
     def __post_init__(self) -> None:
         self._auth = Authenticator(self.key)
 
     def add(self, frame: Decoded) -> list[Decoded]:
         """One checked frame of the module; the frames it verified (often none), in arrival order."""
-        self._expire(frame.t)
+        if frame.t >= self._next_expiry:
+            self._expire(frame.t)
+            self._next_expiry = frame.t + EXPIRY_STEP_S
         if frame.name == "ROTMOD_AUTH":
             key = (int(frame.raw["Part"]), int(frame.raw["RevSeq"]))
             self._auths.setdefault(key, []).append(frame)
@@ -98,13 +102,13 @@ class IncrementVerifier:
             if group is None:
                 group = self._groups[gkey] = _Group(frame.t, sector)
             same = group.frames.setdefault(frame.name, [])
-            if any(f.raw == frame.raw for f in same):
+            if same and any(f.raw == frame.raw for f in same):
                 self.counts["duplicate_frame"] += 1
                 return []
             same.append(frame)
             self._order[id(frame)] = self._arrivals
             self._arrivals += 1
-            groups = [gkey]
+            groups = [gkey] if self._auths else []  # a module sends its authenticator last
         out: list[Decoded] = []
         for gkey in groups:
             out += self._attempt(gkey)
@@ -211,6 +215,8 @@ class IncrementVerifier:
                 covered = [(f.frame_id, self.pack(f)) for f in combo]
                 for fv, fresh in sequence_candidates(low, modulo, part, boot, self.last):
                     if fresh != fresh_pass:
+                        if fresh_pass:
+                            break  # the fresh values come first
                         continue
                     if budget <= 0:
                         return None

@@ -56,14 +56,14 @@ def _offline(frames, cfg):
 class Host:
     """The host reading vcan0 in a thread until the bus has been idle for ``idle`` s."""
 
-    def __init__(self, cfg, idle: float = 3.0) -> None:
+    def __init__(self, cfg, idle: float = 3.0, key: bytes | None = None) -> None:
         self.bus = _bus()
         self.live: dict = {}
         self.run = None
         items = from_bus(self.bus, module_frame_ids(), timeout=0.2, idle_stop=idle, stats=self.live,
                          wait_first=120.0)
         def navigate() -> None:
-            self.run = run_host(items, cfg, live=self.live)
+            self.run = run_host(items, cfg, live=self.live, key=key)
 
         self._thread = threading.Thread(target=navigate)
         self._thread.start()
@@ -185,6 +185,63 @@ def test_every_module_frame_arrives_while_cangen_floods_the_bus(drive):
     rep = run.report()
     assert rep["kernel_drops"] == 0, rep
     assert rep["frames_accepted"] == len(frames), rep
+
+
+def test_a_spoofing_node_and_a_replay_do_not_move_the_authenticated_navigation():
+    """The module authenticates its increments (a key); a second python-can node on vcan0 sends
+    another drive's frames under the module's identifiers (E2E valid, no key), each of its bursts
+    just before the module's, so that every sequence number collides; then canplayer sends the
+    module's first 10 s again. The live host with the key navigates what it navigates from the
+    module's frames alone, and counts every spoofed frame unauthenticated and every replayed one
+    stale: nothing of either is navigated, nor taken as a restart."""
+    from collections import Counter
+
+    import dbc
+
+    key = bytes.fromhex("2b7e151628aed2a6abf7158809cf4f3c")
+    span = 20.0
+    sc = scenario.build("field", "wheel", seed=0, drive_s=span + 5.0, sectors=SECTORS)
+    other = scenario.build("field", "wheel", seed=1, drive_s=span + 5.0, sectors=SECTORS)
+    clean = [m for m in ModuleEcu(EcuConfig.for_scenario(sc), key=key).run(simulated(sc.samples, sc.pulses))
+             if m.timestamp < span]
+    spoof = [m for m in ModuleEcu(EcuConfig.for_scenario(other)).run(simulated(other.samples, other.pulses))
+             if m.timestamp < span]
+    names = {m.frame_id: m.name for m in dbc.database().messages}
+    authenticated = [n for n in names.values() if n not in ("ROTMOD_STATUS", "ROTMOD_INDEX_PULSE")]
+    traffic = sorted([(m.timestamp, 1, m) for m in clean] + [(m.timestamp - 0.002, 0, m) for m in spoof],
+                     key=lambda x: x[:2])
+    replay = [m for m in clean if m.timestamp < 10.0]
+    log = Path(os.environ.get("TMPDIR", "/tmp")) / "replay.log"
+    fast = [can.Message(arbitration_id=m.arbitration_id, data=m.data, timestamp=m.timestamp / 10.0,
+                        is_extended_id=False) for m in replay]
+    candump.write_log(fast, log, channel=CHANNEL)
+
+    host = Host(sc.nav, idle=3.0, key=key)
+    with _bus() as module, _bus() as spoofer:
+        for _, own, m in traffic:
+            (module if own else spoofer).send(m)
+    time.sleep(0.5)
+    subprocess.run(["canplayer", "-I", str(log)], check=True, timeout=600)
+    run = host.result()
+    rep = run.report()
+    assert rep["kernel_drops"] == 0, rep
+    offline = run_host([Received(m, f"frame {i}") for i, m in enumerate(clean)], sc.nav, key=key)
+    clean_rejected = offline.report()["authentication"]["frames_rejected"]
+    assert clean_rejected == {"unauthenticated": 0, "stale_freshness": 0}
+    assert len(run.records) > 50 and np.array_equal(_positions(run), _positions(offline))
+    assert rep["module_restarts"] == 0 and rep["increments"] == offline.report()["increments"]
+
+    def kind(frames) -> int:
+        return sum(names[m.arbitration_id] in authenticated for m in frames)
+
+    last: dict[int, bytes] = {}
+    repeats = Counter()  # a frame bit for bit the one before it of its identifier: a repeat
+    for _, _, m in traffic:
+        repeats[names[m.arbitration_id] in authenticated] += last.get(m.arbitration_id) == bytes(m.data)
+        last[m.arbitration_id] = bytes(m.data)
+    rejected = rep["authentication"]["frames_rejected"]
+    assert rejected["unauthenticated"] == kind(spoof) - repeats[True] > 500
+    assert rejected["stale_freshness"] == kind(replay) > 150
 
 
 def test_canopen_over_vcan(tmp_path):
