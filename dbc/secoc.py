@@ -77,9 +77,11 @@ class Authenticator:
     def mac(self, auth_id: int, fv: Freshness, frames: Iterable[tuple[int, bytes]]) -> int:
         """The MAC (its leading :data:`MAC_BITS` bits, an integer) of the ``(identifier, 8 data bytes)``
         ``frames`` under the authenticator identifier ``auth_id`` and freshness ``fv``."""
+        parts = [auth_id.to_bytes(2, "big"), fv.to_bytes()]
+        for i, d in sorted(frames):
+            parts += (i.to_bytes(2, "big"), bytes(d).ljust(8, b"\0"))
         c = CMAC(self._cipher)
-        c.update(b"".join([struct.pack(">H", auth_id), fv.to_bytes(),
-                           *(struct.pack(">H", i) + bytes(d).ljust(8, b"\0") for i, d in sorted(frames))]))
+        c.update(b"".join(parts))
         return int.from_bytes(c.finalize()[: MAC_BITS // 8], "big")
 
 

@@ -114,7 +114,11 @@ def core_navigation(sc: Scenario, angle_quantum: float = 0.0) -> NavTrack:
     on (the CAN path does; see :class:`rotmod.revolution.cuts.CutSchedule`). Row 0 of
     the track stands for the start (the first increment's state repeated).
     """
-    inc = scenario_increments(sc, angle_quantum)
+    return navigate_increments(sc, scenario_increments(sc, angle_quantum))
+
+
+def navigate_increments(sc: Scenario, inc: Increments) -> NavTrack:
+    """:func:`core_navigation` of the increments ``inc`` (:func:`scenario_increments`'s)."""
     nav = LevelledNavigator(sc.nav)
     if "gnss" in sc.nav.updates:
         for fix in gnss_fixes(sc):
@@ -134,16 +138,28 @@ MODES = ("paper", "unaided", "constrained", "aided")
 MODE_UPDATES = {"paper": AIDING_MODES["none"], "unaided": AIDING_MODES["unaided"],
                 "constrained": AIDING_MODES["constrained"], "aided": AIDING_MODES["aided"]}
 GNSS_S = 30.0  #: s of GNSS in the aided mode (10 s at rest, 20 s of driving)
-FIGURE_KEYS = ("final_pct", "max_pct", "autonomy_10m_s", "autonomy_50m_s", "autonomy_100m_s")
+DISTANCE_STEP_S = 0.05  #: s between the truth's points the distance travelled is measured on
+FIGURE_KEYS = ("final_pct", "max_pct", "max_rev_pct", "autonomy_10m_s", "autonomy_50m_s", "autonomy_100m_s")
 
 
-def score(sc: Scenario, nav: NavTrack) -> tuple[dict, NDArray]:
-    """Figures of one navigation against the scenario's truth, and the horizontal error (m)."""
+def score(sc: Scenario, nav: NavTrack, revolution_ends: NDArray | None = None) -> tuple[dict, NDArray]:
+    """Figures of one navigation against the scenario's truth, and the horizontal error (m).
+
+    ``max_rev_pct``: the maximum at the ends of the increments ``revolution_ends`` (s) alone, where
+    a navigation with sectors has more records between (every record: None given); the same
+    instants for both, so a denser output is not judged on more samples of its error."""
     truth = axis_point_truth(sc.traj, sc.mount, nav.t)
     err = navigation_errors(nav, truth)
-    dist = path_length(truth.lat, truth.lon, truth.alt)
+    # the distance on a grid of its own: the records' times would make it longer the denser they come
+    grid = axis_point_truth(sc.traj, sc.mount, np.append(np.arange(nav.t[0], nav.t[-1], DISTANCE_STEP_S),
+                                                           nav.t[-1]))
+    dist = float(path_length(grid.lat, grid.lon, grid.alt)[-1])
     hz = err["horizontal_m"]
-    return {**horizontal_figures(nav.t, hz, float(dist[-1])),
+    figures = horizontal_figures(nav.t, hz, dist)
+    at_ends = np.ones(len(hz), bool) if revolution_ends is None else np.isin(nav.t, revolution_ends)
+    at_ends[0] = True  # the start
+    moved = figures["max_pct"] is not None
+    return {**figures, "max_rev_pct": float(100 * hz[at_ends].max() / dist) if moved else None,
             "final_attitude_deg": np.rad2deg(err["attitude_rad"][-1]).tolist(),
             "saturated_samples": int(sc.samples.saturated.sum())}, hz
 
@@ -158,8 +174,9 @@ def run_mount(name: str, mode: str = "paper", laps: int = 1, preset_name: str = 
                            aux_preset=aux_preset, spec=spec, aux_spec=aux_spec)
     nav_cfg = dataclasses.replace(sc.nav, updates=MODE_UPDATES[mode], gnss_until=GNSS_S)
     sc = dataclasses.replace(sc, nav=nav_cfg)
-    nav = core_navigation(sc)
-    figures, hz = score(sc, nav)
+    inc = scenario_increments(sc)
+    nav = navigate_increments(sc, inc)
+    figures, hz = score(sc, nav, inc.t1)
     return MountResult(name, nav, hz, figures)
 
 

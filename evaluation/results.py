@@ -4,8 +4,9 @@ Holds :func:`render` (the page from what ``make results`` left under ``out/``: t
 test's and the field test's JSON, the WID wheels' reports, the benchmarks' printed figures)
 and :func:`main` (``python -m evaluation.results [OUT] [PAGE]``, which also rewrites the README's headline
 table, :func:`headline`). Each section names the
-command that regenerates it; a section whose input is missing says so instead of a figure,
-so the page never shows a number that its inputs do not hold.
+command that regenerates it; a section whose input is missing is kept as the page's previous
+version had it, marked so (:func:`render`'s ``previous``), or says so instead of a figure: the
+page never shows a number that no run of its command wrote.
 """
 
 from __future__ import annotations
@@ -120,21 +121,26 @@ def sectors_section(out: Path) -> list[str]:
     if one is None or eight is None:
         return lines + ["Not measured: run `make results`.", ""]
     lines += [f"The field test's rotating mounts with 8 sectors a revolution (medians over {eight['seeds']} "
-              "seeds, max % of distance) beside one increment a revolution (the field table above), and the "
-              "median over seeds of each seed's maximum with sectors over its own without; the chassis IMU "
-              "and the rear axle are not cut.", "",
-              "| mount | mode | max %, 1 sector | max %, 8 sectors | each seed's ratio, median |",
-              "|---|---|---|---|---|"]
+              "seeds, max % of distance) beside one increment a revolution (the field table above): the "
+              "maximum over every record, and over the records at the revolutions' ends alone (the instants "
+              "both have: more records sample more of an error), each with the median over seeds of each "
+              "seed's maximum with sectors over its own without. The chassis IMU and the rear axle are not "
+              "cut.", "",
+              "| mount | mode | max %, 1 sector | 8 sectors, every record | ratio "
+              "| 8 sectors, revolution ends | ratio |", "|---|---|---|---|---|---|---|"]
     for mount, modes in eight["medians"].items():
         if mount in ("chassis", "rear-axle"):
             continue
         for mode in FIELD_MODES:
-            if mode in modes:
-                was = one["medians"][mount][mode]["max_pct"]
-                ratio = np.median([b["max_pct"] / a["max_pct"] for a, b in
-                                   zip(one["per_seed"][mount][mode], eight["per_seed"][mount][mode])])
-                lines.append(f"| {MOUNT_NAMES.get(mount, mount)} | {mode} | {_num(was, '.3f')} | "
-                             f"{_num(modes[mode]['max_pct'], '.3f')} | {ratio:.3f} |")
+            if mode not in modes:
+                continue
+            pairs = list(zip(one["per_seed"][mount][mode], eight["per_seed"][mount][mode], strict=True))
+            every = np.median([b["max_pct"] / a["max_pct"] for a, b in pairs])
+            ends = np.median([b["max_rev_pct"] / a["max_pct"] for a, b in pairs])
+            lines.append(f"| {MOUNT_NAMES.get(mount, mount)} | {mode} | "
+                         f"{_num(one['medians'][mount][mode]['max_pct'], '.3f')} | "
+                         f"{_num(modes[mode]['max_pct'], '.3f')} | {every:.3f} | "
+                         f"{_num(modes[mode]['max_rev_pct'], '.3f')} | {ends:.3f} |")
     st1 = _load(out / "static-test" / "static_test.json")
     st8 = _load(out / "static-test-sectors" / "static_test.json")
     if st1 is not None and st8 is not None:
@@ -308,15 +314,38 @@ def headline(out: Path) -> list[str]:
 
 
 def update_readme(readme: Path, out: Path) -> None:
-    """Replace the README's headline block (between its ``results`` markers) with :func:`headline`."""
+    """Replace the README's headline block (between its ``results`` markers) with :func:`headline`,
+    unless ``out`` holds neither the field test nor WID and the block has figures (kept then)."""
     text = readme.read_text()
     begin, end = "<!-- results:begin -->\n", "<!-- results:end -->"
     a, b = text.index(begin) + len(begin), text.index(end)
-    readme.write_text(text[:a] + "\n".join(headline(out)) + "\n" + text[b:])
+    rows = headline(out)
+    if "not yet measured" in rows[-1] and "not yet measured" not in text[a:b]:
+        return
+    readme.write_text(text[:a] + "\n".join(rows) + "\n" + text[b:])
 
 
-def render(out: Path) -> str:
-    """The whole page from the outputs under ``out``."""
+NOT_MEASURED = "Not measured"  #: how a section whose inputs are missing begins its text
+KEPT = ("_Kept from this page's previous version: its inputs were not under `out/` when the page "
+        "was generated._")
+
+
+def _previous_sections(page: str) -> dict[str, list[str]]:
+    """The sections (``## `` headings) of a page :func:`render` wrote, by heading line."""
+    sections: dict[str, list[str]] = {}
+    current: list[str] | None = None
+    for line in page.splitlines():
+        if line.startswith("## "):
+            current = sections[line] = [line]
+        elif current is not None:
+            current.append(line)
+    return sections
+
+
+def render(out: Path, previous: str | None = None) -> str:
+    """The whole page from the outputs under ``out``; a section whose inputs are missing taken from
+    ``previous`` (the page as it was) where it has that section measured, marked as kept."""
+    before = _previous_sections(previous) if previous else {}
     lines = ["# Results", "",
              "Generated by `python -m evaluation.results` (`make results`) from the outputs the commands "
              "below wrote under `out/`; do not edit by hand. Simulated figures are medians over seeds. What "
@@ -324,7 +353,13 @@ def render(out: Path) -> str:
              "[CHANGELOG.md](../CHANGELOG.md).", ""]
     for section in (field_section, axle_section, weave_section, sectors_section, wid_section, damaged_section,
                     static_section, bench_section):
-        lines += section(out)
+        fresh = section(out)
+        kept = before.get(fresh[0], [])
+        if any(x.startswith(NOT_MEASURED) for x in fresh) and kept and \
+                not any(x.startswith(NOT_MEASURED) for x in kept):
+            body = [x for x in kept[1:] if x != KEPT]
+            fresh = [fresh[0], "", KEPT, *body[1:]] if body[:1] == [""] else [fresh[0], KEPT, *body]
+        lines += fresh
     return "\n".join(lines)
 
 
@@ -334,7 +369,7 @@ def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     out = Path(args[0]) if args else Path("out")
     page = Path(args[1]) if len(args) > 1 else Path("docs/results.md")
-    page.write_text(render(out) + "\n")
+    page.write_text(render(out, page.read_text() if page.exists() else None) + "\n")
     print(f"wrote {page}")
     readme = page.parent.parent / "README.md"
     if readme.exists():

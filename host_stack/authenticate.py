@@ -38,6 +38,8 @@ STALE_GROUP_S = 1.0  #: s: a group's frames left unverified this long after its 
 EXPIRY_STEP_S = 0.1  #: s of receive time between looks for expired groups (given up that much late at most)
 MACS_PER_ATTEMPT = 4096  #: MACs one verification may compute (a flood of look-alike frames is bounded)
 REASONS = ("unauthenticated", "stale_freshness")
+#: the frames an authenticator covers, by name: True a sector's, False an increment's
+_SECTOR = {**dict.fromkeys(ESSENTIAL + OPTIONAL, False), **dict.fromkeys(SECTOR_FRAMES, True)}
 
 
 @dataclass
@@ -47,9 +49,8 @@ class _Group:
     opened: float  #: receive time of its first frame, s
     sector: bool
     frames: dict[str, list[Decoded]] = field(default_factory=dict)
-
-    def count(self) -> int:
-        return sum(len(v) for v in self.frames.values())
+    arrival: dict[int, int] = field(default_factory=dict)  #: id() of each frame: its arrival number
+    count: int = 0  #: frames held
 
     def auth_keys(self) -> set[tuple[int, int]]:
         """The ``(Part, RevSeq)`` an authenticator of this group carries."""
@@ -76,7 +77,6 @@ class IncrementVerifier:
     _auth: Authenticator | None = None
     _groups: dict[tuple, _Group] = field(default_factory=dict)
     _auths: dict[tuple[int, int], list[Decoded]] = field(default_factory=dict)
-    _order: dict[int, int] = field(default_factory=dict)  #: id() of a waiting frame: its arrival number
     _arrivals: int = 0
     _next_expiry: float = float("-inf")
 
@@ -91,24 +91,32 @@ class IncrementVerifier:
         if frame.name == "ROTMOD_AUTH":
             key = (int(frame.raw["Part"]), int(frame.raw["RevSeq"]))
             self._auths.setdefault(key, []).append(frame)
-            groups = [k for k, g in self._groups.items() if key in g.auth_keys()]
+            if key[0] == INCREMENT_PART:  # an increment's group is keyed by the sequence number it carries
+                groups = [("i", key[1])] if ("i", key[1]) in self._groups else []
+            else:
+                groups = [k for k, g in self._groups.items() if g.sector and key in g.auth_keys()]
         else:
-            sector = frame.name in SECTOR_FRAMES
-            if not sector and frame.name not in ESSENTIAL and frame.name not in OPTIONAL:
+            sector = _SECTOR.get(frame.name)
+            if sector is None:
                 return [frame]  # not an increment's or a sector's: nothing the navigation uses
-            gkey = ("s", int(frame.raw["Sector"]), int(frame.raw["Counter"])) if sector \
-                else ("i", int(frame.raw["RevSeq"]))
+            raw = frame.raw
+            gkey = ("s", raw["Sector"], raw["Counter"]) if sector else ("i", raw["RevSeq"])
             group = self._groups.get(gkey)
             if group is None:
                 group = self._groups[gkey] = _Group(frame.t, sector)
             same = group.frames.setdefault(frame.name, [])
-            if same and any(f.raw == frame.raw for f in same):
+            if same and any(f.raw == raw for f in same):
                 self.counts["duplicate_frame"] += 1
                 return []
             same.append(frame)
-            self._order[id(frame)] = self._arrivals
+            group.arrival[id(frame)] = self._arrivals
+            group.count += 1
             self._arrivals += 1
-            groups = [gkey] if self._auths else []  # a module sends its authenticator last
+            if not self._auths:  # the usual case: a module sends its authenticator last
+                if len(self._groups) > MAX_GROUPS:
+                    self._drop(min(self._groups, key=lambda k: self._groups[k].opened))
+                return []
+            groups = [gkey]
         out: list[Decoded] = []
         for gkey in groups:
             out += self._attempt(gkey)
@@ -135,13 +143,7 @@ class IncrementVerifier:
 
     def _drop(self, gkey: tuple) -> None:
         group = self._groups.pop(gkey)
-        self.counts["unauthenticated"] += group.count()
-        self._forget(group)
-
-    def _forget(self, group: _Group) -> None:
-        for frames in group.frames.values():
-            for f in frames:
-                self._order.pop(id(f), None)
+        self.counts["unauthenticated"] += group.count
 
     def _attempt(self, gkey: tuple) -> list[Decoded]:
         """Verify group ``gkey`` against the authenticators waiting for it; its frames when one does."""
@@ -156,19 +158,17 @@ class IncrementVerifier:
                     continue
                 chosen, fv, fresh = found
                 del self._groups[gkey]
-                order = [self._order[id(f)] for f in chosen]
-                self._forget(group)
                 self._auths[akey].remove(auth)
                 if not self._auths[akey]:
                     del self._auths[akey]
                 used = len(chosen) + 1
                 if not fresh:
                     self.counts["stale_freshness"] += used
-                    self.counts["unauthenticated"] += group.count() - len(chosen)
+                    self.counts["unauthenticated"] += group.count - len(chosen)
                     return []
-                self.counts["unauthenticated"] += group.count() - len(chosen)
+                self.counts["unauthenticated"] += group.count - len(chosen)
                 self.last = fv
-                return [f for _, f in sorted(zip(order, chosen), key=lambda x: x[0])]
+                return sorted(chosen, key=lambda f: group.arrival[id(f)])
         return []
 
     def _combinations(self, group: _Group, needed: tuple[str, ...], auth: Decoded) -> Iterator[list[Decoded]]:
@@ -212,7 +212,7 @@ class IncrementVerifier:
                 else:
                     rx = combo[needed.index("ROTMOD_ROT_X")].raw
                     low, modulo = rx.get("RevSeqHigh", 0) * KEY_MODULO + rx["RevSeq"], SEQ_MODULO
-                covered = [(f.frame_id, self.pack(f)) for f in combo]
+                covered = [(f.frame_id, self.pack(f) if f.data is None else f.data) for f in combo]
                 for fv, fresh in sequence_candidates(low, modulo, part, boot, self.last):
                     if fresh != fresh_pass:
                         if fresh_pass:

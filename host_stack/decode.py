@@ -43,6 +43,7 @@ class Decoded:
     raw: dict[str, int]
     where: str
     node: int | None = None  #: the module's node-id (None: not a module's frame)
+    data: bytes | None = None  #: its data bytes, where the decoder keeps them (``keep_data``)
 
     def value(self, signal: str) -> float:
         """The scaled value of ``signal`` per the DBC."""
@@ -86,6 +87,7 @@ class FrameDecoder:
         self.rejected: Counter[str] = Counter()
         self.notes: Counter[str] = Counter()
         self.examples: dict[str, str] = {}
+        self.keep_data = False  #: each frame's data bytes kept in its :class:`Decoded` (authentication)
 
     def _reject(self, reason: str, where: str) -> None:
         self.rejected[reason] += 1
@@ -133,7 +135,8 @@ class FrameDecoder:
                 x -= mask + 1
             raw[name] = x
         self.accepted += 1
-        return Decoded(self._names[fid], fid, float(msg.timestamp or 0.0), raw, where, self._nodes[fid])
+        return Decoded(self._names[fid], fid, float(msg.timestamp or 0.0), raw, where, self._nodes[fid],
+                       bytes(msg.data) if self.keep_data else None)
 
     def pack(self, frame: Decoded) -> bytes:
         """The data bytes ``frame`` was decoded from: its raw signals packed back by the DBC's layout
@@ -273,11 +276,13 @@ class DecodedColumns:
         out: list[Decoded | None] = [None] * len(self.rows)
         cols = self.cols
         t, numbers = cols.t[self.rows].tolist(), cols.number[self.rows].tolist()
+        data = cols.data[self.rows].tobytes() if dec.keep_data else None  # 8 bytes a row, zeros past its size
         for k, (sel, raw) in self.signals.items():
             fid = tab.ids[k]
             name, node = dec._names[fid], dec._nodes[fid]
             names = list(raw)
             values = zip(*(raw[s].tolist() for s in names))
             for i, vals in zip(sel.tolist(), values):
-                out[i] = Decoded(name, fid, t[i], dict(zip(names, vals)), f"{cols.origin}{numbers[i]}", node)
+                out[i] = Decoded(name, fid, t[i], dict(zip(names, vals)), f"{cols.origin}{numbers[i]}", node,
+                                 None if data is None else data[8 * i:8 * i + 8])
         return out  # type: ignore[return-value]

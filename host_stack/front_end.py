@@ -70,6 +70,9 @@ class FrontEnd:
     verifiers: dict[int, IncrementVerifier] = field(default_factory=dict)  #: by node-id, with a key
     auth_counts: dict[int, Counter[str]] = field(default_factory=dict)  #: by node-id: what they rejected
 
+    def __post_init__(self) -> None:
+        self.decoder.keep_data = self.key is not None  # the MACs cover the bytes as received
+
     @property
     def counts(self) -> Counter[str]:
         """What the assemblers counted, summed over the modules navigated, and their verifiers."""
@@ -117,7 +120,10 @@ class FrontEnd:
         if frame.name == "ROTMOD_INDEX_PULSE":
             self.pulses += 1
             return []
-        frames = [frame] if self.key is None else self._verifier(node).add(frame)
+        if self.key is None:
+            frames = [frame]
+        else:
+            frames = (self.verifiers.get(node) or self._verifier(node)).add(frame)
         if not frames:
             return []
         if self.node is None and not self.fuse:

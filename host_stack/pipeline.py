@@ -89,6 +89,11 @@ class HostRun:
         if not self.navigated:
             if self.front.unreadable_count:  # the first unreadable line says why, with its place
                 return 1, f"{self.front.unreadable[0]}; no usable increment found"
+            failed = {r: self.front.counts.get(r, 0) for r in AUTH_REJECTIONS}
+            if self.front.key is not None and any(failed.values()):  # the module's key, or another's?
+                return 1, (f"{source}: no increment authenticated under the key ("
+                           f"{failed['unauthenticated']} frame(s) unauthenticated, "
+                           f"{failed['stale_freshness']} stale): is it the module's?")
             return 1, f"{source}: no usable increment found"
         rejected = int(sum(self.front.decoder.rejected.values())) + \
             sum(self.front.counts.get(r, 0) for r in AUTH_REJECTIONS)

@@ -10,6 +10,7 @@ import argparse
 import logging
 import os
 import sys
+from collections import Counter
 from collections.abc import Sequence
 from functools import partial
 from pathlib import Path
@@ -46,17 +47,10 @@ def _scenario(args: argparse.Namespace):
                                 rotation_hz=args.rotation_hz, sectors=args.sectors)
 
 
-def _key(args: argparse.Namespace) -> bytes | None:
-    """The key ``--key`` names (None: none given); a bad file is one line naming it."""
-    from dbc.secoc import load_key
-
-    return None if args.key is None else load_key(args.key)
-
-
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from module_fw import simulation
 
-    paths = simulation.write(_scenario(args), args.out, log_format=args.log_format, key=_key(args))
+    paths = simulation.write(_scenario(args), args.out, log_format=args.log_format, key=args.key)
     print("\n".join(f"wrote {p}" for p in paths.values()))
     return 0
 
@@ -106,17 +100,17 @@ def _cmd_navigate(args: argparse.Namespace) -> int:
     from evaluation.offline import navigate_log
     from host_stack.pipeline import OUTPUTS
 
-    run, ref = navigate_log(args.log, args.out, _progress, key=_key(args), **_host_options(args))
+    run, ref = navigate_log(args.log, args.out, _progress, key=args.key, **_host_options(args))
     status = _finish(args, run, ref, args.log)
     print("\n".join(f"wrote {Path(args.out) / n}" for n in OUTPUTS if (Path(args.out) / n).exists()))
     return status
 
 
 def _cmd_batch(args: argparse.Namespace) -> int:
-    from evaluation.batch import STATUSES, run_batch
+    from evaluation.batch import run_batch
 
-    rows = run_batch(args.inputs, args.out, args.workers, args.scheduler, args.force, _progress, _key(args))
-    n = {s: sum(r["status"] == s for r in rows) for s in STATUSES}
+    rows = run_batch(args.inputs, args.out, args.workers, args.scheduler, args.force, _progress, args.key)
+    n = Counter(r["status"] for r in rows)
     print(f"wrote {Path(args.out) / 'summary.csv'} and summary.parquet: {n['ok']} ok, "
           f"{n['damaged']} damaged, {n['failed']} failed")
     if n["failed"] == len(rows):
@@ -137,7 +131,7 @@ def _cmd_ecu(args: argparse.Namespace) -> int:
 
     with _bus(args) as bus:
         sent = run_device(bus, _scenario(args), Path(args.store), args.node_id, not args.fast,
-                          not args.wait_for_nmt, _progress, key=_key(args))
+                          not args.wait_for_nmt, _progress, key=args.key)
     print(f"sent {sent} frames on {args.interface}:{args.channel}")
     return 0
 
@@ -149,12 +143,11 @@ def _cmd_host(args: argparse.Namespace) -> int:
     from host_stack.receive import from_bus
 
     cfg, ref, fixes, axle = host_setup(None, _progress, **_host_options(args))
-    key = _key(args)
     with _bus(args) as bus:
         live: dict = {}
         run = run_host(from_bus(bus, module_frame_ids(), idle_stop=args.idle_stop, stats=live), cfg, args.out,
                        ref, NavPublisher(bus) if args.publish else None, fixes=fixes, keep_records=False,
-                       stop_on_interrupt=True, live=live, node=args.node, axle=axle, key=key)
+                       stop_on_interrupt=True, live=live, node=args.node, axle=axle, key=args.key)
     return _finish(args, run, ref, f"{args.interface}:{args.channel}")
 
 
@@ -188,7 +181,7 @@ def _cmd_wid(args: argparse.Namespace) -> int:
     from evaluation.wid.run import WidOptions, run_trial, run_wheel
 
     opts = WidOptions(args.aiding, args.wheel_radius, args.gnss_sigma, args.gnss_whole_drive,
-                      args.clock_align, args.clock_offset, args.imu, _key(args))
+                      args.clock_align, args.clock_offset, args.imu, args.key)
     if args.wheel == "all":
         summary, failed = run_trial(args.trial, args.out, opts)
         if not summary["figures"]:

@@ -107,8 +107,18 @@ def _host(p: argparse.ArgumentParser) -> None:
     _key(p, "only increments authenticated under it are navigated")
 
 
+def key_file(text: str) -> bytes:
+    """An argparse type: the 128-bit key in the file ``text`` (:func:`dbc.secoc.load_key`)."""
+    from dbc.secoc import load_key  # its crypto library loads only when a key is given
+
+    try:
+        return load_key(text)
+    except (OSError, ValueError) as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
 def _key(p: argparse.ArgumentParser, what: str) -> None:
-    p.add_argument("--key", default=None, metavar="FILE",
+    p.add_argument("--key", type=key_file, default=None, metavar="FILE",
                    help=f"the modules' 128-bit key, a file of 32 hex digits: {what} (docs/network.md)")
 
 
@@ -169,8 +179,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("config", help="CANopen configuration of the module (scan, get, set, save, ...)")
     p.add_argument("action", choices=["scan", "get", "set", "save", "restore", "nmt", "watch", "lss", "key"])
     p.add_argument("names", nargs="*", help="get: names; set: name value; nmt: start|stop|preop|reset [all]; "
-                   "lss: SERIAL NODE-ID (none: the modules without a node-id); key: FILE (32 hex digits, "
-                   "in PRE-OPERATIONAL)")
+                   "lss: SERIAL NODE-ID (none: those without a node-id); key: FILE (in PRE-OPERATIONAL)")
     _bus(p)
     _add(p, ("--node-id", NODE_ID, None, "default: the DBC's CANopenNodeId"),
          ("--timeout", number(float, 0.0, 60.0, lo_open=True), 0.5, "SDO and LSS answer timeout, s"),

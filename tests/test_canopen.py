@@ -33,6 +33,15 @@ def link(tmp_path, request):
 _frames = frames_for
 
 
+def _close(device: ModuleDevice, master: ModuleMaster, *buses: can.BusABC) -> None:
+    """Stop a test's device and master and shut its buses down."""
+    device.network.notifier.stop()
+    device.node.nmt.stop_heartbeat()
+    master.close()
+    for b in buses:
+        b.shutdown()
+
+
 def test_boot_up_heartbeat_and_application_frames_only_when_operational(link):
     _device, master, spy, *_ = link
     assert master.boots == 1
@@ -290,11 +299,7 @@ def test_a_start_arriving_with_a_new_schedule_sends_no_frame_of_the_old_boot(tmp
                  if m.arbitration_id == state.frame_id]
         assert boots and set(boots) == {1}
     finally:
-        device.network.notifier.stop()
-        device.node.nmt.stop_heartbeat()
-        master.close()
-        for b in (dev_bus, host_bus, spy):
-            b.shutdown()
+        _close(device, master, dev_bus, host_bus, spy)
 
 
 @pytest.mark.slow
@@ -437,11 +442,7 @@ def test_the_key_is_provisioned_in_pre_operational_only_never_read_back_and_auth
         assert len(incs) >= 3 and front.counts["unauthenticated"] == 0
         assert front.verifiers[33].last.boot == 0
     finally:
-        device.network.notifier.stop()
-        device.node.nmt.stop_heartbeat()
-        master.close()
-        for b in (dev_bus, host_bus, spy):
-            b.shutdown()
+        _close(device, master, dev_bus, host_bus, spy)
     again = ModuleDevice(can.Bus(interface="virtual", channel="co-key-2"), tmp_path / "store.json",
                          realtime=False, key=load_key(key_file))
     try:
@@ -487,8 +488,4 @@ def test_what_changes_the_navigation_is_refused_while_the_wheel_turns(tmp_path):
         assert abs(master.get("Wheel radius") - 0.31) < 1e-6
         master.set("Producer heartbeat time", 200)  # what does not change the navigation goes on
     finally:
-        device.network.notifier.stop()
-        device.node.nmt.stop_heartbeat()
-        master.close()
-        for b in (dev_bus, host_bus):
-            b.shutdown()
+        _close(device, master, dev_bus, host_bus)

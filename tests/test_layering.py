@@ -81,9 +81,10 @@ def test_no_dataset_lives_in_the_product():
 
 
 def test_the_cli_is_parsing_and_calls():
-    """Arguments in, one library call a command: fourteen commands in about 420 lines."""
+    """Arguments in, one library call a command: twelve commands (six of them with a key) in about
+    440 lines."""
     lines = sum(len(p.read_text().splitlines()) for p in files("rotmod_cli"))
-    assert lines <= 425, lines
+    assert lines <= 445, lines
 
 
 def test_the_checker_sees_a_violation(tmp_path):

@@ -216,3 +216,26 @@ def dataclasses_replace(cfg: EcuConfig) -> EcuConfig:
     import dataclasses
 
     return dataclasses.replace(cfg, start_angle=None)
+
+
+def test_the_command_line_takes_a_key_file_and_names_a_bad_one(tmp_path, capsys):
+    from rotmod_cli.main import main
+
+    key, other, bad = tmp_path / "module.key", tmp_path / "other.key", tmp_path / "bad.key"
+    key.write_text(KEY.hex() + "\n")
+    other.write_text(OTHER_KEY.hex() + "\n")
+    bad.write_text("not a key\n")
+    sim = tmp_path / "signed"
+    assert main(["simulate", "field", "--mount", "wheel", "--duration", "40", "--key", str(key),
+                 "--out", str(sim)]) == 0
+    names = Counter(_name(m) for m in can.LogReader(str(sim / "module.log")))
+    assert names["ROTMOD_AUTH"] > 20  # one an increment
+    assert main(["navigate", str(sim / "module.log"), "--key", str(key), "--out", str(tmp_path / "a")]) == 0
+    auth = json.loads((tmp_path / "a" / "report.json").read_text())["authentication"]
+    assert auth == {"authenticated": True, "frames_rejected": {"unauthenticated": 0, "stale_freshness": 0}}
+    capsys.readouterr()
+    assert main(["navigate", str(sim / "module.log"), "--key", str(other), "--out", str(tmp_path / "b")]) == 1
+    assert "no increment authenticated under the key" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as e:
+        main(["navigate", str(sim / "module.log"), "--key", str(bad), "--out", str(tmp_path / "c")])
+    assert e.value.code == 2 and f"{bad}: a key file holds 32 hex digits" in capsys.readouterr().err

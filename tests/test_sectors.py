@@ -164,6 +164,25 @@ def test_the_weave_is_followed_between_revolutions_and_each_revolution_agrees(pe
     assert rel.max() < 1e-5
 
 
+def test_a_wheels_revolutions_are_navigated_as_without_sectors_and_its_sectors_fill_in():
+    """A wheel's revolution is one circumference, which its trapezoid follows: with 8 sectors (the
+    MTi-1's errors, the constrained navigation) its state at each revolution's end is the one it
+    has without them, position included, and the sectors' records lie between, near the path."""
+    runs = {}
+    for n in (1, 8):
+        sc = scenario.build("field", "wheel", 0, drive_s=60.0, sectors=n)
+        runs[n] = field_test.run_mount("wheel", "constrained", scenario=sc)
+    one, eight = runs[1], runs[8]
+    ends = np.isin(eight.nav.t, one.nav.t)
+    assert ends.sum() == len(one.nav.t) and len(eight.nav.t) > 4 * len(one.nav.t)  # none at rest
+    # the module's streamed cuts and the batch ones differ in rounding alone
+    np.testing.assert_allclose(eight.nav.lat[ends], one.nav.lat, rtol=0, atol=1e-13)  # rad: < 1 um
+    np.testing.assert_allclose(eight.nav.lon[ends], one.nav.lon, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(eight.nav.velocity_n[ends], one.nav.velocity_n, rtol=0, atol=1e-9)
+    assert np.max(eight.horizontal_m[ends]) == pytest.approx(np.max(one.horizontal_m), rel=1e-9)
+    assert np.max(eight.horizontal_m[~ends]) < 1.2 * np.max(one.horizontal_m) + 0.05
+
+
 @pytest.fixture(scope="module")
 def perfect_weave():
     spec = imu_errors.preset("mti1").perfect()

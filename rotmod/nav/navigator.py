@@ -189,7 +189,7 @@ class RevolutionNavigator:
             bias_h = turn_h = sensor_to_mount(inc.angle1 - turn, turn)
             per_turn = np.array([self.spin_tilt[0], self.spin_tilt[1], self.axis_scale])
             if duration > 0.0 and self.policy.platform:
-                if inc.sectors is not None:  # the mount's rotation within it too
+                if inc.sectors is not None and self.policy.sector_maps:  # the mount's rotation within it too
                     maps = error_maps(inc.sectors)
                     bias_h, turn_h = maps.rotation, maps.rotation_turn
                 else:
@@ -230,7 +230,7 @@ class RevolutionNavigator:
         self.sector_states, self._pieces = [], []
         if inc.sectors is not None and not held and duration > 0.0:
             path = self._sector_path(inc.sectors, inc.t0)
-            scroll = self._c_bm @ path.scroll
+            scroll = self._c_bm @ path.scroll if self.policy.sector_position else None
             self.sector_states = sector_states(path, self.state(), c0, self._c_bm,
                                                self.sins.vertical == "hold")
         self.sins.step(duration, self._c_bm @ dtheta, self._c_bm @ dv, scroll)

@@ -56,6 +56,16 @@ class MountPolicy:
     #: a motor-turned platform: its gyros' cross-axis errors are taken off its velocity changes too
     #: (:class:`rotmod.nav.sector_path.ErrorMaps`)
     platform: bool = False
+    #: the sectors' double integral corrects the position over each increment (a platform, whose
+    #: revolution lasts a fixed time: a manoeuvre fits inside it); a wheel's revolution is a fixed
+    #: distance, one circumference, which its trapezoid follows, and the sectors there only give the
+    #: output between revolutions (docs/design.md, "Sector increments")
+    sector_position: bool = True
+    #: a platform's error maps follow its sectors (:func:`rotmod.nav.sector_path.error_maps`): about
+    #: a vertical axis the mount turns with the vehicle's yaw, which a weave puts at the revolution's
+    #: frequency; about a horizontal one by the vehicle's roll or pitch, where the sectors' maps add
+    #: only their angle estimates' noise to the whole increment's (docs/design.md)
+    sector_maps: bool = False
 
     @classmethod
     def for_mount(cls, mount: Mount, closure: bool = True, stationary: bool = False,
@@ -68,7 +78,8 @@ class MountPolicy:
         return cls(closure=closure and mount.rotating and index_sensor, standstill_hold=mount.is_wheel,
                    calibrate_at_rest_only=mount.kind == "vertical", stationary=stationary,
                    updates=frozenset(allowed), index_sensor=index_sensor,
-                   platform=mount.rotating and not mount.is_wheel)
+                   platform=mount.rotating and not mount.is_wheel, sector_position=not mount.is_wheel,
+                   sector_maps=mount.kind == "vertical")
 
     @property
     def filtering(self) -> bool:
