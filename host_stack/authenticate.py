@@ -17,16 +17,20 @@ Rejected and counted by frame, never navigated:
   before the last one accepted (a replay), and that authenticator.
 
 A module restart (a new boot count in ``ROTMOD_REV_STATE``) reaches the assembler only with a
-fresh, authenticated boot. Index-pulse and status frames are not authenticated: the navigation
-does not use them.
+fresh, authenticated boot. :func:`save_freshness` and :func:`load_freshness` keep the last values
+accepted across a host's runs (``rotmod host --freshness FILE``), as a module keeps its boot count.
+Index-pulse and status frames are not authenticated: the navigation does not use them.
 """
 
 from __future__ import annotations
 
+import hashlib
 import itertools
+import json
 from collections import Counter
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from dbc.increment_codec import ESSENTIAL, KEY_MODULO, OPTIONAL, SEQ_MODULO
 from dbc.secoc import INCREMENT_PART, Authenticator, Freshness, sequence_candidates
@@ -224,3 +228,35 @@ class IncrementVerifier:
                     if self._auth.mac(self.auth_id, fv, covered) == mac:
                         return combo, fv, fresh
         return None
+
+
+def _key_id(key: bytes) -> str:
+    """Names ``key`` in a freshness file without giving it away (a hash of it)."""
+    return hashlib.sha256(b"rotmod freshness " + key).hexdigest()[:16]
+
+
+def load_freshness(path: str | Path, key: bytes) -> dict[int, Freshness]:
+    """The last freshness value a host accepted under ``key`` from each module, by node-id, as
+    :func:`save_freshness` wrote them to ``path``; none when there is no such file yet, or when it
+    was kept under another key (a module given a new key counts its boots from zero again).
+    ``ValueError`` names a file that is not one."""
+    path = Path(path)
+    if not path.exists():
+        return {}
+    try:
+        data = json.loads(path.read_text())
+        if data["key_id"] != _key_id(key):
+            return {}
+        return {int(n): Freshness(int(v["boot"]), int(v["seq"]), int(v["part"]))
+                for n, v in data["modules"].items()}
+    except (ValueError, KeyError, TypeError, AttributeError) as e:
+        raise ValueError(f"{path}: not a freshness file of rotmod host ({type(e).__name__}: {e})") from None
+
+
+def save_freshness(path: str | Path, values: dict[int, Freshness], key: bytes) -> None:
+    """Write ``values`` (by node-id), accepted under ``key``, to ``path`` for :func:`load_freshness`,
+    atomically (a crash leaves the file as it was)."""
+    from host_stack.outputs import write_json
+
+    modules = {str(n): {"boot": f.boot, "seq": f.seq, "part": f.part} for n, f in sorted(values.items())}
+    write_json(path, {"key_id": _key_id(key), "modules": modules})

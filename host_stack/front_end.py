@@ -23,6 +23,7 @@ from pathlib import Path
 
 import dbc
 from dbc import layout
+from dbc.secoc import Freshness
 from host_stack.assemble import IncrementAssembler
 from host_stack.authenticate import IncrementVerifier
 from host_stack.columns import FrameColumns, read_columns
@@ -69,6 +70,8 @@ class FrontEnd:
     key: bytes | None = None  #: the modules' key (None: frames taken unauthenticated)
     verifiers: dict[int, IncrementVerifier] = field(default_factory=dict)  #: by node-id, with a key
     auth_counts: dict[int, Counter[str]] = field(default_factory=dict)  #: by node-id: what they rejected
+    #: by node-id: the last freshness value accepted, where each verifier starts (a host's store)
+    freshness: dict[int, Freshness] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.decoder.keep_data = self.key is not None  # the MACs cover the bytes as received
@@ -138,8 +141,13 @@ class FrontEnd:
         if v is None:
             counts = self.auth_counts.setdefault(node, Counter())
             auth_id = layout.module_frame_id(node, dbc.database().get_message_by_name("ROTMOD_AUTH").frame_id)
-            v = self.verifiers[node] = IncrementVerifier(self.key, auth_id, self.decoder.pack, counts)
+            v = self.verifiers[node] = IncrementVerifier(self.key, auth_id, self.decoder.pack, counts,
+                                                         last=self.freshness.get(node))
         return v
+
+    def accepted_freshness(self) -> dict[int, Freshness]:
+        """By node-id, the last freshness value accepted: this run's, or the one it started from."""
+        return {**self.freshness, **{n: v.last for n, v in self.verifiers.items() if v.last is not None}}
 
     def finish(self) -> list[Tagged]:
         """The increments still held at the end of the input."""
@@ -154,7 +162,8 @@ class FrontEnd:
                 "examples": d.examples, "counts": {n: a.counts for n, a in self.assemblers.items()},
                 "unreadable": self.unreadable, "unreadable_count": self.unreadable_count,
                 "status_frames": self.status_frames, "pulses": self.pulses, "node": self.node,
-                "modules": self.modules, "auth_counts": self.auth_counts}
+                "modules": self.modules, "auth_counts": self.auth_counts,
+                "freshness": self.accepted_freshness()}
 
     def take_counters(self, c: dict) -> None:
         """Another front end's :meth:`counters` as this one's (the worker's, in the parent)."""
@@ -165,6 +174,7 @@ class FrontEnd:
         self.unreadable, self.unreadable_count = c["unreadable"], c["unreadable_count"]
         self.status_frames, self.pulses = c["status_frames"], c["pulses"]
         self.node, self.modules, self.auth_counts = c["node"], c["modules"], c["auth_counts"]
+        self.freshness = c["freshness"]
 
     def batches(self, items: Iterable[Received | Unreadable]) -> Iterator[list[Tagged]]:
         """``items`` through the front end, in this process: each item's increments, then the rest."""
@@ -215,11 +225,12 @@ def _unwire(nodes: list[int], incs: Increments, rx: list[float]) -> list[Tagged]
     return list(zip(nodes, incs, rx))
 
 
-def _worker(path: Path, conn, batch: int, node: int | None, fuse: tuple[int, ...], key: bytes | None) -> None:
+def _worker(path: Path, conn, batch: int, node: int | None, fuse: tuple[int, ...], key: bytes | None,
+            freshness: dict[int, Freshness]) -> None:
     """The front end over the log at ``path``: ``(increments, counters)`` down ``conn`` per batch
     (:meth:`FrontEnd.counters`, for the report), then None; ``("error", text)`` on a failure."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to act on: it ends this
-    front = FrontEnd(node=node, fuse=fuse, key=key)
+    front = FrontEnd(node=node, fuse=fuse, key=key, freshness=freshness)
     try:
         buf: list[Tagged] = []
         size = min(16, batch)  # the first batches small: the navigation starts at once
@@ -247,10 +258,11 @@ def _widen(conn, size: int = PIPE_BYTES) -> None:
 
 
 def worker_batches(log: LogFile, batch: int = BATCH, node: int | None = None, fuse: tuple[int, ...] = (),
-                   key: bytes | None = None) -> Iterator[tuple[list[Tagged], dict]]:
+                   key: bytes | None = None, freshness: dict[int, Freshness] | None = None
+                   ) -> Iterator[tuple[list[Tagged], dict]]:
     """The front end over ``log`` (module ``node``'s frames, or ``fuse``'s, authenticated under
-    ``key`` when given, as :class:`FrontEnd` takes them) in a worker process: ``(increments, its
-    counters so far)`` per batch.
+    ``key`` when given, from the values ``freshness`` holds, as :class:`FrontEnd` takes them) in a
+    worker process: ``(increments, its counters so far)`` per batch.
 
     The worker reads ahead while the caller navigates. A failure in it is raised here as
     ``RuntimeError`` with its traceback; closing the generator early (an interrupt) ends it.
@@ -259,7 +271,8 @@ def worker_batches(log: LogFile, batch: int = BATCH, node: int | None = None, fu
     ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
     parent, child = ctx.Pipe(duplex=False)
     _widen(parent)
-    proc = ctx.Process(target=_worker, args=(log.path, child, batch, node, fuse, key), daemon=True)
+    proc = ctx.Process(target=_worker, args=(log.path, child, batch, node, fuse, key, freshness or {}),
+                       daemon=True)
     proc.start()
     child.close()
     try:

@@ -24,6 +24,7 @@ import numpy as np
 import dbc
 from dbc import layout
 from host_stack.authenticate import REASONS as AUTH_REJECTIONS
+from host_stack.authenticate import load_freshness, save_freshness
 from host_stack.axle_host import AxleHostNavigator, AxleModules
 from host_stack.front_end import MODULE_FRAMES, FrontEnd, LogFile, worker_batches
 from host_stack.navigate import HostNavigator, NavRecord
@@ -164,7 +165,8 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
              report_every: int = 200, on_record: Callable[[NavRecord], None] | None = None,
              fixes: Iterable[PositionFix] = (), keep_records: bool = True, stop_on_interrupt: bool = False,
              live: dict | None = None, workers: int | None = None, node: int | None = None,
-             axle: AxleModules | None = None, key: bytes | None = None) -> HostRun:
+             axle: AxleModules | None = None, key: bytes | None = None,
+             freshness: str | Path | None = None) -> HostRun:
     """Decode, check, assemble and navigate ``items``; write the outputs as it goes.
 
     ``fixes`` are GNSS positions (module time), used while ``cfg`` says (``gnss`` among
@@ -179,16 +181,21 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
     ``axle`` two modules navigated as the wheels of one axle instead (:mod:`host_stack.axle_host`;
     ``cfg`` then unused). ``key`` the modules' 128-bit key: their increments are navigated only
     once authenticated (:mod:`host_stack.authenticate`; None: not authenticated, and the report says so).
+    ``freshness`` a file of the last freshness values accepted (with ``key``): the verifiers start
+    from it, so that a replay of an earlier drive is stale, and it is rewritten at the end.
     """
+    if freshness is not None and key is None:
+        raise ValueError("a freshness file is kept only with a key (--key FILE)")
+    start = load_freshness(freshness, key) if freshness is not None and key is not None else {}
     navigator = HostNavigator(cfg, fixes) if axle is None else AxleHostNavigator(axle, fixes)
     fuse = axle.fuse if axle is not None else ()
-    run = HostRun(FrontEnd(node=node, fuse=fuse, key=key), navigator=navigator,
+    run = HostRun(FrontEnd(node=node, fuse=fuse, key=key, freshness=start), navigator=navigator,
                   live=live if live is not None else {})
     if workers is None:
         workers = 2 if (os.cpu_count() or 1) >= 2 else 1
     if isinstance(items, LogFile) and workers > 1:
         def batches() -> Iterator[list]:
-            for incs, counters in worker_batches(items, node=node, fuse=fuse, key=key):
+            for incs, counters in worker_batches(items, node=node, fuse=fuse, key=key, freshness=start):
                 run.front.take_counters(counters)
                 yield incs
         source: Iterator[list] = batches()
@@ -235,6 +242,8 @@ def run_host(items: Iterable[Received | Unreadable], cfg: NavConfig, out_dir: st
         run.interrupted = True
     finally:
         source.close()  # a worker still reading ends
+        if freshness is not None:
+            save_freshness(freshness, run.front.accepted_freshness(), key)
         if csvw is not None:
             csvw.close()
             gpx.close()

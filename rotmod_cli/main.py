@@ -147,7 +147,8 @@ def _cmd_host(args: argparse.Namespace) -> int:
         live: dict = {}
         run = run_host(from_bus(bus, module_frame_ids(), idle_stop=args.idle_stop, stats=live), cfg, args.out,
                        ref, NavPublisher(bus) if args.publish else None, fixes=fixes, keep_records=False,
-                       stop_on_interrupt=True, live=live, node=args.node, axle=axle, key=args.key)
+                       stop_on_interrupt=True, live=live, node=args.node, axle=axle, key=args.key,
+                       freshness=args.freshness)
     return _finish(args, run, ref, f"{args.interface}:{args.channel}")
 
 

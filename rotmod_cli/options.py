@@ -171,7 +171,8 @@ def build_parser() -> argparse.ArgumentParser:
     _host(p)
     _bus(p)
     _add(p, ("--out", folder, "out/host", "output folder"), ("--publish", bool, False, "send HOST_NAV_*"),
-         ("--idle-stop", POSITIVE, None, "stop after this many idle seconds"))
+         ("--idle-stop", POSITIVE, None, "stop after this many idle seconds"),
+         ("--freshness", str, None, "with --key: the last freshness values accepted, kept across runs"))
     p = sub.add_parser("dbc", help="the DBC of a bus with several modules, from their node-ids")
     _add(p, ("--nodes", lambda text: [MODULE_NODE(n) for n in text.split(",")], [33],
               "module node-ids, comma-separated (33 to 38)"),

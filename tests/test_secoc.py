@@ -239,3 +239,43 @@ def test_the_command_line_takes_a_key_file_and_names_a_bad_one(tmp_path, capsys)
     with pytest.raises(SystemExit) as e:
         main(["navigate", str(sim / "module.log"), "--key", str(bad), "--out", str(tmp_path / "c")])
     assert e.value.code == 2 and f"{bad}: a key file holds 32 hex digits" in capsys.readouterr().err
+
+
+def test_a_host_that_keeps_its_freshness_takes_an_earlier_drive_played_again_for_a_replay(tmp_path):
+    """Without a store, a host started afresh navigates a recording of an earlier drive as if the
+    module spoke (nothing it has seen is newer); with ``freshness`` it starts from the values its
+    last run accepted: the replay is stale, frame by frame, and the module's next boot is taken."""
+    from host_stack.authenticate import load_freshness, save_freshness
+    from host_stack.pipeline import run_host
+    from host_stack.receive import Received
+
+    sc = scenario.build_named("field", "wheel", seed=0, duration=40.0)
+    events = list(simulated(sc.samples, sc.pulses))
+    cfg = EcuConfig.for_scenario(sc)
+    drive = list(ModuleEcu(cfg, boot=0, key=KEY, key_boot=0).run(events))
+    later = list(ModuleEcu(cfg, boot=1, key=KEY, key_boot=1).run(events))  # the next drive, alike
+
+    def host(frames, store=None):
+        return run_host([Received(m, f"frame {i}") for i, m in enumerate(frames)], sc.nav, key=KEY,
+                        freshness=store).report()
+
+    store = tmp_path / "freshness.json"
+    first = host(drive, store)
+    kept = load_freshness(store, KEY)
+    assert first["increments"] > 20 and set(kept) == {33} and kept[33].boot == 0 and kept[33].seq > 20
+    assert host(drive)["increments"] == first["increments"]  # no store: the replay navigated
+    replayed = host(drive, store)
+    auth = sum(_name(m) not in NOT_AUTHENTICATED for m in drive)
+    assert replayed["increments"] == 0 and replayed["module_restarts"] == 0
+    assert replayed["authentication"]["frames_rejected"] == {"unauthenticated": 0, "stale_freshness": auth}
+    assert load_freshness(store, KEY) == kept  # nothing fresh: the store as it was
+    assert host(later, store)["increments"] == first["increments"]  # the next boot is fresh
+    assert load_freshness(store, KEY)[33].boot == 1
+    assert load_freshness(store, OTHER_KEY) == {}  # kept under another key: not this key's
+    save_freshness(store, {}, KEY)
+    assert load_freshness(store, KEY) == {}
+    store.write_text("{}")
+    with pytest.raises(ValueError, match=r"freshness\.json: not a freshness file"):
+        host(drive, store)
+    with pytest.raises(ValueError, match="only with a key"):
+        run_host([], sc.nav, freshness=store)
