@@ -286,6 +286,9 @@ def bench_section(out: Path) -> list[str]:
                     "```", text.read_text().rstrip(), "```", ""]
 
 
+HEADLINE_NOT_MEASURED = "not yet measured"  #: the README's table with neither the field test nor WID
+
+
 def headline(out: Path) -> list[str]:
     """The README's small table: the wheel in each mode, a platform, the real rear wheels."""
     rows = ["| what | end % | max % |", "|---|---|---|"]
@@ -309,7 +312,7 @@ def headline(out: Path) -> list[str]:
             rows.append(f"| real rear pair fused, WID {trial.name} | {pair['final_pct']:.2f} | "
                         f"{pair['max_pct']:.2f} |")
     if len(rows) == 2:
-        rows.append("| not yet measured: run `make results` | | |")
+        rows.append(f"| {HEADLINE_NOT_MEASURED}: run `make results` | | |")
     return rows
 
 
@@ -320,7 +323,7 @@ def update_readme(readme: Path, out: Path) -> None:
     begin, end = "<!-- results:begin -->\n", "<!-- results:end -->"
     a, b = text.index(begin) + len(begin), text.index(end)
     rows = headline(out)
-    if "not yet measured" in rows[-1] and "not yet measured" not in text[a:b]:
+    if HEADLINE_NOT_MEASURED in rows[-1] and HEADLINE_NOT_MEASURED not in text[a:b]:
         return
     readme.write_text(text[:a] + "\n".join(rows) + "\n" + text[b:])
 

@@ -28,7 +28,7 @@ import hashlib
 import itertools
 import json
 from collections import Counter
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -68,14 +68,13 @@ class _Group:
 class IncrementVerifier:
     """One module's frames, held until authenticated; see the module docstring.
 
-    ``pack`` gives a decoded frame's 8 data bytes back (:meth:`host_stack.decode.FrameDecoder.pack`),
-    ``auth_id`` is the module's ``ROTMOD_AUTH`` identifier, ``counts`` where the rejections are
-    counted (the module's assembler's).
+    Its frames carry their data bytes (a decoder with ``keep_data``, as the front end's with a key):
+    the MAC covers them as received. ``auth_id`` is the module's ``ROTMOD_AUTH`` identifier,
+    ``counts`` where the rejections are counted (the module's assembler's).
     """
 
     key: bytes
     auth_id: int
-    pack: Callable[[Decoded], bytes]
     counts: Counter[str] = field(default_factory=Counter)
     last: Freshness | None = None  #: the freshness value last accepted
     _auth: Authenticator | None = None
@@ -116,11 +115,7 @@ class IncrementVerifier:
             group.arrival[id(frame)] = self._arrivals
             group.count += 1
             self._arrivals += 1
-            if not self._auths:  # the usual case: a module sends its authenticator last
-                if len(self._groups) > MAX_GROUPS:
-                    self._drop(min(self._groups, key=lambda k: self._groups[k].opened))
-                return []
-            groups = [gkey]
+            groups = [gkey] if self._auths else []  # a module sends its authenticator last
         out: list[Decoded] = []
         for gkey in groups:
             out += self._attempt(gkey)
@@ -216,7 +211,7 @@ class IncrementVerifier:
                 else:
                     rx = combo[needed.index("ROTMOD_ROT_X")].raw
                     low, modulo = rx.get("RevSeqHigh", 0) * KEY_MODULO + rx["RevSeq"], SEQ_MODULO
-                covered = [(f.frame_id, self.pack(f) if f.data is None else f.data) for f in combo]
+                covered = [(f.frame_id, f.data) for f in combo]
                 for fv, fresh in sequence_candidates(low, modulo, part, boot, self.last):
                     if fresh != fresh_pass:
                         if fresh_pass:

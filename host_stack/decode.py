@@ -138,14 +138,6 @@ class FrameDecoder:
         return Decoded(self._names[fid], fid, float(msg.timestamp or 0.0), raw, where, self._nodes[fid],
                        bytes(msg.data) if self.keep_data else None)
 
-    def pack(self, frame: Decoded) -> bytes:
-        """The data bytes ``frame`` was decoded from: its raw signals packed back by the DBC's layout
-        (bits no signal holds are zero, as every sender of the DBC leaves them)."""
-        v = 0
-        for name, start, mask, _signed in self._fields[frame.frame_id]:
-            v |= (frame.raw[name] & mask) << start
-        return v.to_bytes(self._dlc[frame.frame_id], "little")
-
     def decode_columns(self, cols: FrameColumns) -> DecodedColumns:
         """A block of frames checked as :meth:`decode` checks each, in the same order, with the
         same counts and examples; the accepted rows' raw signal values, by message."""

@@ -141,7 +141,7 @@ class FrontEnd:
         if v is None:
             counts = self.auth_counts.setdefault(node, Counter())
             auth_id = layout.module_frame_id(node, dbc.database().get_message_by_name("ROTMOD_AUTH").frame_id)
-            v = self.verifiers[node] = IncrementVerifier(self.key, auth_id, self.decoder.pack, counts,
+            v = self.verifiers[node] = IncrementVerifier(self.key, auth_id, counts,
                                                          last=self.freshness.get(node))
         return v
 
