@@ -261,7 +261,10 @@ def road_section(out: Path) -> list[str]:
               "beside the WID rear wheels (one run each; their encoder-less modules with the filter's "
               "`xsens-dot` preset), on the same measures. The position NEES is the mean over the drive after "
               f"the GNSS (2 for a consistent filter; judged consistent from {low:g} to {high:g}); against "
-              "WID's GNSS-RTK it allows for the antenna's unknown place on the car as the car turns.", "",
+              "WID's GNSS-RTK it allows for the antenna's unknown place on the car as the car turns, and "
+              "for the track's own error, measured against the wheel's rolled distance (`reference_sigma_m`: "
+              + ", ".join(f"{r['trial']} {r['wheel']} {r['reference_sigma_m']:.2f} m" for r in wid
+                          if "reference_sigma_m" in r) + ").", "",
               "| drive | mode | distance, m | end % | max % | RMS, m | position NEES |",
               "|---|---|---|---|---|---|---|"]
     for mount in ROAD_MOUNTS:

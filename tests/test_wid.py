@@ -94,6 +94,8 @@ def test_wid_command_aligns_the_clocks_reports_and_finds_the_rear_wheels(tmp_pat
     # the position NEES after the window against the GNSS track (2 when consistent; docs/results.md has
     # the figure): present, and neither the zero of an error left out nor the hundreds of a lost covariance
     assert 0.05 < rep["position_nees"] < 50.0
+    # the reference's own sigma, against the wheel: trial06's receiver is decimetres off, not the RTK's 5 cm
+    assert 0.15 < rep["reference_sigma_m"] < 0.5
     assert (tmp_path / "IMU2" / "map.png").stat().st_size > 10000
     assert (tmp_path / "IMU2" / "module.log").exists()
     wheels = json.loads((tmp_path / "wheels.json").read_text())

@@ -1,4 +1,5 @@
-"""Which wheels steer: a wheel's heading against the chassis IMU's yaw, on synthetic drives."""
+"""Which wheels steer: a wheel's heading against the chassis IMU's yaw, on synthetic drives; and
+the GNSS track's own length and sigma."""
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -10,6 +11,7 @@ from evaluation.wid.reference import (
     path_length,
     rear_pair,
     steering_departure,
+    track_sigma,
 )
 from host_stack.navigate import NavRecord
 from rotmod.types import NavState
@@ -78,3 +80,49 @@ def test_the_reference_path_is_the_roads_not_the_receivers_jitter():
         assert np.all(np.diff(got) >= 0.0)
         assert raw > 1.15 * length
         assert abs(got[-1] - length) < 0.01 * length + 0.5, (got[-1], length)
+
+
+def test_a_tracks_sigma_is_what_it_disagrees_with_the_wheel_by():
+    """Points at 5 Hz along a road driven at 3 m/s, after 10 s at rest, each off by a normal error of
+    0.05 or 0.3 m on north and east: measured against the distance the wheel rolled, the track's sigma
+    comes back to 10 % (the steps at rest left out: there the wheel's distance says nothing)."""
+    rng = np.random.default_rng(4)
+    t = np.arange(0.0, 130.0, 0.2)
+    rolled = 3.0 * np.clip(t - 10.0, 0.0, None)
+    heading = 0.3 * np.sin(t / 15.0)  # a winding road: the along-track direction changes
+    north = np.concatenate([[0.0], np.cumsum(np.cos(heading[:-1]) * np.diff(rolled))])
+    east = np.concatenate([[0.0], np.cumsum(np.sin(heading[:-1]) * np.diff(rolled))])
+    for sigma in (0.05, 0.3):
+        got = track_sigma(t, north + rng.normal(0.0, sigma, len(t)), east + rng.normal(0.0, sigma, len(t)),
+                          t, rolled)
+        assert abs(got / sigma - 1.0) < 0.1, (got, sigma)
+    assert track_sigma(t[:40], north[:40], east[:40], t[:40], rolled[:40]) is None  # at rest throughout
+
+
+def test_the_nees_allows_for_the_antenna_turning_about_the_hub():
+    """After the window the navigated hub sits where the fixes put the antenna; as the car turns by
+    ``a`` the antenna moves from there by ``2 L sin(a/2)`` in a direction not known. With the
+    navigation's own error nil, each record's NEES against the antenna is then 2 exactly (the two
+    degrees of freedom), whichever way the lever arm points: the scorer puts half the square on
+    north and half on east."""
+    from evaluation.scoring import Reference
+    from evaluation.wid.reference import WidReference
+    from evaluation.wid.run import NeesLog
+    from rotmod import earth
+
+    lat0, lon0, lever, after = 0.5, 0.6, 1.5, 10.0
+    t = np.arange(0.0, 60.0, 0.5)
+    yaw = np.where(t > after, 0.05 * (t - after), 0.0)  # the car turns 2.5 rad after the window
+    rn, re = earth.principal_radii(lat0)
+    for direction in np.linspace(0.0, 2 * np.pi, 7)[:-1]:
+        arm = lever * np.c_[np.cos(yaw + direction), np.sin(yaw + direction)]  # antenna from hub, N/E
+        error = arm[0] - arm  # the hub navigated at the antenna's place of the window's end
+        log = NeesLog()
+        for k, tk in enumerate(t):
+            lat, lon = lat0 + error[k, 0] / rn, lon0 + error[k, 1] / (re * np.cos(lat0))
+            state = NavState(float(tk), lat, lon, 0.0, np.zeros(3), Rotation.from_euler("Z", yaw[k]),
+                             p_horizontal=np.eye(2) * 1e-8)
+            log.add(NavRecord(float(tk), state, "navigating", 1, k))
+        track = Reference(t, np.full(len(t), lat0), np.full(len(t), lon0), np.zeros(len(t)))
+        ref = WidReference([], track, np.zeros(len(t)), 0.0, 0.0, after, 1e-3, lat0, lon0, 0.0, 0.0)
+        assert abs(log.mean(ref, after, lever) - 2.0) < 0.02

@@ -10,7 +10,8 @@ reckoning gets on the same data), the navigation configuration and the error fig
 the reference the figures are taken against is the fixes with their outliers taken off
 (:func:`clean_track`: the receiver's solution jumps by metres at times, trial06's
 throughout), its distance counted in steps of :data:`PATH_STEP_M` (:func:`path_length`:
-summed fix to fix, a jittering track's path is longer than the road, trial06's by a quarter);
+summed fix to fix, a jittering track's path is longer than the road, trial06's by a quarter),
+its own sigma measured against the wheel's rolled distance (:func:`track_sigma`);
 and which wheels steer: :func:`steering_departure` of a wheel's navigated heading from
 the chassis IMU's yaw (:func:`chassis_yaw`), :func:`rear_pair` the wheels that do not.
 Nothing in it is tuned per trial.
@@ -60,6 +61,8 @@ GNSS_UNTIL_AFTER_S = 1.0  #: s
 SPEED_WINDOW = 50  #: GNSS rows (0.5 s) the speed is smoothed over
 CLEAN_FIXES = 5  #: fixes (about 1 s) the reference's running median is taken over
 PATH_STEP_M = 10.0  #: m: the reference distance counts a step once the track has moved this far
+SIGMA_STEP_S = 1.0  #: s: the reference's own sigma is measured over steps of this long ...
+SIGMA_MIN_STEP_M = 0.3  #: ... in which the wheel rolled at least this far (m)
 
 
 def clean_track(north: NDArray, east: NDArray) -> tuple[NDArray, NDArray]:
@@ -92,6 +95,25 @@ def path_length(north: NDArray, east: NDArray, step: float = PATH_STEP_M) -> NDA
     return out
 
 
+def track_sigma(t: NDArray, north: NDArray, east: NDArray, imu_t: NDArray, rolled: NDArray,
+                step: float = SIGMA_STEP_S, min_m: float = SIGMA_MIN_STEP_M) -> float | None:
+    """The sigma (m, north and east each) of a track's points (``t`` s, ``north``/``east`` m), from
+    how far it moves over ``step`` seconds against how far the wheel rolled meanwhile (``rolled`` m at
+    ``imu_t`` s, one clock): over a second the wheel's distance is good to a few centimetres (its
+    radius's per cent), so what the two disagree by is the track's error along its way, the
+    difference of two points' (``sqrt 2`` sigma). The steps in which the wheel rolled ``min_m`` or
+    more are used (at rest a receiver's noise does not show in the distance); None when none."""
+    later = np.searchsorted(t, t + step)
+    ok = later < len(t)
+    i, j = np.nonzero(ok)[0], later[ok]
+    moved = np.interp(t[j], imu_t, rolled) - np.interp(t[i], imu_t, rolled)
+    use = moved >= min_m
+    if not use.any():
+        return None
+    along = np.hypot(north[j] - north[i], east[j] - east[i])[use] - moved[use]
+    return float(np.sqrt(np.mean(along**2) / 2.0))
+
+
 def fit_clock_offset(fixes: list[PositionFix], t_rows: NDArray, distance_rows: NDArray, imu_t: NDArray,
                      imu_distance: NDArray, **fit: float) -> float:
     """The IMU-to-GNSS clock offset (s) of :func:`fitted_time_offset` for a trial's GNSS as
@@ -113,6 +135,9 @@ class WidReference:
     offset_s: float  #: add to the IMU clock to read the GNSS clock
     motion_s: float  #: module time of the first 0.3 m of motion
     gnss_until_s: float
+    #: m, north and east each: :attr:`track`'s own error, as :func:`track_sigma` measures it against
+    #: the wheel (trial06's receiver is far from the RTK's centimetres), the fixes' stated sigma at least
+    sigma_m: float
     lat: float  #: start, rad
     lon: float
     alt: float
@@ -148,13 +173,15 @@ class WidReference:
         ned = earth.lla_difference_ned(lat, lon, 0.0, lat0, lon0, 0.0)
         north, east = ned[:, 0], ned[:, 1]
         path = path_length(north, east)
+        sigma = max(sigma_h, track_sigma(t, north, east, imu_t, imu_distance) or 0.0)
         grid = np.arange(t[0], t[-1], WID_ROW_S)
         fix_to_fix = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(north), np.diff(east)))])
         along = np.interp(grid, t, fix_to_fix)
         speed = uniform_filter1d(np.gradient(along, grid), SPEED_WINDOW)  # along the path, not displacement
         fast = np.nonzero(speed > GNSS_UNTIL_SPEED)[0]
         t_fast = float(grid[fast[0]]) if len(fast) else float(t[-1])
-        return cls(fixes, track, path, offset, t_move, t_fast + GNSS_UNTIL_AFTER_S, lat0, lon0, alt0, heading)
+        return cls(fixes, track, path, offset, t_move, t_fast + GNSS_UNTIL_AFTER_S, sigma, lat0, lon0, alt0,
+                   heading)
 
     def nav_config(self, recorded: NavConfig, aiding: str, sigma_h: float) -> NavConfig:
         """The host's configuration: the recorded drive's (``recorded``: the encoder-less wheel,
@@ -173,7 +200,8 @@ class WidReference:
         distance = float(self.path_m[-1] - self.path_m[np.argmax(moving) - 1]) if moving.any() else 0.0
         return {**horizontal_figures(t, hz, distance),
                 "imu_to_gnss_offset_s": self.offset_s, "motion_start_s": self.motion_s,
-                "gnss_until_s": self.gnss_until_s, "heading_deg": float(np.rad2deg(self.heading))}, hz
+                "gnss_until_s": self.gnss_until_s, "heading_deg": float(np.rad2deg(self.heading)),
+                "reference_sigma_m": self.sigma_m}, hz
 
     def write_map(self, path: Path, records: list[NavRecord] | Track, error: NDArray) -> None:
         """The navigated track over the GNSS track, and the error growth, as a plot."""

@@ -104,8 +104,7 @@ def run_wheel(trial: str | Path, wheel: str, out: str | Path, opts: WidOptions =
     if not run.navigated:
         raise WidError(f"{path}: nothing navigated")
     figures, hz = ref.score(run.track)
-    figures["position_nees"] = covariance.mean(ref, cfg.gnss_until + NEES_FROM_S, cfg.gnss_lever_sigma,
-                                               opts.gnss_sigma)
+    figures["position_nees"] = covariance.mean(ref, cfg.gnss_until + NEES_FROM_S, cfg.gnss_lever_sigma)
     report = {"trial": trial.name, "wheel": wheel, "mount": side, "frames": n, "aiding": opts.aiding,
               "imu": opts.imu, **figures, **run.navigator.wheel_estimates, **drive.report(),
               "authentication": run.report()["authentication"]}
@@ -134,18 +133,19 @@ class NeesLog:
         self.rows.append((rec.t, rec.state.lat, rec.state.lon, math.atan2(c[1, 0], c[0, 0]),
                           np.full((2, 2), np.nan) if p is None else p))
 
-    def mean(self, ref: WidReference, after: float, lever_sigma: float, fix_sigma: float) -> float | None:
+    def mean(self, ref: WidReference, after: float, lever: float) -> float | None:
         """The mean position NEES after ``after`` (s, module time) against ``ref``'s track: the fixes'
         antenna, not the navigated hub. The fixes took the lever arm between them into the position
-        at the heading they ended at; as the car turns from it, the rest shows as ``2 L sin(turn/2)``
-        (``L`` the lever arm's sigma, m), which with the fixes' own sigma (m) is the reference's
-        uncertainty, added to the navigation's (north and east each)."""
+        at the heading they ended at; as the car turns from it, the rest moves the antenna by
+        ``2 L sin(turn/2)`` (``L`` the lever arm's length, m) in a direction not known, half of its
+        square on each of north and east; with the track's own sigma (:attr:`WidReference.sigma_m`)
+        that is the reference's uncertainty, added to the navigation's (north and east each)."""
         if not self.rows:
             return None
         t, lat, lon, yaw = (np.array([r[i] for r in self.rows]) for i in range(4))
         rlat, rlon, _ = ref.track.at(t)
         turn = yaw - yaw[min(int(np.searchsorted(t, after)), len(t) - 1)]
-        var = (2 * lever_sigma * np.sin(turn / 2)) ** 2 + fix_sigma**2
+        var = 2.0 * (lever * np.sin(turn / 2)) ** 2 + ref.sigma_m**2
         p = np.array([r[4] for r in self.rows]) + var[:, None, None] * np.eye(2)
         return mean_nees(t, position_nees(lat, lon, p, rlat, rlon), after)
 
@@ -227,7 +227,7 @@ def run_pair(trial: str | Path, out: str | Path, opts: WidOptions = WidOptions()
         raise WidError(f"{trial}: the rear pair: nothing navigated")
     figures, hz = ref.score(run.track)
     figures["position_nees"] = covariance.mean(ref, cfgs["right"].gnss_until + NEES_FROM_S,
-                                               cfgs["right"].gnss_lever_sigma, opts.gnss_sigma)
+                                               cfgs["right"].gnss_lever_sigma)
     host_report = run.report()
     fusion = host_report["fusion"]
     by_wheel = {wheel[s]: fusion["wheels"][str(axle.nodes[s])] for s in SIDES}
