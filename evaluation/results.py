@@ -244,6 +244,13 @@ def _rear_wheel_reports(out: Path) -> list[dict]:
     return reports
 
 
+def _sigmas(wid: list[dict]) -> str:
+    """The WID reports' reference sigmas as a parenthesis (empty where none carries one)."""
+    named = [f"{r['trial']} {r['wheel']} {r['reference_sigma_m']:.2f} m" for r in wid
+             if "reference_sigma_m" in r]
+    return f" (`reference_sigma_m`: {', '.join(named)})" if named else ""
+
+
 def road_section(out: Path) -> list[str]:
     """The rough road beside the WID rear wheels, its budget, and what it does to every mount
     (``rotmod field-test --road rough``, the ideal road's with the same preset beside it)."""
@@ -262,9 +269,8 @@ def road_section(out: Path) -> list[str]:
               "`xsens-dot` preset), on the same measures. The position NEES is the mean over the drive after "
               f"the GNSS (2 for a consistent filter; judged consistent from {low:g} to {high:g}); against "
               "WID's GNSS-RTK it allows for the antenna's unknown place on the car as the car turns, and "
-              "for the track's own error, measured against the wheel's rolled distance (`reference_sigma_m`: "
-              + ", ".join(f"{r['trial']} {r['wheel']} {r['reference_sigma_m']:.2f} m" for r in wid
-                          if "reference_sigma_m" in r) + ").", "",
+              "for the track's own error, measured against the wheel's rolled distance"
+              + _sigmas(wid) + ".", "",
               "| drive | mode | distance, m | end % | max % | RMS, m | position NEES |",
               "|---|---|---|---|---|---|---|"]
     for mount in ROAD_MOUNTS:
