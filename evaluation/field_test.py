@@ -6,9 +6,9 @@ host's navigator, without CAN: the batch cut schedule and demodulation, then
 (one mount in one mode, simulated, navigated and scored), :func:`axle_navigation` and
 :func:`run_axle_mount` (the ``rear-axle``: both rear wheels, one module each, in one
 :class:`rotmod.nav.axle.AxleNavigator`, scored at the axle's centre), :func:`run_field_test`
-(every mount and mode over seeds, medians), :func:`error_budget` (the error by
-source), :func:`format_table` and :func:`write_outputs` (JSON, map and error-growth
-plots).
+(every mount and mode over seeds, medians), :func:`nees_spread` (the seeds' position NEES
+against the consistency bounds), :func:`error_budget` (the error by source),
+:func:`format_table` and :func:`write_outputs` (JSON, map, error-growth and NEES plots).
 
 Each mount carries the same IMU realisation (seeded); the scenarios are those of
 :func:`rotmod.sim.scenario.build`. The car stands for 10 s before it moves: the
@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from evaluation.consistency import NEES_FROM_S, mean_nees, position_nees
+from evaluation.consistency import NEES_BOUNDS, NEES_FROM_S, mean_nees, position_nees
 from evaluation.metrics import navigation_errors, path_length
 from evaluation.scoring import horizontal_figures
 from evaluation.wid.reference import GNSS_UNTIL_AFTER_S, GNSS_UNTIL_SPEED
@@ -282,8 +282,34 @@ def run_field_test(seeds: int = 1, laps: int = 1, preset: str = "mti1",
             "road": road.describe(),
             "duration_s": traj.duration,
             "route_length_m": traj.path_length, "medians": medians, "per_seed": per_seed,
-            "_tracks": tracks, "_truth": truth,
+            "nees_spread": nees_spread(per_seed), "_tracks": tracks, "_truth": truth,
             "_errors": {k: np.median([e[:min(map(len, v))] for e in v], axis=0) for k, v in errors.items()}}
+
+
+def _seed_nees(rows: list[dict]) -> list[float]:
+    """The seeds' position NEES where they have one."""
+    return [r["position_nees"] for r in rows if r.get("position_nees") is not None]
+
+
+def nees_spread(per_seed: dict[str, dict[str, list[dict]]]) -> dict[str, dict[str, dict]]:
+    """Per mount and mode with a position NEES, how the seeds' NEES (2 dof) spread: ``seeds`` with
+    one, ``in_bounds`` of them within :data:`NEES_BOUNDS`, ``below`` and ``above`` them, and the
+    quartiles (``q25``, ``median``, ``q75``). One drive's mean NEES is a few independent draws of
+    its constant errors (heading, radius), so a filter whose median is consistent has single drives
+    far outside the bounds: the spread, not one drive, says whether it is."""
+    lo, hi = NEES_BOUNDS
+    out: dict[str, dict[str, dict]] = {}
+    for mount, modes in per_seed.items():
+        for mode, rows in modes.items():
+            v = np.array(_seed_nees(rows), dtype=float)
+            if not len(v):
+                continue
+            q25, q50, q75 = (float(q) for q in np.percentile(v, (25, 50, 75)))
+            below, above = int(np.sum(v < lo)), int(np.sum(v > hi))
+            out.setdefault(mount, {})[mode] = {"seeds": len(v), "in_bounds": len(v) - below - above,
+                                               "below": below, "above": above,
+                                               "q25": q25, "median": q50, "q75": q75}
+    return out
 
 
 ERROR_STEP_S = 0.5  #: s, the grid on which the median error growth is drawn
@@ -359,15 +385,23 @@ def format_table(result: dict) -> str:
              f"{result['gnss_s']:.1f} s",
              "",
              f"{'mount':{MOUNT_WIDTH}s}{'mode':13s}{'final %':>9s}{'max %':>9s}{'t>10m s':>10s}"
-             f"{'t>50m s':>10s}{'t>100m s':>10s}"]
+             f"{'t>50m s':>10s}{'t>100m s':>10s}{'NEES':>9s}{'in bounds':>11s}"]
+    spread = result.get("nees_spread", {})
 
     def fmt(v: float | None) -> str:
         return f"{v:10.1f}" if v is not None else f"{'never':>10s}"
 
     for mount, modes in result["medians"].items():
         for mode, f in modes.items():
+            n = spread.get(mount, {}).get(mode)
+            nees = (f"{n['median']:9.2f}{n['in_bounds']:>6d}/{n['seeds']:<4d}" if n
+                    else f"{'-':>9s}{'-':>7s}")
             lines.append(f"{mount:{MOUNT_WIDTH}s}{mode:13s}{f['final_pct']:9.2f}{f['max_pct']:9.2f}"
-                         f"{fmt(f['autonomy_10m_s'])}{fmt(f['autonomy_50m_s'])}{fmt(f['autonomy_100m_s'])}")
+                         f"{fmt(f['autonomy_10m_s'])}{fmt(f['autonomy_50m_s'])}{fmt(f['autonomy_100m_s'])}"
+                         f"{nees}".rstrip())
+    if spread:
+        lines += ["", f"NEES: the seeds' median position NEES (2 dof); in bounds: the seeds within "
+                      f"{NEES_BOUNDS[0]:g} to {NEES_BOUNDS[1]:g}"]
     if "error_budget" in result:
         lines += ["", "Error budget, wheel, unaided: each error source alone "
                       "(median % of distance, final / max)"]
@@ -383,7 +417,8 @@ def format_table(result: dict) -> str:
 
 
 def write_outputs(result: dict, out_dir: Path) -> list[Path]:
-    """Write ``field_test.json``, ``field_map.png`` and ``field_error.png``."""
+    """Write ``field_test.json``, ``field_map.png``, ``field_error.png`` and, where any mode has a
+    position NEES, ``field_nees.png``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -434,7 +469,33 @@ def write_outputs(result: dict, out_dir: Path) -> list[Path]:
     e = out_dir / "field_error.png"
     fig.savefig(e, dpi=100)
     plt.close(fig)
-    return [js, m, e]
+    written = [js, m, e]
+    if result.get("nees_spread"):
+        written.append(_plot_nees(plt, result, out_dir / "field_nees.png"))
+    return written
+
+
+def _plot_nees(plt, result: dict, path: Path) -> Path:
+    """Each seed's position NEES per mount and mode with a NEES, over the consistency bounds."""
+    keys = [(mount, mode) for mount, modes in result["nees_spread"].items() for mode in modes]
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.55 * len(keys) + 2), 5))
+    lo, hi = NEES_BOUNDS
+    ax.axhspan(lo, hi, color="tab:green", alpha=0.15, label=f"bounds {lo:g} to {hi:g}")
+    ax.axhline(2.0, color="tab:green", lw=0.8)
+    for i, (mount, mode) in enumerate(keys):
+        v = _seed_nees(result["per_seed"][mount][mode])
+        ax.plot(np.full(len(v), i), np.maximum(v, 1e-3), "o", ms=4, alpha=0.6, color=COLOURS[mount])
+        ax.plot(i, max(result["nees_spread"][mount][mode]["median"], 1e-3), "k_", ms=16, mew=2)
+    ax.set_yscale("log")
+    ax.set_xticks(range(len(keys)), [f"{a}\n{b}" for a, b in keys], fontsize=7, rotation=90)
+    ax.set_ylabel("mean position NEES after the GNSS (2 dof)")
+    ax.set_title(f"Field test: position NEES per seed (bar: median of {result['seeds']})")
+    ax.grid(True, which="both", axis="y", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
 
 
 def run(seeds: int, laps: int, preset: str, budget: int, out_dir: Path,

@@ -88,10 +88,34 @@ def test_field_test_cli_outputs(tmp_path, capsys):
     constrained = data["medians"]["wheel"]["constrained"]
     assert constrained["max_pct"] < 2.0 < data["medians"]["wheel"]["paper"]["max_pct"]
     assert data["per_seed"]["rear-axle"]["constrained"][0]["axle_constraints"] > 2000  # both wheels fused
-    for name in ("field_map.png", "field_error.png"):
+    spread = data["nees_spread"]
+    assert "paper" not in spread["wheel"] and spread["wheel"]["aided"]["seeds"] == 1
+    for name in ("field_map.png", "field_error.png", "field_nees.png"):
         assert (tmp_path / name).stat().st_size > 10000
     out = capsys.readouterr().out
+    assert "in bounds" in out
     assert "wheel" in out and "aided" in out
+
+
+def test_the_nees_spread_counts_each_seed_against_the_bounds():
+    """Seeds below, within (the bounds themselves included) and above 0.5 to 4, the paper's SINS
+    (no covariance, no NEES) left out, and the quartiles numpy's of the seeds that have one."""
+    values = [0.1, 0.5, 2.0, 4.0, 7.0, None]
+    per_seed = {"wheel": {"paper": [{"position_nees": None}] * 6,
+                          "aided": [{"seed": i, "position_nees": v} for i, v in enumerate(values)]}}
+    spread = field_test.nees_spread(per_seed)
+    assert set(spread) == {"wheel"} and set(spread["wheel"]) == {"aided"}
+    s = spread["wheel"]["aided"]
+    assert (s["seeds"], s["below"], s["in_bounds"], s["above"]) == (5, 1, 3, 1)
+    assert (s["q25"], s["median"], s["q75"]) == (0.5, 2.0, 4.0)
+    table = field_test.format_table({"laps": 1, "route_length_m": 2000.0, "duration_s": 300.0, "preset": "x",
+                                     "seeds": 6, "gnss_s": 14.0, "nees_spread": spread,
+                                     "medians": {"wheel": {m: dict.fromkeys(field_test.FIGURE_KEYS, 1.0)
+                                                           for m in ("paper", "aided")}}})
+    aided = next(line for line in table.splitlines() if line.split()[:2] == ["wheel", "aided"])
+    assert aided.split()[-2:] == ["2.00", "3/5"]
+    paper = next(line for line in table.splitlines() if line.split()[:2] == ["wheel", "paper"])
+    assert paper.split()[-2:] == ["-", "-"]
 
 
 def test_the_filter_covariance_is_consistent_with_its_errors():
