@@ -100,3 +100,15 @@ class ClosureCalibrator:
         k = ph / (h @ ph + self.sigma_revolution**2)
         self.x = self.x + k * (y - h @ self.x)
         self.P = self.P - k[:, None] * ph
+
+
+def within_turn_corrected(dv_m: NDArray, axis_error: float) -> NDArray:
+    """An increment's velocity change (m/s, mount frame) with the axis gyro's error taken off the
+    angles it was composed through: the module turns each sample's specific force by its own
+    integrated angle, which the axis gyro's scale factor and bias put ``axis_error`` (rad, the
+    raw axis component less closure's corrected one) ahead by the increment's end and, at a
+    uniform turn, half that on average; so the change comes out turned by ``axis_error / 2``
+    about the axis, a tilt of the mount frame while the wheel turns and none while it stands.
+    Taken back to first order: ``Rz(-axis_error / 2) dv_m``."""
+    c, s = np.cos(0.5 * axis_error), np.sin(0.5 * axis_error)  # in scalars: at every increment
+    return np.array([c * dv_m[0] + s * dv_m[1], -s * dv_m[0] + c * dv_m[1], dv_m[2]])

@@ -79,6 +79,9 @@ class FilterSettings:
     axis_gyro_bias: float = 0.05 * DEG  #: along the axis, after closure, rad/s
     accel_bias: float = 0.1  #: m/s^2
     axis_scale: float = 2e-5  #: closure takes the scale factor to about this
+    #: the axis gyro's scale factor before closure has seen a revolution (closure's prior): the
+    #: part's own, or closure's first revolutions take it for a bias and leave the frame tilted
+    closure_scale: float = 1e-3
     spin_tilt: float = 2.0 * DEG  #: the spin axis off the sensor's z
     sensor_sums: float = 3e-3  #: rad, a revolution's cross-axis sensor-frame sum beyond bias and tilt
     radius_scale: float = 0.03

@@ -21,12 +21,14 @@ DEG = np.pi / 180.0
 HOST_PRESETS: dict[str, dict[str, float]] = {
     "mti1": {},  # the defaults
     # Xsens DOT: as the MTi-1 (the same sensor class), with the attitude noise half the default's,
-    # chosen on the WID rear wheels (the only drives there are: its sensitivity in CHANGELOG.md, 0.1.0)
-    "xsens-dot": {"gyro_noise": 0.1 * DEG},
+    # chosen on the WID rear wheels (the only drives there are: its sensitivity in CHANGELOG.md, 0.1.0);
+    # closure's prior on the axis gyro's scale 1 %: the DOTs' were measured 0.2 to 1.2 % off on WID
+    "xsens-dot": {"gyro_noise": 0.1 * DEG, "closure_scale": 0.01},
     # ST LSM9DS1: turn-on bias repeatability 10 deg/s and 30 mg (datasheet, as the simulator's),
-    # beyond the defaults' 2 deg/s and 0.1 m/s^2: the priors are set to hold them
-    "lsm9ds1": {"gyro_bias": 10.0 * DEG, "accel_bias": 0.3},
-    "lsm9ds1-2000dps": {"gyro_bias": 10.0 * DEG, "accel_bias": 0.3},
+    # beyond the defaults' 2 deg/s and 0.1 m/s^2: the priors are set to hold them, and its scale
+    # factor's 1 % (the simulator's) closure's prior
+    "lsm9ds1": {"gyro_bias": 10.0 * DEG, "accel_bias": 0.3, "closure_scale": 0.01},
+    "lsm9ds1-2000dps": {"gyro_bias": 10.0 * DEG, "accel_bias": 0.3, "closure_scale": 0.01},
     # tactical grade (HG1700 class): bias 1 deg/h and 1 mg; the priors a hundred times the spec's,
     # which the filter still resolves (a cross-axis gyro bias modulates away within a revolution)
     "tactical": {"gyro_bias": 0.03 * DEG, "accel_bias": 0.01},

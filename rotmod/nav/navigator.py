@@ -38,7 +38,7 @@ from rotmod.mount import Mount
 from rotmod.nav import aiding
 from rotmod.nav.alignment import align
 from rotmod.nav.chains import ClosureChain, OdometryChain
-from rotmod.nav.closure import ClosureCalibrator
+from rotmod.nav.closure import ClosureCalibrator, within_turn_corrected
 from rotmod.nav.config import NavConfig
 from rotmod.nav.ekf import (
     ATT,
@@ -125,7 +125,12 @@ class RevolutionNavigator:
         self._axle_b = np.copysign(1.0, self._axis_b[1]) * self._axis_b if policy.vehicle_from_axle else None
         self.policy = policy
         #: one slot per position of a reoriented module's main IMU (:mod:`rotmod.reorientation`)
-        self.closure = (closure or ClosureCalibrator(slots=CLOSURE_SLOTS)) if policy.closure else None
+        closure = closure or ClosureCalibrator(sigma_scale=self.settings.closure_scale, slots=CLOSURE_SLOTS)
+        self.closure = closure if policy.closure else None
+        if self.closure is not None and self.filter is not None and not policy.platform:
+            # until closure has measured a revolution a wheel's axle-gyro bias is the part's, the
+            # filter's to learn at the first rest (gravity turning about the axle); closure's then
+            self.filter.reset([BG.start + 2], [self.settings.gyro_bias])
         self.chain = ClosureChain(self.closure.slots if self.closure is not None else CLOSURE_SLOTS)
         #: closure's updates take back what the earlier revolutions integrated
         #: (:meth:`ClosureChain.retro_correction`); on a wheel with the filter its own bias state
@@ -199,6 +204,8 @@ class RevolutionNavigator:
         if self.closure is not None:
             raw = float(dtheta[2])
             dtheta[2] = self.closure.correct(raw, duration, self.position)
+            if not self.policy.platform and inc.merged <= 1:  # a merged span's dv is no one turn's
+                dv = within_turn_corrected(dv, raw - dtheta[2])
             if self._retro:
                 self.chain.add_sums(self.position, self.sins.C @ self._axis_b, raw, duration, dtheta[2])
             self.chain.add(raw, turn, duration, self.expected_axis_rotation(duration, dtheta, turn, w_frame),
