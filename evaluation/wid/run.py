@@ -37,6 +37,7 @@ from host_stack.pipeline import run_host
 from module_fw.recorded_drive import write_recorded_axle, write_recorded_drive
 from module_fw.recording import wheel_distance, wheel_side
 from rotmod.nav.axle import SIDES, AxleSettings
+from rotmod.nav.gnss_aiding import lever_chord
 
 WHEELS = ("IMU1", "IMU2", "IMU3", "IMU4")  #: a trial's wheel IMU files
 PAIR = "rear-pair"  #: ``--wheel``'s name for the rear pair fused
@@ -145,7 +146,7 @@ class NeesLog:
         t, lat, lon, yaw = (np.array([r[i] for r in self.rows]) for i in range(4))
         rlat, rlon, _ = ref.track.at(t)
         turn = yaw - yaw[min(int(np.searchsorted(t, after)), len(t) - 1)]
-        var = 2.0 * (lever * np.sin(turn / 2)) ** 2 + ref.sigma_m**2
+        var = 0.5 * lever_chord(lever, turn) ** 2 + ref.sigma_m**2
         p = np.array([r[4] for r in self.rows]) + var[:, None, None] * np.eye(2)
         return mean_nees(t, position_nees(lat, lon, p, rlat, rlon), after)
 

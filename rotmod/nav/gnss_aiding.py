@@ -30,6 +30,12 @@ from rotmod.types import PositionFix
 Update = tuple[NDArray, NDArray, NDArray]  #: a measurement: residual, H, R
 
 
+def lever_chord(length: float, turn: float | NDArray) -> float | NDArray:
+    """m: how far a lever arm ``length`` m long moves its far end as the vehicle turns by ``turn``
+    (rad), ``2 l |sin(turn / 2)|``: an antenna's place against the navigated point."""
+    return 2.0 * length * np.abs(np.sin(0.5 * np.asarray(turn)))
+
+
 class GnssAiding:
     """The fixes of one run and what became of them."""
 
@@ -123,7 +129,7 @@ class GnssAiding:
         if self._fix_heading is None:
             self._fix_heading = heading
         dpsi = (heading - self._fix_heading + math.pi) % (2.0 * math.pi) - math.pi
-        return 2.0 * lever * abs(math.sin(0.5 * dpsi))
+        return float(lever_chord(lever, dpsi))
 
     def _predicted_minus_fix(self, sd: Strapdown, fix: PositionFix) -> NDArray:
         """The antenna's predicted position (navigated point plus the lever arm, taken back to

@@ -125,8 +125,8 @@ class RevolutionNavigator:
         self._axle_b = np.copysign(1.0, self._axis_b[1]) * self._axis_b if policy.vehicle_from_axle else None
         self.policy = policy
         #: one slot per position of a reoriented module's main IMU (:mod:`rotmod.reorientation`)
-        closure = closure or ClosureCalibrator(sigma_scale=self.settings.closure_scale, slots=CLOSURE_SLOTS)
-        self.closure = closure if policy.closure else None
+        self.closure = None if not policy.closure else (
+            closure or ClosureCalibrator(sigma_scale=self.settings.closure_scale, slots=CLOSURE_SLOTS))
         if self.closure is not None and self.filter is not None and not policy.platform:
             # until closure has measured a revolution a wheel's axle-gyro bias is the part's, the
             # filter's to learn at the first rest (gravity turning about the axle); closure's then
