@@ -65,6 +65,8 @@ results: setup static-test field-test bench
 	$(BIN)/rotmod field-test --seeds 10 --sectors 8 --quiet --out out/field-test-sectors
 	$(BIN)/rotmod static-test --seeds 20 --sectors 8 --quiet --out out/static-test-sectors
 	$(BIN)/rotmod field-test --seeds 10 --road rough --preset xsens-dot --budget 5 --quiet --out out/field-test-rough
+	$(BIN)/rotmod field-test --seeds 10 --road rough --preset xsens-dot --budget 5 --route wid --quiet \
+	  --out out/field-test-rough-wid
 	$(BIN)/rotmod field-test --seeds 10 --preset xsens-dot --quiet --out out/field-test-dot
 	for t in trial06 trial10; do $(BIN)/rotmod wid $(WID)/$$t --wheel rear-pair --out out/wid/$$t || exit 1; done
 	for t in trial06 trial10; do \

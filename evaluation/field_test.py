@@ -59,7 +59,7 @@ from rotmod.sim.imu_errors import preset as imu_preset
 from rotmod.sim.imu_sim import axis_point_truth
 from rotmod.sim.road import Road, road_named
 from rotmod.sim.scenario import AUX_PRESET, FIELD_MOUNTS, Scenario, build, build_axle, gnss_fixes
-from rotmod.sim.trajectory import GroundTrajectory, field_route
+from rotmod.sim.trajectory import ROUTES, GroundTrajectory
 from rotmod.types import ImuSamples, Increment, Increments, NavState, NavTrack, PositionFix
 
 AXLE = "rear-axle"  #: the field test's row of both rear wheels fused
@@ -188,13 +188,13 @@ def score(sc: Scenario, nav: NavTrack, revolution_ends: NDArray | None = None) -
 def run_mount(name: str, mode: str = "paper", laps: int = 1, preset_name: str = "mti1", seed: int = 0,
               closure: bool = True, wheel_range: bool = True, scenario: Scenario | None = None,
               aux_preset: str = AUX_PRESET, spec: ImuSpec | None = None,
-              aux_spec: ImuSpec | None = None, road: str | Road = "ideal", gnss_until: float | None = None
-              ) -> MountResult:
+              aux_spec: ImuSpec | None = None, road: str | Road = "ideal", gnss_until: float | None = None,
+              route: str = "field") -> MountResult:
     """One field mount in one mode: simulate (or take ``scenario``), navigate, score against truth;
-    ``spec`` (``aux_spec``) an IMU model in place of the (auxiliary) preset's; ``road`` the drive's;
-    ``gnss_until`` (s) the aided mode's window (None: :func:`gnss_window`'s for its road)."""
+    ``spec`` (``aux_spec``) an IMU model in place of the (auxiliary) preset's; ``road`` and ``route``
+    the drive's; ``gnss_until`` (s) the aided mode's window (None: :func:`gnss_window`'s for its road)."""
     sc = scenario or build("field", name, seed, preset_name, laps, closure=closure, wheel_range=wheel_range,
-                           aux_preset=aux_preset, spec=spec, aux_spec=aux_spec, road=road)
+                           aux_preset=aux_preset, spec=spec, aux_spec=aux_spec, road=road, route=route)
     window = gnss_window(sc.traj, not sc.road.ideal) if gnss_until is None else gnss_until
     nav_cfg = dataclasses.replace(sc.nav, updates=MODE_UPDATES[mode], gnss_until=window)
     sc = dataclasses.replace(sc, nav=nav_cfg)
@@ -249,10 +249,11 @@ def _median(values: list) -> float | None:
 
 def run_field_test(seeds: int = 1, laps: int = 1, preset: str = "mti1",
                    progress: Callable[[str], None] | None = None, sectors: int = 1,
-                   road: str | Road = "ideal") -> dict:
+                   road: str | Road = "ideal", route: str = "field") -> dict:
     """Every mount (and the rear axle) in every mode over ``seeds`` seeds; a JSON-able dict (tracks of
     seed 0 kept apart). ``sectors`` a revolution for the rotating mounts (the axle's two modules and
-    the chassis IMU one increment a revolution or step); ``road`` the drive's (:mod:`rotmod.sim.road`)."""
+    the chassis IMU one increment a revolution or step); ``road`` the drive's (:mod:`rotmod.sim.road`);
+    ``route`` a :data:`~rotmod.sim.trajectory.ROUTES` name (``wid``: a WID trial's length and shape)."""
     road = road_named(road)
     per_seed: dict[str, dict[str, list[dict]]] = {m: {k: [] for k in MODES} for m in MOUNTS}
     tracks: dict[str, MountResult] = {}
@@ -262,10 +263,10 @@ def run_field_test(seeds: int = 1, laps: int = 1, preset: str = "mti1",
             if progress:
                 progress(f"field test: seed {seed + 1}/{seeds}, {name}")
             if name == AXLE:
-                sc = build_axle(seed, preset, laps, road=road)
+                sc = build_axle(seed, preset, laps, road=road, route=route)
             else:
                 sc = build("field", name, seed, preset, laps, sectors=1 if name == "chassis" else sectors,
-                           road=road)
+                           road=road, route=route)
             for mode in MODES:
                 r = run_mount(name, mode, scenario=sc) if name != AXLE else run_axle_mount(mode, scenarios=sc)
                 per_seed[name][mode].append({"seed": seed, **r.figures})
@@ -275,9 +276,9 @@ def run_field_test(seeds: int = 1, laps: int = 1, preset: str = "mti1",
                     tracks[f"{name} {mode}"] = r
     medians = {m: {k: {f: _median([r[f] for r in per_seed[m][k]]) for f in FIGURE_KEYS} for k in MODES}
                for m in MOUNTS}
-    traj = field_route(laps)
+    traj = ROUTES[route](laps)
     truth = traj.state(np.arange(0.0, traj.duration, 0.5))
-    return {"laps": laps, "preset": preset, "seeds": seeds, "sectors": sectors,
+    return {"route": route, "laps": laps, "preset": preset, "seeds": seeds, "sectors": sectors,
             "gnss_s": gnss_window(traj, not road.ideal),
             "road": road.describe(),
             "duration_s": traj.duration,
@@ -319,8 +320,9 @@ STYLES = {"paper": ":", "unaided": "--", "constrained": "-.", "aided": "-"}
 
 
 def error_budget(seeds: int = 5, mode: str = "unaided", mount: str = "wheel", preset: str = "mti1",
-                 progress: Callable[[str], None] | None = None) -> dict[str, dict[str, float]]:
-    """The remaining error broken down by source: each error source of the preset alone.
+                 progress: Callable[[str], None] | None = None, route: str = "field"
+                 ) -> dict[str, dict[str, float]]:
+    """The remaining error broken down by source: each error source of the preset alone, on ``route``.
 
     Returns, per source (and ``all`` and ``none``), the median over seeds of the final
     and maximum horizontal error as % of distance.
@@ -341,14 +343,16 @@ def error_budget(seeds: int = 5, mode: str = "unaided", mount: str = "wheel", pr
         for seed in range(seeds):
             if progress:
                 progress(f"error budget: {key}, seed {seed + 1}/{seeds}")
-            rows.append(run_mount(mount, mode, seed=seed, spec=spec).figures)
+            rows.append(run_mount(mount, mode, seed=seed, spec=spec, route=route).figures)
         out[key] = {f: _median([r[f] for r in rows]) for f in ("final_pct", "max_pct")}
     return out
 
 
 def road_budget(road: Road, seeds: int = 5, mode: str = "aided", mount: str = "wheel", preset: str = "mti1",
-                progress: Callable[[str], None] | None = None) -> dict[str, dict[str, float]]:
-    """The error on ``road`` by its terms: each term alone on the ideal road (:meth:`Road.only`), and
+                progress: Callable[[str], None] | None = None, route: str = "field"
+                ) -> dict[str, dict[str, float]]:
+    """The error on ``road`` (driven on ``route``) by its terms: each term alone on the ideal road
+    (:meth:`Road.only`), and
     the road whole (``all``) and the ideal road (``none``), every one navigated as off the ideal road
     (:func:`rotmod.sim.scenario.real_road_nav`: the ideal road's own settings would make ``none`` a
     different filter); per source the medians over seeds of the final and maximum horizontal error
@@ -364,7 +368,7 @@ def road_budget(road: Road, seeds: int = 5, mode: str = "aided", mount: str = "w
         for seed in range(seeds):
             if progress:
                 progress(f"road budget: {key}, seed {seed + 1}/{seeds}")
-            sc = build("field", mount, seed, preset, road=rd)
+            sc = build("field", mount, seed, preset, road=rd, route=route)
             if rd.ideal:
                 real = dataclasses.replace(sc.nav, odometry_sigma=None, gyro_noise=None,
                                            **real_road_nav(preset))
@@ -379,7 +383,8 @@ MOUNT_WIDTH = max(len(m) for m in MOUNTS) + 2
 
 def format_table(result: dict) -> str:
     """The paper's field table: every mount and mode, medians over seeds, as text."""
-    lines = [f"Field test: {result['laps']} lap(s) of the route, {result['route_length_m'] / 1000:.2f} km "
+    lines = [f"Field test: {result['laps']} lap(s) of the {result.get('route', 'field')} route, "
+             f"{result['route_length_m'] / 1000:.2f} km "
              f"per lap, {result['duration_s']:.0f} s, {result['preset']}; medians over {result['seeds']} "
              f"seed(s); {result.get('road', {}).get('name', 'ideal')} road; aided: GNSS for the first "
              f"{result['gnss_s']:.1f} s",
@@ -499,15 +504,16 @@ def _plot_nees(plt, result: dict, path: Path) -> Path:
 
 
 def run(seeds: int, laps: int, preset: str, budget: int, out_dir: Path,
-        progress: Callable[[str], None] | None = None, sectors: int = 1, road: str | Road = "ideal") -> str:
+        progress: Callable[[str], None] | None = None, sectors: int = 1, road: str | Road = "ideal",
+        route: str = "field") -> str:
     """The whole protocol (and the error budget over ``budget`` seeds, when not 0: by IMU error source,
     and on a road that is not ideal by road term too): run it, write its outputs into ``out_dir``;
     returns the table and what was written."""
     road = road_named(road)
     result = run_field_test(seeds=seeds, laps=laps, preset=preset, progress=progress, sectors=sectors,
-                            road=road)
+                            road=road, route=route)
     if budget:
-        result["error_budget"] = error_budget(budget, preset=preset, progress=progress)
+        result["error_budget"] = error_budget(budget, preset=preset, progress=progress, route=route)
         if not road.ideal:
-            result["road_budget"] = road_budget(road, budget, preset=preset, progress=progress)
+            result["road_budget"] = road_budget(road, budget, preset=preset, progress=progress, route=route)
     return "\n".join([format_table(result), *(f"wrote {p}" for p in write_outputs(result, out_dir))])

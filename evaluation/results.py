@@ -251,13 +251,23 @@ def _sigmas(wid: list[dict]) -> str:
     return f" (`reference_sigma_m`: {', '.join(named)})" if named else ""
 
 
+#: ``rotmod field-test --road rough --route wid``'s outputs: the rough road on a WID trial's drive
+ROUGH_WID_ROUTE = "field-test-rough-wid"
+
+
+def _times(real: float, sim: float | None) -> str:
+    """The simulated figure ``sim`` as a multiple of the real one ``real``, in words."""
+    return "never reached" if sim is None else f"{sim / real:.2f} times the real"
+
+
 def road_section(out: Path) -> list[str]:
     """The rough road beside the WID rear wheels, its budget, and what it does to every mount
     (``rotmod field-test --road rough``, the ideal road's with the same preset beside it)."""
     rough = _load(out / "field-test-rough" / "field_test.json")
+    short = _load(out / ROUGH_WID_ROUTE / "field_test.json")
     ideal = _load(out / "field-test-dot" / "field_test.json")
     lines = ["## The road model (`rotmod field-test --seeds 10 --road rough --preset xsens-dot --budget 5 "
-             "--out out/field-test-rough`)", ""]
+             f"--out out/field-test-rough`, and with `--route wid --out out/{ROUGH_WID_ROUTE}`)", ""]
     wid = _rear_wheel_reports(out)
     if rough is None or not wid:
         return lines + ["Not measured: run `make results`.", ""]
@@ -271,30 +281,59 @@ def road_section(out: Path) -> list[str]:
               "WID's GNSS-RTK it allows for the antenna's unknown place on the car as the car turns, and "
               "for the track's own error, measured against the wheel's rolled distance"
               + _sigmas(wid) + ".", "",
+              "The simulated drives are the field loop and, on the rows marked WID-like, the `wid` route "
+              "(`rotmod field-test --route wid`, the same road, preset and seeds): a WID trial's length and "
+              "shape, an open drive of about 190 m at up to 4 m/s, where the loop returns near its start "
+              "and so hides much of the error a start leaves (the heading, the radius) from a maximum "
+              "taken as a share of its 2 km.", "",
               "| drive | mode | distance, m | end % | max % | RMS, m | position NEES |",
               "|---|---|---|---|---|---|---|"]
-    for mount in ROAD_MOUNTS:
-        for mode in ("aided", "constrained"):
-            f = rough["medians"][mount][mode]
-            rms, dist = (float(np.median([r[k] for r in rough["per_seed"][mount][mode]]))
-                         for k in ("rms_m", "distance_m"))
-            lines.append(f"| simulated {MOUNT_NAMES[mount]} | {mode} | {dist:.0f} | {_num(f['final_pct'])} | "
-                         f"{_num(f['max_pct'])} | {rms:.2f} | {_num(f['position_nees'])} |")
+    sims = {"": rough, ", WID-like drive": short} if short is not None else {"": rough}
+    for suffix, res in sims.items():
+        for mount in ROAD_MOUNTS:
+            for mode in ("aided", "constrained"):
+                f = res["medians"][mount][mode]
+                rms, dist = (float(np.median([r[k] for r in res["per_seed"][mount][mode]]))
+                             for k in ("rms_m", "distance_m"))
+                lines.append(f"| simulated {MOUNT_NAMES[mount]}{suffix} | {mode} | {dist:.0f} | "
+                             f"{_num(f['final_pct'])} | {_num(f['max_pct'])} | {rms:.2f} | "
+                             f"{_num(f['position_nees'])} |")
     for rep in wid:
         lines.append(f"| WID {rep['trial']} {rep['wheel']} | {rep['aiding']} | {rep['distance_m']:.0f} | "
                      f"{rep['final_pct']:.2f} | "
                      f"{rep['max_pct']:.2f} | {rep['rms_m']:.2f} | {_num(rep.get('position_nees'))} |")
     real_max = float(np.median([r["max_pct"] for r in wid]))
-    sims = {m: rough["medians"][m]["aided"]["max_pct"] for m in ROAD_MOUNTS}
-    lines += ["", f"The WID rear wheels' median maximum is {real_max:.2f} %; the simulated aided maxima are "
-              + "; ".join(f"{v:.2f} % for the {MOUNT_NAMES[m]} ({real_max / v:.1f} times smaller)"
-                          for m, v in sims.items()) + "."]
+
+    def beside(res: dict) -> str:
+        return "; ".join(f"{v:.2f} % for the {MOUNT_NAMES[m]} ({_times(real_max, v)})"
+                         for m, v in ((m, res["medians"][m]["aided"]["max_pct"]) for m in ROAD_MOUNTS))
+
+    lines += ["", f"The WID rear wheels' median maximum is {real_max:.2f} %; the simulated aided maxima are, "
+              f"on the field loop, {beside(rough)}"
+              + (f"; and on the WID-like drive, like for like, {beside(short)}" if short is not None else "")
+              + "."]
+    spread = short.get("nees_spread", {}) if short is not None else {}
+    seeds = [(m, spread[m]["aided"]) for m in ROAD_MOUNTS if "aided" in spread.get(m, {})]
+    if seeds:
+        lines += ["", "One drive's NEES is one draw of the errors its start leaves; the aided seeds' NEES "
+                  "on the WID-like drive spread as: " + "; ".join(
+                      f"the {MOUNT_NAMES[m]} {s['below']} of {s['seeds']} below {low:g}, {s['in_bounds']} "
+                      f"within, {s['above']} above (quartiles {s['q25']:.2f}, {s['median']:.2f}, "
+                      f"{s['q75']:.2f})" for m, s in seeds) + "."]
     if "road_budget" in rough:
+        both = short is not None and "road_budget" in short
         lines += ["", f"The aided wheel's error on the `{name}` road by term, each alone on the ideal road "
-                  "(all navigated as off the ideal road), medians over the budget's seeds:", "",
-                  "| term | end % | max % | position NEES |", "|---|---|---|---|"]
-        lines += [f"| {k} | {v['final_pct']:.3f} | {v['max_pct']:.3f} | {_num(v['position_nees'])} |"
-                  for k, v in rough["road_budget"].items()]
+                  "(all navigated as off the ideal road), medians over the budget's seeds"
+                  + (", on the field loop and on the WID-like drive" if both else "") + ":", "",
+                  "| term | end % | max % | position NEES |"
+                  + (" WID-like: end % | max % | NEES |" if both else ""),
+                  "|---|---|---|---|" + ("---|---|---|" if both else "")]
+        for k, v in rough["road_budget"].items():
+            row = f"| {k} | {v['final_pct']:.3f} | {v['max_pct']:.3f} | {_num(v['position_nees'])} |"
+            w = short["road_budget"].get(k) if both else None
+            if w is not None:
+                row += f" {w['final_pct']:.3f} | {w['max_pct']:.3f} | {_num(w['position_nees'])} |"
+            lines.append(row)
     if ideal is not None and ideal["preset"] == preset:
         lines += ["", f"Every mount and mode, the ideal road against the `{name}` one (the same {preset} "
                   f"model and seeds; `aided` has GNSS for {ideal['gnss_s']:.0f} s on the ideal road and "

@@ -43,8 +43,9 @@ MOUNTS: dict[str, MountName] = {
 }
 STATIC_MOUNTS = ("none", "vertical", "horizontal")  #: the static turntable test's mounts
 FIELD_MOUNTS = ("chassis", "vertical", "longitudinal", "wheel", "wheel-encoderless", "reoriented")
-#: the field drives: the source paper's ~2 km loop, and a 0.5 Hz weave on a straight road at 30 km/h
-FIELD_ROUTES = ("field", "weave")
+#: the field drives: the source paper's ~2 km loop, a 0.5 Hz weave on a straight road at 30 km/h, and
+#: a drive the length and shape of a WID trial's (190 m at 4 m/s)
+FIELD_ROUTES = ("field", "weave", "wid")
 #: the simulated roads (:mod:`rotmod.sim.road`): ``ideal`` rolls without slip on a level surface;
 #: ``smooth`` and ``rough`` add every term, on ISO 8608 class A and class C roads
 ROADS = ("ideal", "smooth", "rough")

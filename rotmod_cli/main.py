@@ -35,7 +35,7 @@ def _cmd_field_test(args: argparse.Namespace) -> int:
     from evaluation import field_test
 
     print(field_test.run(args.seeds, args.laps, args.preset, args.budget, Path(args.out),
-                         None if args.quiet else _progress, args.sectors, _road(args)))
+                         None if args.quiet else _progress, args.sectors, _road(args), args.route))
     return 0
 
 

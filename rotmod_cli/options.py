@@ -51,6 +51,7 @@ AXLE = lambda t: tuple(map(MODULE_NODE, t.split(","))) if "," in t else MODULE_N
 SECTORS = number(int, 1, vocab.MAX_SECTORS)
 LENGTH, DURATION = number(float, 0.05, 3.0), number(float, 20.0, 4 * 3600.0)  #: radius/track, m; record, s
 AIDING = list(vocab.AIDING_MODES)
+ROUTE_HELP = "field: the paper's 2 km loop; weave: a 0.5 Hz weave at 30 km/h; wid: a WID trial's 190 m drive"
 STRICT = "exit status 3 when any input was rejected or unreadable"
 AIDING_HELP = ("the aiding filter: none (the paper's SINS), unaided (stops only), constrained (+ NHC and "
                "odometry), aided (+ GNSS)")
@@ -79,7 +80,7 @@ def _scenario(p: argparse.ArgumentParser, positional: bool = True) -> None:
          ("--preset", vocab.IMU_PRESETS, "mti1", "the simulated IMU"),
          ("--laps", number(int, 1, 50), 1, "field: laps"),
          ("--duration", DURATION, None, "static: the record, s (300); field: the drive cut after, s"),
-         ("--route", vocab.FIELD_ROUTES, "field", "field: the paper's 2 km loop, or a 0.5 Hz weave, 30 km/h"),
+         ("--route", vocab.FIELD_ROUTES, "field", ROUTE_HELP),
          ("--rotation-hz", number(float, *vocab.PLATFORM_RATE_RANGE), None,
           "a motor-turned platform's rate, rev/s (static 0.5, field 4)"),
          ("--sectors", SECTORS, 1, "sectors a revolution is cut into, each sent as it ends (1: none)"))
@@ -214,6 +215,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("field-test", help="the field protocol: the 2 km route, every mount and mode")
     _add(p, ("--seeds", SEEDS, 10, "seeded runs; figures are medians over them"),
          ("--laps", number(int, 1, 50), 1, "laps of the route"), ("--out", folder, "out/field-test", "to"),
+         ("--route", vocab.FIELD_ROUTES, "field", ROUTE_HELP),
          ("--preset", vocab.IMU_PRESETS, "mti1", "IMU preset"),
          ("--budget", number(int, 0, 10000), 0, "also the wheel's error by source, over this many seeds"),
          ("--sectors", SECTORS, 1, "the rotating mounts' sectors a revolution (the axle's: 1)"),

@@ -236,3 +236,18 @@ def test_a_weave_faster_than_the_revolutions_is_aliased(perfect):
     assert figures[4.0]["max_m"] < 0.1
     assert figures[1.0]["max_m"] > 10 * figures[4.0]["max_m"]
     assert figures[0.5]["max_m"] > 5 * figures[1.0]["max_m"] and figures[0.5]["max_pct"] > 3.0
+
+
+def test_the_field_test_on_the_wid_like_route(tmp_path, capsys):
+    """``--route wid``: every mount, the rear axle's two wheels too, drives the WID-like route (its
+    190 m, not the loop's 2 km), and the outputs name it; it is one drive, so laps are refused."""
+    assert main(["field-test", "--seeds", "1", "--route", "wid", "--road", "rough", "--preset", "xsens-dot",
+                 "--out", str(tmp_path), "--quiet"]) == 0
+    data = json.loads((tmp_path / "field_test.json").read_text())
+    assert data["route"] == "wid" and 180.0 < data["route_length_m"] < 200.0
+    for mount in ("wheel", "wheel-encoderless", "rear-axle", "chassis"):
+        assert 170.0 < data["per_seed"][mount]["aided"][0]["distance_m"] < 200.0, mount
+    assert "of the wid route" in capsys.readouterr().out
+    assert main(["field-test", "--seeds", "1", "--route", "wid", "--laps", "2", "--out", str(tmp_path),
+                 "--quiet"]) == 2
+    assert "one drive" in capsys.readouterr().err

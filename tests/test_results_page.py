@@ -71,4 +71,22 @@ def test_the_road_section_sets_the_rough_road_beside_the_wid_rear_wheels(tmp_pat
     text = "\n".join(results.road_section(tmp_path))
     assert "| WID trial01 IMU2 | aided | 150 | 1.00 | 2.00 | 1.00 | 6.50 |" in text
     assert "| simulated wheel | aided | 2000 | 0.40 | 0.75 | 3.00 | 2.00 |" in text
-    assert "median maximum is 1.50 %" in text and "0.75 % for the wheel (2.0 times smaller)" in text
+    assert "median maximum is 1.50 %" in text and "0.75 % for the wheel (0.50 times the real)" in text
+    assert "WID-like" not in text.split("| drive |")[1]  # no such run: no rows, no comparison
+
+    short = {**rough, "medians": {m: {k: {**fig, "max_pct": 1.8} for k in fig_modes}
+                                  for m, fig_modes in ((m, ("aided", "constrained")) for m in medians)},
+             "per_seed": {m: {k: [{"rms_m": 1.5, "distance_m": 190.0}] for k in ("aided", "constrained")}
+                          for m in medians}}
+    (tmp_path / results.ROUGH_WID_ROUTE).mkdir()
+    (tmp_path / results.ROUGH_WID_ROUTE / "field_test.json").write_text(json.dumps(short))
+    text = "\n".join(results.road_section(tmp_path))
+    assert "| simulated wheel, WID-like drive | aided | 190 | 0.40 | 1.80 | 1.50 | 2.00 |" in text
+    assert "0.75 % for the wheel (0.50 times the real)" in text  # the loop's still beside it
+    assert "like for like, 1.80 % for the wheel (1.20 times the real)" in text
+    assert "spread as" not in text  # a run without the seeds' spread: nothing said of it
+    spread = {"seeds": 10, "below": 2, "in_bounds": 7, "above": 1, "q25": 1.2, "median": 1.55, "q75": 2.45}
+    short["nees_spread"] = {m: {"aided": spread} for m in medians}
+    (tmp_path / results.ROUGH_WID_ROUTE / "field_test.json").write_text(json.dumps(short))
+    text = "\n".join(results.road_section(tmp_path))
+    assert "the wheel 2 of 10 below 0.5, 7 within, 1 above (quartiles 1.20, 1.55, 2.45)" in text

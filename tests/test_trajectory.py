@@ -66,3 +66,21 @@ def test_the_weave_is_half_a_metre_at_half_a_hertz_and_half_a_g():
     assert abs(ends.heading[1] - ends.heading[0]) < 1e-9
     assert trajectory.weave_route(2).path_length - w.path_length == pytest.approx(
         trajectory.WEAVES_PER_LAP * 30 / 3.6 / trajectory.WEAVE_HZ)
+
+
+def test_the_wid_route_is_a_wid_trial_s_drive():
+    """The WID-like route: about 190 m from rest to rest at up to 4 m/s, 10 s still at either end
+    (the levelling's), turned right by a quarter, and open: its end far from its start, as the
+    trials' (their end 143-149 m from a 184-191 m drive's start)."""
+    w = trajectory.wid_route()
+    assert 180.0 < w.path_length < 200.0 and 60.0 < w.duration < 130.0
+    t = np.arange(0.0, w.duration, 0.05)
+    _, v, _ = w.motion(t)
+    assert np.isclose(v.max(), 4.0) and v.min() >= 0.0 and v[0] == 0.0 and v[-1] == 0.0
+    assert np.all(v[t < 10.0] == 0.0) and np.all(v[t > w.duration - 10.0] == 0.0)
+    ends = w.state(np.array([0.0, w.duration]))
+    assert np.isclose(ends.heading[1] - ends.heading[0], np.pi / 2)
+    d = earth.lla_difference_ned(ends.lat[1], ends.lon[1], ends.alt[1], ends.lat[0], ends.lon[0], ends.alt[0])
+    assert np.hypot(d[0], d[1]) > 0.7 * w.path_length
+    with pytest.raises(ValueError, match="one drive"):
+        trajectory.wid_route(2)

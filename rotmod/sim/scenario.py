@@ -235,7 +235,10 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
             raise UsageError(f"field mounts: {list(FIELD_MOUNTS)}, not {mount!r}")
         if not 1 <= laps <= 50:
             raise UsageError(f"--laps must be 1 to 50, not {laps}")
-        traj = ROUTES[route](laps)
+        try:
+            traj = ROUTES[route](laps)
+        except ValueError as e:  # the route's own limits (the WID-like drive is one lap)
+            raise UsageError(str(e)) from None
         if not rd.ideal:
             traj = RoadTrajectory(traj, rd)
         if mount in ("wheel", "wheel-left", *ENCODERLESS) and wheel_range:
@@ -293,13 +296,13 @@ def build(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1", laps:
 
 
 def build_axle(seed: int = 0, preset_name: str = "mti1", laps: int = 1, updates: tuple[str, ...] = (),
-               gnss_until: float = float("inf"), drive_s: float | None = None, road: str | Road = "ideal"
-               ) -> tuple[Scenario, Scenario]:
-    """Both rear wheels of one car on the field route and ``road``: ``(left, right)``, the
-    ``wheel-left`` and ``wheel`` scenarios of ``seed``, each module with its own IMU errors (the left's
-    drawn with ``seed + LEFT_SEED``, as its road profile) and rolling radius."""
+               gnss_until: float = float("inf"), drive_s: float | None = None, road: str | Road = "ideal",
+               route: str = "field") -> tuple[Scenario, Scenario]:
+    """Both rear wheels of one car on ``route`` and ``road``: ``(left, right)``, the ``wheel-left``
+    and ``wheel`` scenarios of ``seed``, each module with its own IMU errors (the left's drawn with
+    ``seed + LEFT_SEED``, as its road profile) and rolling radius."""
     return tuple(build("field", mount, seed, preset_name, laps, updates=updates, gnss_until=gnss_until,
-                       drive_s=drive_s, road=road)
+                       drive_s=drive_s, road=road, route=route)
                  for mount in ("wheel-left", "wheel"))  # type: ignore[return-value]
 
 
@@ -327,10 +330,10 @@ def build_named(kind: str, mount: str, seed: int = 0, preset_name: str = "mti1",
     (s) the static record's (300 s when None), or where the field drive is cut (None: its end);
     ``route``, ``rotation_hz``, ``sectors`` and ``road`` as :func:`build` takes them."""
     if mount == AXLE_MOUNT:
-        if kind != "field" or route != "field" or rotation_hz is not None or sectors != 1:
-            raise UsageError("the rear-axle mount is a field scenario, on the field route, its wheels "
-                             "turned by the car, one increment a revolution")
-        return AxleScenario(*build_axle(seed, preset_name, laps, drive_s=duration, road=road))
+        if kind != "field" or rotation_hz is not None or sectors != 1:
+            raise UsageError("the rear-axle mount is a field scenario, its wheels turned by the car, one "
+                             "increment a revolution")
+        return AxleScenario(*build_axle(seed, preset_name, laps, drive_s=duration, road=road, route=route))
     if kind == "field":
         return build(kind, mount, seed, preset_name, laps, drive_s=duration, route=route,
                      rotation_hz=rotation_hz, sectors=sectors, road=road)

@@ -316,8 +316,35 @@ def weave_route(laps: int = 1, site: tuple[float, float, float] = DEFAULT_SITE) 
     return GroundTrajectory(*site, np.pi / 2, segs, p.rows, name=f"weave-{laps}lap")
 
 
+WID_SPEED, WID_CORNER_SPEED = 4.0, 3.0  #: m/s: the WID trials' top speed, and through their bend
+WID_CORNER_R = 30.0  #: m, the radius of the WID-like drive's bend
+
+
+def wid_route(laps: int = 1, site: tuple[float, float, float] = DEFAULT_SITE) -> GroundTrajectory:
+    """A drive the length and shape of a WID trial (docs/design.md, Evaluation): about 190 m in
+    about a minute and a half at up to 4 m/s, mostly away from where it starts.
+
+    10 s at rest heading east, 50 m straight, a gentle S-bend (8 deg either way), a 90 deg right
+    bend of :data:`WID_CORNER_R` taken at 3 m/s, 20 m straight to a stop, and 10 s at rest: a short
+    open drive, on which the error a start leaves (heading, radius) shows in full, where the field
+    loop's return to its start hides much of it. One drive: ``laps`` must be 1.
+    """
+    if laps != 1:
+        raise ValueError(f"the WID-like route is one drive, not {laps} laps")
+    ks, s_clo = 0.14 / 15.0, 15.0  # the S-bend's curvature (1/m) and its clothoids' length (m)
+    k = 1.0 / WID_CORNER_R
+    arc = WID_CORNER_R * np.pi / 2 - s_clo
+    segs = [(50.0, 0.0, 0.0), (s_clo, 0.0, ks), (s_clo, ks, 0.0), (s_clo, 0.0, -ks), (s_clo, -ks, 0.0),
+            (s_clo, 0.0, k), (arc, k, k), (s_clo, k, 0.0), (20.0, 0.0, 0.0)]
+    corner = 50.0 + 4 * s_clo
+    total = sum(seg[0] for seg in segs)
+    p = _MotionPlanner().wait(10.0).to(16.0, WID_SPEED).to(corner - 10.0, WID_SPEED)
+    p.to(corner, WID_CORNER_SPEED).to(total - 20.0, WID_CORNER_SPEED).to(total, 0.0).wait(10.0)
+    return GroundTrajectory(*site, np.pi / 2, segs, p.rows, name="wid")
+
+
 #: the field routes by name (``rotmod simulate field --route``)
-ROUTES = dict(zip(FIELD_ROUTES, (field_route, weave_route), strict=True))
+ROUTES = dict(zip(FIELD_ROUTES, (field_route, weave_route, wid_route), strict=True))
 
 
 def simulate_gnss(traj: GroundTrajectory, rate_hz: float = 5.0, sigma_h: float = 0.5,
