@@ -457,6 +457,9 @@ class ModuleDevice:
 
     def step(self, t: float) -> int:
         """Advance the module clock to ``t`` (s): events through the ECU, frames out; returns frames sent."""
+        # before what the dictionary asks is applied: a start landing later in this step waits for
+        # the next one, which applies what came with it (a new schedule) before it sends
+        operational = self.nmt.operational
         if self._renumber is not None:
             self._take_node_id()
         if self._reboot:
@@ -466,11 +469,11 @@ class ModuleDevice:
             if self._reboot:  # a new schedule: restarted before this step sends (a start may come with it)
                 self._restart()
         self.module_time = t
-        if self.nmt.operational and isinstance(self.source, ReplaySource):
+        if operational and isinstance(self.source, ReplaySource):
             self.source.begin(t)  # a drive waiting for the start (once begun, it runs on)
         n = 0
         for msg in self.ecu.run(self.source.advance(t)):
-            if self.nmt.operational:
+            if operational and self.nmt.operational:  # and a stop is obeyed at once
                 self.network.bus.send(msg)
                 n += 1
         self.frames_sent += n
