@@ -352,11 +352,10 @@ def road_budget(road: Road, seeds: int = 5, mode: str = "aided", mount: str = "w
                 progress: Callable[[str], None] | None = None, route: str = "field"
                 ) -> dict[str, dict[str, float]]:
     """The error on ``road`` (driven on ``route``) by its terms: each term alone on the ideal road
-    (:meth:`Road.only`), and
-    the road whole (``all``) and the ideal road (``none``), every one navigated as off the ideal road
-    (:func:`rotmod.sim.scenario.real_road_nav`: the ideal road's own settings would make ``none`` a
-    different filter); per source the medians over seeds of the final and maximum horizontal error
-    (% of distance) and of the position NEES."""
+    (:meth:`Road.only`), and the road whole (``all``) and the ideal road (``none``), every one
+    navigated as off the ideal road (:func:`rotmod.sim.scenario.real_road_nav`: the ideal road's own
+    settings would make ``none`` a different filter); per source the medians over seeds of the final
+    and maximum horizontal error (% of distance) and of the position NEES."""
     from rotmod.sim.scenario import real_road_nav
     from rotmod.vocabulary import ROAD_TERMS
 

@@ -9,7 +9,7 @@ from rotmod import earth
 from rotmod.frames import rotation_z
 from rotmod.mount import platform_mount
 from rotmod.revolution.comparison import modulation_angle, naive_increments
-from rotmod.revolution.cuts import Cuts, make_cuts
+from rotmod.revolution.cuts import STANDSTILL_RATE, Cuts, is_standstill, make_cuts
 from rotmod.revolution.demodulation import revolution_increments, single_increment, split_sample
 from rotmod.revolution.encoderless_index import pulses_from_axis_gyro
 from rotmod.sim import imu_errors as ie
@@ -169,6 +169,34 @@ def test_stall_cuts_keep_increments_flowing_and_hold_the_angle_at_standstill(whe
     assert stopped.sum() > 25  # the 10 s start, the junction, the halts, the end
     speed = np.abs(wheel_record["traj"].motion(0.5 * (inc.t0 + inc.t1))[1])
     assert np.all(speed[stopped] < 0.05)
+
+
+def test_a_wheel_at_rest_holds_its_angle_through_a_dot_class_axle_bias():
+    """A parked wheel (gravity steady across the axle) whose axle gyro reads 4.5 deg/s, three sigma
+    of a DOT's turn-on bias, before any stop has taught the module that bias: every stall cut holds
+    the start angle, and the force's evidence of the stillness is what lets it."""
+    n, dt = 1000, 0.01  # 10 s at 100 Hz
+    bias = np.deg2rad(4.5)
+    g = np.array([0.6, 0.8, 0.0]) * 9.81  # gravity across a horizontal axle (sensor z)
+    s = ImuSamples(np.arange(n + 1) * dt, np.tile([0.0, 0.0, bias * dt], (n, 1)), np.tile(g * dt, (n, 1)),
+                   np.zeros(n, bool))
+    cuts = make_cuts(s, None, stall_timeout=0.5, start=(0.0, 1.0))
+    assert len(cuts) > 15 and np.all(cuts.angle == 1.0)
+    no_force = ImuSamples(s.t, s.dtheta, np.zeros_like(s.dv), s.saturated)  # the gyro alone: it turned
+    assert make_cuts(no_force, None, stall_timeout=0.5, start=(0.0, 1.0)).angle[-1] > 1.0 + 0.5 * bias * 9
+
+
+def test_the_standstill_rule_before_and_after_the_bias_is_known():
+    """Before a stop has shown the axle gyro's bias, the steady force decides for a reading within
+    three sigma of a DOT's turn-on bias, never for what a stopping wheel turns while its released
+    deceleration turns the force back (9 deg/s over a stall interval after WID trial06's gap);
+    once the bias is known, the compensated gyro must be still as well."""
+    T = 0.5
+    assert is_standstill(np.deg2rad(4.5) * T, T, STANDSTILL_RATE, force_turn=0.005)
+    assert not is_standstill(np.deg2rad(9.0) * T, T, STANDSTILL_RATE, force_turn=0.018)
+    assert not is_standstill(np.deg2rad(4.5) * T, T, STANDSTILL_RATE, force_turn=0.005, axis_bias=0.0)
+    assert is_standstill(np.deg2rad(4.5) * T, T, STANDSTILL_RATE, force_turn=0.005, axis_bias=np.deg2rad(4.4))
+    assert not is_standstill(np.deg2rad(0.1) * T, T, STANDSTILL_RATE, force_turn=0.05)  # the force turned
 
 
 def test_gyro_angle_source_with_encoder_cross_check(wheel_record):
