@@ -278,53 +278,37 @@ def test_watching_starts_clean_and_refuses_a_disabled_heartbeat(link):
         master.watch_heartbeat(0.5)
 
 
-def test_a_start_arriving_with_a_new_schedule_sends_no_frame_of_the_old_boot(tmp_path):
-    """The schedule's SDO and the NMT start both land between two steps of the module's loop
-    (a loaded machine): that step restarts the module before it sends, so every frame is boot 1's."""
-    channel = "co-start-with-schedule"
+@pytest.mark.parametrize("within_step", [False, True], ids=["between-steps", "within-a-step"])
+def test_a_start_arriving_with_a_new_schedule_sends_no_frame_of_the_old_boot(tmp_path, within_step):
+    """The schedule's SDO and the NMT start both land between two steps of the module's loop, or
+    while one runs (the loop thread late on a loaded machine; that step then sends nothing): the
+    next step restarts the module before it sends, so every frame is boot 1's."""
+    channel = f"co-start-with-schedule-{within_step}"
     dev_bus, host_bus, spy = (can.Bus(interface="virtual", channel=channel) for _ in range(3))
     master = ModuleMaster(host_bus)
     device = ModuleDevice(dev_bus, tmp_path / "store.json", realtime=False)  # stepped here, no loop
-    try:
-        device.boot()
-        device.step(0.5)  # boot 0, pre-operational
+    advance = device.source.advance
+
+    def start() -> None:
         master.set("Reorientation interval", 2)
         master.nmt("start")
         time.sleep(0.3)  # NMT is unconfirmed: the device's notifier takes it
-        assert device.nmt.operational
-        for t in np.arange(1.0, 4.0, 0.5):
-            device.step(float(t))
-        state = dbc.database().get_message_by_name("ROTMOD_REV_STATE")
-        boots = [state.decode(m.data)["BootCount"] for m in _frames(spy, 0.3)
-                 if m.arbitration_id == state.frame_id]
-        assert boots and set(boots) == {1}
-    finally:
-        _close(device, master, dev_bus, host_bus, spy)
 
+    def late(t: float):  # the ECU's work of this step, with the master's traffic landing meanwhile
+        if not device.nmt.operational:
+            start()
+        return advance(t)
 
-def test_a_start_landing_while_a_step_runs_waits_for_the_next_step(tmp_path):
-    """The schedule's SDO and the NMT start both land while a step of the module's loop is running
-    (the loop thread late on a loaded machine): that step sends nothing, and the next restarts the
-    module before it sends, so every frame is boot 1's, none of the old boot's."""
-    channel = "co-start-within-a-step"
-    dev_bus, host_bus, spy = (can.Bus(interface="virtual", channel=channel) for _ in range(3))
-    master = ModuleMaster(host_bus)
-    device = ModuleDevice(dev_bus, tmp_path / "store.json", realtime=False)
     try:
         device.boot()
         device.step(0.5)  # boot 0, pre-operational
-        advance = device.source.advance
-
-        def late(t):  # the ECU's work of this step, with the master's traffic landing meanwhile
-            if not device.nmt.operational:
-                master.set("Reorientation interval", 2)
-                master.nmt("start")
-                time.sleep(0.3)  # NMT is unconfirmed: the device's notifier takes it
-            return advance(t)
-
-        device.source.advance = late
-        assert device.step(1.0) == 0 and device.nmt.operational
-        for t in np.arange(1.5, 4.0, 0.5):
+        if within_step:
+            device.source.advance = late
+            assert device.step(0.75) == 0
+        else:
+            start()
+        assert device.nmt.operational
+        for t in np.arange(1.0, 4.0, 0.5):
             device.step(float(t))
         state = dbc.database().get_message_by_name("ROTMOD_REV_STATE")
         boots = [state.decode(m.data)["BootCount"] for m in _frames(spy, 0.3)
