@@ -26,6 +26,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from rotmod.frames import rotation_z
+
 
 @dataclass
 class ClosureCalibrator:
@@ -110,5 +112,4 @@ def within_turn_corrected(dv_m: NDArray, axis_error: float) -> NDArray:
     uniform turn, half that on average; so the change comes out turned by ``axis_error / 2``
     about the axis, a tilt of the mount frame while the wheel turns and none while it stands.
     Taken back to first order: ``Rz(-axis_error / 2) dv_m``."""
-    c, s = np.cos(0.5 * axis_error), np.sin(0.5 * axis_error)  # in scalars: at every increment
-    return np.array([c * dv_m[0] + s * dv_m[1], -s * dv_m[0] + c * dv_m[1], dv_m[2]])
+    return rotation_z(-0.5 * axis_error).apply(dv_m)
