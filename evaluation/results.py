@@ -313,13 +313,13 @@ def road_section(out: Path) -> list[str]:
               + (f"; and on the WID-like drive, like for like, {beside(short)}" if short is not None else "")
               + "."]
     spread = short.get("nees_spread", {}) if short is not None else {}
-    seeds = [(m, spread[m]["aided"]) for m in ROAD_MOUNTS if "aided" in spread.get(m, {})]
-    if seeds:
+    aided_spread = [(m, spread[m]["aided"]) for m in ROAD_MOUNTS if "aided" in spread.get(m, {})]
+    if aided_spread:
         lines += ["", "One drive's NEES is one draw of the errors its start leaves; the aided seeds' NEES "
                   "on the WID-like drive spread as: " + "; ".join(
                       f"the {MOUNT_NAMES[m]} {s['below']} of {s['seeds']} below {low:g}, {s['in_bounds']} "
                       f"within, {s['above']} above (quartiles {s['q25']:.2f}, {s['median']:.2f}, "
-                      f"{s['q75']:.2f})" for m, s in seeds) + "."]
+                      f"{s['q75']:.2f})" for m, s in aided_spread) + "."]
     if "road_budget" in rough:
         both = short is not None and "road_budget" in short
         lines += ["", f"The aided wheel's error on the `{name}` road by term, each alone on the ideal road "
