@@ -189,8 +189,8 @@ def test_a_wheel_at_rest_holds_its_angle_through_a_dot_class_axle_bias():
 def test_the_standstill_rule_before_and_after_the_bias_is_known():
     """Before a stop has shown the axle gyro's bias, the steady force decides for a reading within
     three sigma of a DOT's turn-on bias, never for what a stopping wheel turns while its released
-    deceleration turns the force back (9 deg/s over a stall interval after WID trial06's gap);
-    once the bias is known, the compensated gyro must be still as well."""
+    deceleration turns the force back (twice the limit, as after a gap in a WID trial); once the
+    bias is known, the compensated gyro must be still as well."""
     T = 0.5
     assert is_standstill(np.deg2rad(4.5) * T, T, STANDSTILL_RATE, force_turn=0.005)
     assert not is_standstill(np.deg2rad(9.0) * T, T, STANDSTILL_RATE, force_turn=0.018)

@@ -31,7 +31,7 @@ STANDSTILL_RATE = np.deg2rad(0.3)  #: rad/s, below which a stall interval is sta
 #: with the accelerometers' evidence the gyro may read this much at standstill before its bias is
 #: known: over three sigma of a DOT-class part's turn-on bias (1.5 deg/s; the WID's DOTs read 0.3
 #: to 1.2 deg/s on the axle at rest), and under what a wheel stopping turns while the released
-#: deceleration turns the force back against it (9 deg/s over a stall interval on WID)
+#: deceleration turns the force back against it (docs/design.md, section 5)
 STANDSTILL_RATE_WITH_FORCE = np.deg2rad(5.0)
 FORCE_STEADY_RAD = 0.02  #: rad, how far the cross-axis specific force may turn at standstill
 FORCE_MIN = 3.0  #: m/s^2, the cross-axis force needed for its direction to tell (a horizontal axle)
